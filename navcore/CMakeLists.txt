@@ -1,0 +1,17 @@
+# navcore: base types, time, frames, geodesy, the geomagnetic model, sensor
+# logs and their readers, and (as they land) the navigation filter. Depends on
+# no database, solver or image library.
+magmap_add_library(navcore
+  SOURCES
+    src/data_paths.cc
+    src/errors.cc
+    src/geodesy.cc
+    src/geomag.cc
+    src/sensor_log.cc
+    src/time.cc
+  PUBLIC_LIBS Eigen3::Eigen
+  PRIVATE_LIBS magmap_dep::GeographicLib ${CMAKE_DL_LIBS})
+target_compile_definitions(magmap_navcore PRIVATE
+  MAGMAP_SOURCE_DATA_DIR="${MAGMAP_SOURCE_DATA_DIR}"
+  MAGMAP_INSTALL_DATA_DIR="${MAGMAP_INSTALL_DATA_DIR}"
+  MAGMAP_SHARED_DATA_DIR="${MAGMAP_SHARED_DATA_DIR}")

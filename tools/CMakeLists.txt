@@ -1,0 +1,24 @@
+# tools: the `magmap` command line and the benchmark runner.
+configure_file(magmap/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/magmap_version.h @ONLY)
+
+# The command implementations live in a library of their own so that the
+# executable stays a thin main() and the benchmark runner can reuse helpers.
+add_library(magmap_cli STATIC
+  magmap/cli_common.cc
+  magmap/cmd_declination.cc
+  magmap/cmd_demo.cc)
+target_include_directories(magmap_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/magmap
+                           ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(magmap_cli PUBLIC magmap::mapper magmap::store CLI11::CLI11
+                      fmt::fmt nlohmann_json::nlohmann_json yaml-cpp
+                      PRIVATE magmap_warnings)
+
+add_executable(magmap magmap/main.cc)
+target_link_libraries(magmap PRIVATE magmap_cli magmap_warnings)
+install(TARGETS magmap RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+add_executable(magmap_bench
+  bench/bench_main.cc
+  bench/bench_registry.cc
+  bench/bench_geomag.cc)
+target_link_libraries(magmap_bench PRIVATE magmap_cli magmap_warnings)

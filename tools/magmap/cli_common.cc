@@ -1,0 +1,34 @@
+#include "cli_common.h"
+
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+
+#include "magmap/navcore/errors.h"
+
+namespace magmap::cli {
+
+GeomagneticModel LoadModel(const std::string& model_path) {
+  return model_path.empty() ? GeomagneticModel::LoadDefault()
+                            : GeomagneticModel::LoadCof(model_path);
+}
+
+void WarnIfOutsideValidity(const GeomagneticModel& model, double decimal_year) {
+  const std::string w = model.ValidityWarning(decimal_year);
+  if (!w.empty()) std::fprintf(stderr, "magmap: %s\n", w.c_str());
+}
+
+CivilDate DateOrToday(const std::string& iso_date) {
+  return iso_date.empty() ? TodayUtc() : ParseIsoDate(iso_date, "--date");
+}
+
+void PrintJson(const nlohmann::json& j) { std::cout << j.dump(2) << "\n"; }
+
+void CheckLatLon(double lat_deg, double lon_deg) {
+  if (!std::isfinite(lat_deg) || lat_deg < -90.0 || lat_deg > 90.0)
+    throw InputError("", 0, "--lat", "latitude must be within [-90, 90] degrees");
+  if (!std::isfinite(lon_deg) || lon_deg < -180.0 || lon_deg > 360.0)
+    throw InputError("", 0, "--lon", "longitude must be within [-180, 360] degrees");
+}
+
+}  // namespace magmap::cli

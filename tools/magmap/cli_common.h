@@ -1,0 +1,30 @@
+// Helpers shared by the magmap subcommands: option conventions, the model
+// loader with --model, JSON printing, progress on stderr.
+#pragma once
+
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "magmap/navcore/geomag.h"
+#include "magmap/navcore/time.h"
+
+namespace magmap::cli {
+
+// Loads the COF file given with --model, or the shipped WMM2025 model.
+GeomagneticModel LoadModel(const std::string& model_path);
+
+// Prints the model's validity warning for this date to stderr, if any.
+void WarnIfOutsideValidity(const GeomagneticModel& model, double decimal_year);
+
+// Resolves --date (empty: today, UTC) into a date; InputError when invalid.
+CivilDate DateOrToday(const std::string& iso_date);
+
+// Prints a JSON value on stdout, one object, pretty with two spaces.
+void PrintJson(const nlohmann::json& j);
+
+// Checks a latitude/longitude pair given on the command line.
+void CheckLatLon(double lat_deg, double lon_deg);
+
+}  // namespace magmap::cli
