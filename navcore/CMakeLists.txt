@@ -7,6 +7,14 @@ magmap_add_library(navcore
     src/errors.cc
     src/geodesy.cc
     src/geomag.cc
+    src/log_io.cc
+    src/log_validation.cc
+    src/reader_columns.cc
+    src/reader_gpx.cc
+    src/reader_ilc2020.cc
+    src/reader_ipin.cc
+    src/reader_magmap_csv.cc
+    src/reader_nmea.cc
     src/sensor_log.cc
     src/time.cc
   PUBLIC_LIBS Eigen3::Eigen
