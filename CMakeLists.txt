@@ -36,8 +36,13 @@ include(MagmapHelpers)
 set(MAGMAP_SOURCE_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/maps)
 set(MAGMAP_INSTALL_DATA_DIR ${CMAKE_INSTALL_FULL_DATADIR}/magmap)
 # Real data sets used by tests and benchmarks (read-only, beside the project).
-set(MAGMAP_SHARED_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../shared/data
-    CACHE PATH "Folder with the real sensor data sets and WMM test values")
+# Default: ../shared/data beside the checkout, else the workplace's copy.
+set(_magmap_shared_default ${CMAKE_CURRENT_SOURCE_DIR}/../shared/data)
+if(NOT EXISTS ${_magmap_shared_default} AND EXISTS /work/shared/data)
+  set(_magmap_shared_default /work/shared/data)
+endif()
+set(MAGMAP_SHARED_DATA_DIR ${_magmap_shared_default}
+    CACHE PATH "Folder with the real sensor data sets (tests and benchmarks)")
 
 add_subdirectory(navcore)
 add_subdirectory(calib)

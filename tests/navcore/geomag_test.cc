@@ -30,7 +30,8 @@ struct TestPoint {
 };
 
 std::vector<TestPoint> ReadOfficialTestValues() {
-  std::ifstream in(test::SharedDataPath("wmm/WMM2025_test_values.csv"));
+  // A copy of ../shared/data/wmm/WMM2025_test_values.csv (NOAA, public domain).
+  std::ifstream in(test::SourcePath("tests/data/wmm/WMM2025_test_values.csv"));
   std::vector<TestPoint> pts;
   std::string line;
   std::getline(in, line);  // header
