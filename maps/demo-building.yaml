@@ -1,7 +1,107 @@
-# demo-building: one floor of about 60 x 40 m with steel columns, rebar, a
-# server room and an elevator shaft (the simulator, issue #4, adds the
-# sources and routes). The site block is read by `magmap demo`.
+# demo-building: one floor of about 60 x 40 m (a steel-frame office and
+# server building) with steel columns, rebar in the floor and ceiling slabs,
+# a server room (racks, a cable tray, a UPS), a power riser and an elevator
+# shaft. The `site` block is also read by `magmap demo`.
+#
+# Routes (magmap simulate writes one folder per route):
+#   survey      lanes 2.5 m apart along east, checkpoints at every lane end;
+#   navigation  a walk near (between) the survey lanes, with a pause,
+#               backward and side steps.
+# Coordinates: metres east/north/up of the site origin (the building's SW
+# corner). Columns sit between survey lanes (y = 3.25 + 7.5 k, lanes at
+# y = 2 + 2.5 k) so no lane runs through steel.
 site:
   name: demo-building
   origin: {lat_deg: 46.51910, lon_deg: 6.56680, height_m: 400.0}   # EPFL, Lausanne
   date: 2026-06-01
+  start_time_utc: "09:00:00"
+  seed: 4
+  floors:
+    - {id: 0, name: ground, height_m: 0.0}
+  buildings:
+    - name: main
+      outline_m: [[0, 0], [60, 0], [60, 40], [0, 40]]
+  grid: {min_m: [-5, -5], max_m: [65, 45], spacing_m: 0.5, height_above_floor_m: 1.0}
+
+sources:
+  dipole_cutoff_m: 20
+  dipole_taper_m: 4
+  columns:
+    # HEB 300 columns: 149 cm^2 of steel over 3.5 m.
+    - name: frame
+      grid: {origin_m: [6, 3.25], spacing_m: [9, 7.5], count: [6, 5]}
+      base_m: -0.3
+      height_m: 3.8
+      volume_m3: 0.057
+      chi_axial: 60
+      chi_transverse: 2
+      remanent_std_Am2: 6
+    # Elevator shaft: four heavy corner posts running through the floors.
+    - name: elevator-shaft
+      positions_m: [[57.2, 15.2], [59.8, 15.2], [57.2, 17.8], [59.8, 17.8]]
+      base_m: -4
+      height_m: 11
+      volume_m3: 0.12
+      chi_axial: 80
+      remanent_std_Am2: 10
+  rebar:
+    - {name: floor-slab, min_m: [0, 0], max_m: [60, 40], z_m: -0.1, cell_m: 1.0,
+       steel_m3_per_m2: 0.0113, chi_in_plane: 30, chi_normal: 2, remanent_std_Am2: 0.3}
+    - {name: ceiling-slab, min_m: [0, 0], max_m: [60, 40], z_m: 3.4, cell_m: 1.0,
+       steel_m3_per_m2: 0.0113, chi_in_plane: 30, chi_normal: 2, remanent_std_Am2: 0.3}
+  dipoles:
+    - {name: elevator-counterweight, position_m: [58.5, 16.5, 1.5], moment_Am2: [10, -20, -200],
+       core_radius_m: 0.6}
+    - {name: elevator-cabin, position_m: [58.5, 16.5, 1.2], moment_Am2: [5, 5, -80],
+       core_radius_m: 1.0}
+    - {name: ups, position_m: [57.5, 9.0, 0.8], moment_Am2: [30, 40, -60], core_radius_m: 0.5}
+    - {name: safe, position_m: [8, 38.5, 0.6], moment_Am2: [-20, 15, -60], core_radius_m: 0.4}
+  dipole_rows:
+    # Server racks (remanent steel cabinets), two rows between survey lanes.
+    - {name: racks-a, from_m: [42, 5.75, 1.0], to_m: [54, 5.75, 1.0], spacing_m: 0.8,
+       probability: 1.0, moment_std_Am2: 8, core_radius_m: 0.4}
+    - {name: racks-b, from_m: [42, 8.25, 1.0], to_m: [54, 8.25, 1.0], spacing_m: 0.8,
+       probability: 1.0, moment_std_Am2: 8, core_radius_m: 0.4}
+    # Radiators under the windows.
+    - {name: radiators-south, from_m: [2, 0.4, 0.5], to_m: [58, 0.4, 0.5], spacing_m: 4,
+       probability: 0.8, moment_std_Am2: 3, core_radius_m: 0.3}
+    - {name: radiators-north, from_m: [2, 39.6, 0.5], to_m: [58, 39.6, 0.5], spacing_m: 4,
+       probability: 0.8, moment_std_Am2: 3, core_radius_m: 0.3}
+  conductors:
+    # Cable tray over the racks: net unbalanced DC-equivalent and 50 Hz parts.
+    - {name: server-tray, points_m: [[40, 7, 2.8], [56, 7, 2.8], [56, 12, 2.8]],
+       current_A: 20, ac_amplitude_A: 8, ac_frequency_hz: 50}
+    # Vertical power riser through the slabs.
+    - {name: riser, points_m: [[39, 13.25, -4], [39, 13.25, 8]], current_A: 12,
+       ac_amplitude_A: 5}
+
+device:
+  name: phone (simulated)
+  mount: handheld            # Android axes: x right, y forward (top), z out of the screen
+  mount_offset_deg: {yaw: 0, pitch: 30, roll: 0}
+  seed: 17
+  rates_hz: {acc: 100, gyro: 100, mag: 100, pressure: 25, gnss: 1}
+  mag: {noise_std_uT: 0.3, hard_iron_uT: [12.0, -25.0, 40.0], hard_iron_std_uT: 0,
+        soft_iron: [[1.03, 0.02, -0.01], [0.02, 0.97, 0.015], [-0.01, 0.015, 1.01]],
+        scale_std: 0, misalignment_std_deg: 0, quantum_uT: 0.15}
+
+routes:
+  - name: survey
+    speed_mps: 1.0
+    lanes: {from_m: [2, 2], to_m: [56, 37], spacing_m: 2.5, along: east}
+  - name: navigation
+    start_offset_s: 3600
+    speed_mps: 1.3
+    points:
+      - [3, 5.75]
+      - [37.5, 5.75]
+      - [37.5, 15.75]
+      - [19.5, 15.75]
+      - [19.5, 30.75]
+      - [46.5, 30.75]
+      - {p: [46.5, 23.25], pause_s: 5, mode: backward, speed_mps: 0.6}
+      - {p: [46.5, 20.75], mode: left, speed_mps: 0.5}
+      - {p: [43.5, 20.75], mode: forward, speed_mps: 1.3}
+      - [10.5, 20.75]
+      - [10.5, 8.25]
+      - [3, 8.25]

@@ -25,10 +25,66 @@ magmap_add_test(navcore_geo
   SOURCES navcore/geomag_test.cc navcore/geodesy_test.cc navcore/time_test.cc
   LIBS magmap::navcore)
 
+magmap_add_test(navcore_site_map SOURCES navcore/site_map_test.cc LIBS magmap::navcore)
+
+# Sensor-log core of issue #3 part A: detection, the magmap CSV, IPIN and
+# ILC 2020 readers and writers, validation, and the bounded fuzz tests.
+magmap_add_test(navcore_log
+  SOURCES navcore/log_io_test.cc navcore/log_magmap_csv_test.cc navcore/log_ipin_test.cc
+          navcore/log_ilc2020_test.cc navcore/log_validation_test.cc navcore/log_fuzz_test.cc
+  LIBS magmap::navcore)
+magmap_add_test(log_cli
+  SOURCES cli/log_cli_test.cc cli/cli_harness.cc
+  LIBS magmap::navcore nlohmann_json::nlohmann_json)
+add_dependencies(log_cli_test magmap)
+
+# Sensor-log readers of issue #3 part B (NMEA, GPX, column maps).
+magmap_add_test(navcore_log_nmea SOURCES navcore/log_nmea_test.cc LIBS magmap::navcore)
+magmap_add_test(navcore_log_gpx SOURCES navcore/log_gpx_test.cc LIBS magmap::navcore)
+magmap_add_test(navcore_log_columns SOURCES navcore/log_columns_test.cc LIBS magmap::navcore)
+
+# The site database; process tests spawn store_writer_helper and kill it.
+add_executable(store_writer_helper store/store_writer_helper.cc)
+target_include_directories(store_writer_helper PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(store_writer_helper PRIVATE magmap::store magmap_warnings)
+magmap_add_test(store
+  SOURCES store/schema_test.cc store/round_trip_test.cc store/bad_file_test.cc
+          store/process_test.cc
+  LIBS magmap::store SQLite::SQLite3 nlohmann_json::nlohmann_json)
+target_compile_definitions(store_test PRIVATE
+  MAGMAP_TEST_STORE_WRITER="$<TARGET_FILE:store_writer_helper>")
+add_dependencies(store_test store_writer_helper)
+magmap_add_test(store_cli
+  SOURCES store/store_cli_test.cc cli/cli_harness.cc
+  LIBS magmap::store nlohmann_json::nlohmann_json)
+add_dependencies(store_cli_test magmap)
+
+magmap_add_test(calib
+  SOURCES calib/calibration_gates_test.cc calib/compass_swing_test.cc
+          calib/device_profile_test.cc calib/gyro_calibration_test.cc
+          calib/mag_calibration_test.cc calib/step_length_calibration_test.cc
+  LIBS magmap::calib)
+magmap_add_test(calibrate_cli
+  SOURCES calib/calibrate_cli_test.cc cli/cli_harness.cc
+  LIBS magmap::calib nlohmann_json::nlohmann_json)
+add_dependencies(calibrate_cli_test magmap)
+
+magmap_add_test(navcore_nav
+  SOURCES navcore/nav_components_test.cc navcore/pdr_filter_test.cc
+  LIBS magmap::navcore)
+
 magmap_add_test(cli
   SOURCES cli/cli_test.cc cli/cli_harness.cc
   LIBS magmap::navcore nlohmann_json::nlohmann_json)
 add_dependencies(cli_test magmap magmap_bench)
+
+magmap_add_test(sim
+  SOURCES sim/magnetic_field_test.cc sim/walker_sensors_test.cc sim/scenario_test.cc
+  LIBS magmap_sim)
+magmap_add_test(sim_cli
+  SOURCES cli/sim_cli_test.cc cli/cli_harness.cc
+  LIBS magmap::navcore nlohmann_json::nlohmann_json)
+add_dependencies(sim_cli_test magmap)
 
 # Install the tree into a scratch prefix and build a tiny program against it
 # with find_package(magmap). Skipped in sanitizer builds (nothing new to learn).

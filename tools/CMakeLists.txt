@@ -1,4 +1,5 @@
 # tools: the `magmap` command line and the benchmark runner.
+add_subdirectory(sim)  # magmap_sim, the scenario simulator
 configure_file(magmap/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/magmap_version.h @ONLY)
 
 # The command implementations live in a library of their own so that the
@@ -6,12 +7,20 @@ configure_file(magmap/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/magmap_
 add_library(magmap_cli STATIC
   magmap/cli_common.cc
   magmap/cmd_declination.cc
-  magmap/cmd_demo.cc)
+  magmap/cmd_demo.cc
+  magmap/cmd_simulate.cc
+  magmap/cmd_navigate.cc
+  magmap/nav_config.cc
+  magmap/cmd_log.cc
+  magmap/cmd_map.cc
+  magmap/cmd_site.cc
+  magmap/cmd_calibrate.cc)
 target_include_directories(magmap_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/magmap
                            ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(magmap_cli PUBLIC magmap::mapper magmap::store CLI11::CLI11
                       fmt::fmt nlohmann_json::nlohmann_json yaml-cpp
                       PRIVATE magmap_warnings)
+target_link_libraries(magmap_cli PUBLIC magmap_sim)
 
 add_executable(magmap magmap/main.cc)
 target_link_libraries(magmap PRIVATE magmap_cli magmap_warnings)
@@ -20,5 +29,10 @@ install(TARGETS magmap RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 add_executable(magmap_bench
   bench/bench_main.cc
   bench/bench_registry.cc
-  bench/bench_geomag.cc)
+  bench/bench_geomag.cc
+  bench/bench_sim.cc
+  bench/bench_logs.cc
+  bench/bench_logs_columns.cc
+  bench/bench_store.cc
+  bench/bench_calib.cc)
 target_link_libraries(magmap_bench PRIVATE magmap_cli magmap_warnings)

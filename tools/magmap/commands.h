@@ -8,5 +8,13 @@ namespace magmap::cli {
 
 void AddDeclinationCommand(CLI::App& app);
 void AddDemoCommand(CLI::App& app);
+void AddSimulateCommand(CLI::App& app);
+void AddEvaluateCommand(CLI::App& app);
+void AddLogCommand(CLI::App& app);
+void AddNavigateCommand(CLI::App& app);
+void AddSiteCommand(CLI::App& app);    // site create/show/check
+void AddDeviceCommand(CLI::App& app);  // device list/add
+void AddMapCommand(CLI::App& app);     // map list/show/export/delete
+void AddCalibrateCommand(CLI::App& app);
 
 }  // namespace magmap::cli

@@ -30,6 +30,14 @@ int main(int argc, char** argv) {
 
   magmap::cli::AddDeclinationCommand(app);
   magmap::cli::AddDemoCommand(app);
+  magmap::cli::AddSimulateCommand(app);
+  magmap::cli::AddEvaluateCommand(app);
+  magmap::cli::AddNavigateCommand(app);
+  magmap::cli::AddLogCommand(app);
+  magmap::cli::AddSiteCommand(app);
+  magmap::cli::AddDeviceCommand(app);
+  magmap::cli::AddMapCommand(app);
+  magmap::cli::AddCalibrateCommand(app);
 
   // CLI11 reports an unknown command only as "a subcommand is required";
   // name it instead.

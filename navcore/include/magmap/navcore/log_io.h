@@ -13,7 +13,9 @@
 // gave a wrong path; exit code 2).
 #pragma once
 
+#include <cmath>
 #include <cstddef>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -46,17 +48,27 @@ struct ReadOptions {
   double gap_factor = 5.0;
 };
 
-// Collects problems for one file. In strict mode Report() throws InputError.
+// Collects problems for one file. In strict mode Report() throws InputError
+// (file, line, field, message) at the first one.
 // Consecutive reports of the same kind and field are merged into one
-// LogProblem whose count grows (the first line is kept).
+// LogProblem whose count grows (the first line and message are kept).
+// `count` > 1 reports a problem that covers several samples at once (the
+// validation's findings). The list is bounded: past kMaxEntries entries, a
+// report is merged into the latest entry of its kind and field, so a binary
+// file fed to a reader cannot grow it without bound.
 class ProblemSink {
  public:
+  static constexpr std::size_t kMaxEntries = 1000;
+
   ProblemSink(std::string file, bool strict, std::vector<LogProblem>* out)
       : file_(std::move(file)), strict_(strict), out_(out) {}
   void Report(std::size_t line, const std::string& field, const std::string& kind,
-              const std::string& message);
+              const std::string& message, std::size_t count = 1);
   const std::string& file() const { return file_; }
   bool strict() const { return strict_; }
+  // A sink for another file of the same log (multi-file formats), adding to
+  // the same problem list with the same strictness.
+  ProblemSink ForFile(std::string file) const { return ProblemSink(std::move(file), strict_, out_); }
 
  private:
   std::string file_;
@@ -76,9 +88,58 @@ SensorLog ReadLog(const std::string& path, const ReadOptions& options = {});
 // Post-read checks shared by all readers (see the contract above).
 void ValidateLog(SensorLog& log, ProblemSink& sink, const ReadOptions& options);
 
+// What a writer wrote, and what the target format could not hold.
+struct LogWriteSummary {
+  std::size_t rows = 0;  // data lines written
+  // Samples left out because the format has no place for them, by stream
+  // ("mag_raw", "reference without lat/lon", ...). Empty for the magmap CSV,
+  // which holds everything.
+  std::map<std::string, std::size_t> not_written;
+};
+
 // Writers. They write to PATH.tmp and rename, so a failed write never
 // leaves a half-written file. Throw RuntimeError on I/O failure.
-void WriteMagmapCsv(const SensorLog& log, const std::string& path);
-void WriteIpinLog(const SensorLog& log, const std::string& path);
+// WriteMagmapCsv round-trips exactly: ReadLog(WriteMagmapCsv(log)) has the
+// same metadata (device, axes, start_unix_s, mag_calibrated) and the same
+// streams bit for bit (numbers are written in their shortest round-trip
+// form). WriteIpinLog writes the GetSensorData layout (ACCE, GYRO, MAGN,
+// PRES, AHRS, GNSS, POSI); the raw/bias magnetometer streams and reference
+// points without lat/lon have no place there and are counted in
+// not_written.
+LogWriteSummary WriteMagmapCsv(const SensorLog& log, const std::string& path);
+LogWriteSummary WriteIpinLog(const SensorLog& log, const std::string& path);
+
+// ---- Statistics (magmap log info, tests) -------------------------------------
+
+// Timing of one stream from its time stamps (sorted, as after ReadLog).
+struct StreamTiming {
+  std::size_t count = 0;
+  double first_t_s = NAN;
+  double last_t_s = NAN;
+  double duration_s = 0.0;       // last - first
+  double rate_hz = 0.0;          // (count - 1) / duration_s; 0 with < 2 samples
+  double median_period_s = NAN;  // median of the positive intervals
+  std::size_t gaps = 0;          // intervals longer than gap_factor x median period
+  double longest_gap_s = 0.0;    // the longest interval of those (0 when none)
+  double first_gap_t_s = NAN;    // where the first gap starts
+};
+StreamTiming ComputeStreamTiming(const std::vector<double>& t_s, double gap_factor);
+
+template <typename Sample>
+std::vector<double> StreamTimes(const std::vector<Sample>& samples) {
+  std::vector<double> t;
+  t.reserve(samples.size());
+  for (const Sample& s : samples) t.push_back(s.t_s);
+  return t;
+}
+
+// Norm statistics of a 3-axis stream (field magnitude in uT for the
+// magnetometer); all NaN when empty.
+struct NormStats {
+  double min = NAN;
+  double median = NAN;
+  double max = NAN;
+};
+NormStats ComputeNormStats(const std::vector<Vec3Sample>& samples);
 
 }  // namespace magmap

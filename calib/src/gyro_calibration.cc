@@ -1,0 +1,215 @@
+// Gyro bias from still intervals and scale from full turns (model in
+// gyro_calibration.h).
+#include "magmap/calib/gyro_calibration.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Geometry>
+#include <fmt/core.h>
+
+#include "magmap/calib/compass_swing.h"
+#include "magmap/navcore/frames.h"
+
+namespace magmap {
+namespace {
+
+// Per-axis standard deviation of samples [begin, end).
+double MaxAxisStd(const std::vector<Vec3Sample>& s, std::size_t begin, std::size_t end) {
+  const double n = static_cast<double>(end - begin);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero(), sum2 = Eigen::Vector3d::Zero();
+  for (std::size_t i = begin; i < end; ++i) {
+    sum += s[i].v;
+    sum2 += s[i].v.cwiseProduct(s[i].v);
+  }
+  const Eigen::Vector3d mean = sum / n;
+  const Eigen::Vector3d var = (sum2 / n - mean.cwiseProduct(mean)).cwiseMax(0.0);
+  return std::sqrt(var.maxCoeff());
+}
+
+// Index of the first sample with t >= t_s.
+std::size_t LowerIndex(const std::vector<Vec3Sample>& s, double t_s) {
+  return static_cast<std::size_t>(
+      std::lower_bound(s.begin(), s.end(), t_s,
+                       [](const Vec3Sample& a, double t) { return a.t_s < t; }) -
+      s.begin());
+}
+
+Eigen::Vector3d MeanIn(const std::vector<Vec3Sample>& s, double t0, double t1, std::size_t* n) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  std::size_t count = 0;
+  for (std::size_t i = LowerIndex(s, t0); i < s.size() && s[i].t_s <= t1; ++i) {
+    sum += s[i].v;
+    ++count;
+  }
+  if (n != nullptr) *n = count;
+  return count > 0 ? Eigen::Vector3d(sum / static_cast<double>(count))
+                   : Eigen::Vector3d::Constant(NAN);
+}
+
+}  // namespace
+
+std::vector<StillInterval> DetectStillIntervals(const SensorLog& log,
+                                                const StillDetectionOptions& options) {
+  std::vector<StillInterval> out;
+  const auto& gyro = log.gyro_radps;
+  const auto& acc = log.acc_mps2;
+  const auto& mag = CalibrationMagStream(log);
+  if (gyro.size() < 3 || acc.size() < 3) return out;
+  const double t_first = std::max(gyro.front().t_s, acc.front().t_s);
+  const double t_last = std::min(gyro.back().t_s, acc.back().t_s);
+  bool open = false;
+  double begin = 0.0, end = 0.0;
+  auto close = [&] {
+    if (open && end - begin >= options.min_duration_s) {
+      StillInterval iv;
+      iv.t_begin_s = begin;
+      iv.t_end_s = end;
+      iv.gyro_mean_radps = MeanIn(gyro, begin, end, &iv.gyro_samples);
+      iv.acc_mean_mps2 = MeanIn(acc, begin, end, nullptr);
+      out.push_back(iv);
+    }
+    open = false;
+  };
+  for (double t = t_first; t + options.window_s <= t_last; t += options.window_s) {
+    const double t1 = t + options.window_s;
+    const std::size_t g0 = LowerIndex(gyro, t), g1 = LowerIndex(gyro, t1);
+    const std::size_t a0 = LowerIndex(acc, t), a1 = LowerIndex(acc, t1);
+    // Three samples per window at least, or the spread means nothing.
+    bool still = g1 >= g0 + 3 && a1 >= a0 + 3 &&
+                 MaxAxisStd(gyro, g0, g1) <= options.max_gyro_std_radps &&
+                 MaxAxisStd(acc, a0, a1) <= options.max_acc_std_mps2;
+    if (still) {
+      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+      for (std::size_t i = g0; i < g1; ++i) mean += gyro[i].v;
+      still = (mean / static_cast<double>(g1 - g0)).norm() <= options.max_gyro_mean_radps;
+    }
+    if (still && !mag.empty()) {
+      const std::size_t m0 = LowerIndex(mag, t), m1 = LowerIndex(mag, t1);
+      still = m1 < m0 + 3 || MaxAxisStd(mag, m0, m1) <= options.max_mag_std_uT;
+    }
+    if (still) {
+      if (!open) begin = t;
+      open = true;
+      end = t1;
+    } else {
+      close();
+    }
+  }
+  close();
+  return out;
+}
+
+GyroCalibrationSummary CalibrateGyro(const SensorLog& log, const GyroCalibrationOptions& options,
+                                     const MagCalibration* mag) {
+  GyroCalibrationSummary s;
+  s.still = DetectStillIntervals(log, options.still);
+  if (s.still.empty()) {
+    s.message = fmt::format(
+        "no still interval of {:.0f} s or more: put the device down, untouched, for 5 s at the "
+        "start and at the end of the recording",
+        options.still.min_duration_s);
+    return s;
+  }
+  GyroCalibration& cal = s.calibration;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  double n = 0.0;
+  for (const auto& iv : s.still) {
+    sum += static_cast<double>(iv.gyro_samples) * iv.gyro_mean_radps;
+    n += static_cast<double>(iv.gyro_samples);
+    s.still_time_s += iv.t_end_s - iv.t_begin_s;
+  }
+  cal.bias_radps = sum / n;
+  for (const auto& iv : s.still)
+    s.bias_spread_radps = std::max(s.bias_spread_radps, (iv.gyro_mean_radps - cal.bias_radps).norm());
+  // Temperature, when the log has one (the barometer's sensor).
+  double temp_sum = 0.0;
+  int temp_n = 0;
+  for (const auto& p : log.pressure) {
+    if (!std::isfinite(p.temperature_C)) continue;
+    for (const auto& iv : s.still) {
+      if (p.t_s >= iv.t_begin_s && p.t_s <= iv.t_end_s) {
+        temp_sum += p.temperature_C;
+        ++temp_n;
+        break;
+      }
+    }
+  }
+  if (temp_n > 0) cal.temperature_C = temp_sum / temp_n;
+  s.ok = true;
+  s.message = fmt::format("bias from {} still intervals ({:.1f} s)", s.still.size(),
+                          s.still_time_s);
+
+  // Turns between consecutive still intervals.
+  const auto& gyro = log.gyro_radps;
+  const auto& mag_stream = CalibrationMagStream(log);
+  std::vector<double> psi(s.still.size(), NAN);
+  if (mag != nullptr && !mag_stream.empty()) {
+    for (std::size_t i = 0; i < s.still.size(); ++i) {
+      const Eigen::Vector3d m = MeanIn(mag_stream, s.still[i].t_begin_s, s.still[i].t_end_s, nullptr);
+      if (m.allFinite())
+        psi[i] = TiltCompensatedHeading(mag->Correct(m), s.still[i].acc_mean_mps2,
+                                        ForwardAxis(log.axes));
+    }
+  }
+  for (std::size_t i = 0; i + 1 < s.still.size(); ++i) {
+    TurnSegment seg;
+    seg.t_begin_s = s.still[i].t_end_s;
+    seg.t_end_s = s.still[i + 1].t_begin_s;
+    Eigen::Vector3d up = s.still[i].acc_mean_mps2.normalized();
+    up.cwiseAbs().maxCoeff(&seg.axis);
+    for (std::size_t k = LowerIndex(gyro, seg.t_begin_s) + 1;
+         k < gyro.size() && gyro[k].t_s <= seg.t_end_s; ++k) {
+      const double dt = gyro[k].t_s - gyro[k - 1].t_s;
+      if (!(dt > 0.0)) continue;
+      const Eigen::Vector3d omega = 0.5 * (gyro[k].v + gyro[k - 1].v) - cal.bias_radps;
+      seg.gyro_angle_rad += omega.dot(up) * dt;
+      // A world-fixed vector seen from the turning body: d(up)/dt = -omega x up.
+      up = (up - omega.cross(up) * dt).normalized();
+    }
+    if (std::isfinite(psi[i]) && std::isfinite(psi[i + 1])) {
+      // Counter-clockwise turns lower the clockwise azimuth: theta = -dpsi + 2 pi n.
+      const double base = -WrapPi(psi[i + 1] - psi[i]);
+      const double turns = std::round((seg.gyro_angle_rad - base) / (2.0 * kPi));
+      seg.true_angle_rad = base + 2.0 * kPi * turns;
+    }
+    s.turns.push_back(seg);
+  }
+  int axis_votes[3] = {0, 0, 0};
+  double num = 0.0, den = 0.0;
+  if (options.known_turns != 0) {
+    double total = 0.0;
+    for (auto& seg : s.turns) {
+      total += seg.gyro_angle_rad;
+      seg.used = true;
+      ++axis_votes[seg.axis];
+    }
+    num = total * 2.0 * kPi * options.known_turns;
+    den = std::pow(2.0 * kPi * options.known_turns, 2);
+  } else {
+    for (auto& seg : s.turns) {
+      if (!std::isfinite(seg.true_angle_rad) || std::fabs(seg.true_angle_rad) < 1.5 * kPi)
+        continue;
+      seg.used = true;
+      ++axis_votes[seg.axis];
+      num += seg.gyro_angle_rad * seg.true_angle_rad;
+      den += seg.true_angle_rad * seg.true_angle_rad;
+    }
+  }
+  if (den > 0.0) {
+    const double k = num / den;
+    const int axis = static_cast<int>(std::max_element(axis_votes, axis_votes + 3) - axis_votes);
+    if (std::fabs(k - 1.0) <= options.max_scale_error) {
+      cal.scale(axis) = k;
+      cal.scale_measured[axis] = true;
+      s.scale_ok = true;
+      s.message += fmt::format("; {} scale from turns: {:.4f}", "xyz"[axis], k);
+    } else {
+      s.message += fmt::format(
+          "; the turns give an implausible scale {:.3f} (wrong turn count?), not used", k);
+    }
+  }
+  return s;
+}
+
+}  // namespace magmap

@@ -1,0 +1,59 @@
+# magmap navigate --config: every key with its default. Remove what you do
+# not change; unknown keys are an error. Angles in degrees here (radians
+# inside the code). See docs/navigation.md for what each one does.
+attitude:
+  tilt_gain_per_s: 0.5        # tilt correction gain (1/s)
+  gravity_tau_s: 1.0          # low-pass of the specific force
+  gate_acc_mps2: 1.0          # no tilt correction while | |g| - 9.81 | exceeds this
+steps:
+  cutoff_hz: 3.0              # low-pass of |a| before peak detection
+  min_peak_mps2: 0.6          # peak above gravity
+  min_swing_mps2: 1.2         # valley-to-peak
+  min_interval_s: 0.3
+  max_interval_s: 1.5         # longer: a new walk starts
+step_length:
+  model: linear               # linear (L = a + b f + c var) or weinberg (L = K (amax - amin)^1/4)
+  a_m: 0.30
+  b_m_per_hz: 0.25
+  c_m_per_var: 0.0
+  weinberg_k: 0.45
+noise:
+  gyro_arw_deg_sqrt_s: 0.2
+  gyro_bias_rw_deg_s_sqrt_s: 0.00115
+  step_scale_rw_per_sqrt_s: 0.0002
+  compass_bias_rw_deg_sqrt_s: 0.029
+  step_length_sigma_frac: 0.05
+  step_azimuth_sigma_deg: 1.7
+compass:
+  sigma_deg: 2.9              # per window
+  gate_chi2: 9.0              # innovation gate, 1 dof
+  magnitude_tol_frac: 0.10    # | |m| - F_expected | / F_expected
+  inclination_tol_deg: 5.7
+  spread_max_deg: 4.0         # circular std of (compass - gyro) in a window
+  change_max_deg: 3.4         # change of (compass - gyro) since the last accepted window ...
+  change_rate_deg_per_s: 0.115  # ... plus this per second
+  recovery_s: 60.0            # steady but rejected this long: fused again (inflated)
+gnss:
+  min_sigma_m: 1.5
+  sigma_scale: 1.0            # reported accuracy x scale = 1 sigma
+  max_accuracy_m: 50.0        # worse fixes are ignored
+  gate_chi2: 13.8             # 2 dof, 99.9 %
+  recover_after: 5            # consecutive rejections, then fused anyway
+  azimuth_min_distance_m: 10.0
+  azimuth_max_turn_deg: 6.9
+  azimuth_sigma_inflation: 2.0
+baro:
+  floor_height_m: 4.0
+  floor_hysteresis_frac: 0.3
+still:
+  window_s: 1.0
+  gyro_max_deg_s: 1.7
+  acc_std_max_mps2: 0.15
+device:
+  mounting_offset_deg: 0.0    # walking direction minus the device's forward axis
+init:
+  sigma_pos_m: 3.0
+  sigma_azimuth_deg: 20.0
+  sigma_gyro_bias_deg_s: 0.57
+  sigma_step_scale: 0.15
+  sigma_compass_bias_deg: 8.6

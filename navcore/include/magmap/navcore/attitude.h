@@ -1,0 +1,81 @@
+// Device attitude from the gyroscope with tilt from the accelerometer.
+//
+// A quaternion complementary filter (Mahony et al., "Nonlinear
+// complementary filters on the special orthogonal group", IEEE TAC 2008,
+// Eq. 32 without the integral term): the gyro is integrated,
+//   q <- q (x) exp(0.5 (omega_body + k_p e) dt),
+// and the tilt is pulled toward the accelerometer with the error
+//   e = (a_body / |a_body|) x (R_enu_body^T z_up),
+// so e has no component about the vertical: yaw is the gyro's alone
+// ("gyro-referenced yaw": it starts at zero and drifts with the gyro bias;
+// the heading filter turns it into an azimuth).
+//
+// The accelerometer enters through a low-passed specific force g_body
+// (time constant `gravity_tau_s`) that is rotated with the gyro between
+// samples, g_body <- exp(-[omega]x dt) g_body + alpha (a_body - g_body),
+// not through each sample's direction. Walking accelerations average out
+// linearly in g_body; taking the direction sample by sample would rectify
+// them: the antero-posterior acceleration is correlated with the vertical
+// one over a step, so the mean of a_ap / (g + a_v) is not zero and the tilt
+// would come out biased by about E[a_ap a_v] / g^2 (a degree for ordinary
+// gaits, two degrees of compass heading at mid latitudes). Because g_body
+// turns with the gyro, turns do not delay it. The correction is gated off
+// while | |g_body| - g | exceeds a threshold (a sustained acceleration).
+// The first accelerometer sample sets the initial tilt.
+//
+// Any device orientation works (waist unit, phone held in front, upright):
+// the filter has no preferred body axis.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+namespace magmap {
+
+struct AttitudeOptions {
+  double tilt_gain_per_s = 0.5;       // k_p (1/s): time constant ~ 1/k_p of the tilt correction
+  double gravity_tau_s = 1.0;         // low-pass of the specific force (several steps)
+  double gate_acc_mps2 = 1.0;         // skip the correction when | |g_body| - g | exceeds this
+  double gravity_mps2 = 9.80665;
+  double init_window_s = 0.5;         // accelerometer averaging for the initial tilt
+};
+
+class AttitudeEstimator {
+ public:
+  explicit AttitudeEstimator(const AttitudeOptions& options = {});
+
+  // Sets the attitude from a specific force alone (tilt; yaw zero: the body
+  // x axis projected on the horizontal points to the frame's north, or the
+  // y axis when x is vertical).
+  void InitializeFromAccel(const Eigen::Vector3d& acc_body_mps2);
+  bool initialized() const { return initialized_; }
+
+  // Propagates with the body angular rate over dt, applying the tilt
+  // correction from the latest accelerometer sample.
+  void Update(const Eigen::Vector3d& gyro_body_radps, const Eigen::Vector3d& acc_body_mps2,
+              double dt_s);
+
+  // The rotation from body to the (gyro-yaw) level frame: v_lvl = R v_body,
+  // z up. Its x/y axes are east/north up to the unknown yaw.
+  const Eigen::Quaterniond& q_lvl_body() const { return q_lvl_body_; }
+  Eigen::Matrix3d R_lvl_body() const { return q_lvl_body_.toRotationMatrix(); }
+
+  // Tilt only: R_lvl_body with its yaw removed (roll and pitch).
+  Eigen::Matrix3d TiltOnly() const;
+
+ private:
+  AttitudeOptions options_;
+  Eigen::Quaterniond q_lvl_body_ = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d g_body_ = Eigen::Vector3d::Zero();  // low-passed specific force
+  bool initialized_ = false;
+};
+
+// Azimuth (rad, clockwise from the frame's y/north axis) of a body axis
+// after rotation into a level frame: atan2(v_x, v_y) of R * axis. When the
+// axis is within ~25 degrees of vertical its horizontal projection is
+// ill-defined; `fallback_axis_body` (e.g. the screen normal of an upright
+// phone) is used instead, signed so that the two agree in between.
+double AxisAzimuth(const Eigen::Matrix3d& R_lvl_body, const Eigen::Vector3d& axis_body,
+                   const Eigen::Vector3d& fallback_axis_body);
+
+}  // namespace magmap

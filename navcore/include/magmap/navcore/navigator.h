@@ -1,0 +1,165 @@
+// Pedestrian dead reckoning over a whole sensor log: attitude, steps, step
+// length, motion direction, heading fusion and the EKF, with GNSS,
+// compass, barometer and (optionally) reference-point updates. Produces
+// the trajectory with its covariance and a summary.
+//
+// Data flow per sample, in time order over all streams:
+//   gyro  -> attitude (tilt from acc), vertical rate -> psi_gyro; filter
+//            propagation is accumulated and applied at the next epoch
+//   acc   -> step detector; level-frame accelerations for the motion
+//            direction classifier
+//   mag   -> device-calibrated, tilt-compensated compass azimuth of the
+//            device's forward axis, declination (+ map deviation) added;
+//            c = compass - psi_gyro collected for the compass gate
+//   step  -> epoch: propagate, PropagateStep, compass window -> gate ->
+//            update, record
+//   GNSS  -> epoch: position update (receiver accuracy, chi^2 gate with
+//            recovery), GNSS azimuth from positions >= min distance apart
+//            on a straight stretch (sigma = sqrt(2) sigma_pos / distance)
+//   baro  -> height (relative), floor changes
+// Inputs are values; no file I/O here.
+#pragma once
+
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "magmap/navcore/attitude.h"
+#include "magmap/navcore/compass_gate.h"
+#include "magmap/navcore/field_reference.h"
+#include "magmap/navcore/geodesy.h"
+#include "magmap/navcore/geomag.h"
+#include "magmap/navcore/motion_direction.h"
+#include "magmap/navcore/pdr_ekf.h"
+#include "magmap/navcore/sensor_log.h"
+#include "magmap/navcore/step_detector.h"
+#include "magmap/navcore/step_length.h"
+
+namespace magmap {
+
+struct NavigatorOptions {
+  AttitudeOptions attitude;
+  StepDetectorOptions steps;
+  StepLengthModel step_length;
+  MotionDirectionOptions motion;
+  PdrNoise noise;
+  CompassGateOptions compass_gate;
+
+  // The device: its forward axis in body coordinates (the azimuth the
+  // compass measures), a fallback for when that axis is vertical, and the
+  // walking direction minus the forward axis azimuth (mounting offset).
+  // NaN axes: chosen from the log's axis convention (Android: +y, fallback
+  // -z; FLU/FRD: +x, fallback +z / -z).
+  Eigen::Vector3d forward_axis_body = Eigen::Vector3d::Constant(NAN);
+  Eigen::Vector3d fallback_axis_body = Eigen::Vector3d::Constant(NAN);
+  double mounting_offset_rad = 0.0;
+  // Device magnetometer calibration: mag = S^-1 (mag_raw - h).
+  Eigen::Matrix3d mag_soft_iron = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d mag_hard_iron_uT = Eigen::Vector3d::Zero();
+  // Gyro bias known from calibration (body frame, rad/s).
+  Eigen::Vector3d gyro_bias_body_radps = Eigen::Vector3d::Zero();
+
+  bool use_compass = true;
+  bool use_gnss = true;
+  double no_gnss_after_s = std::numeric_limits<double>::infinity();
+  bool use_reference_points = false;  // after the first one
+  bool smooth = false;                // RTS smoother over the recorded epochs
+
+  // Start: NaN -> from GNSS, else the first reference point.
+  double start_lat_deg = NAN;
+  double start_lon_deg = NAN;
+  double start_azimuth_deg = NAN;     // NaN -> from the compass or GNSS
+  int start_floor = 0;
+  // Site origin of the ENU frame; NaN -> the start position.
+  double origin_lat_deg = NAN;
+  double origin_lon_deg = NAN;
+  double origin_height_m = 0.0;
+
+  // Geomagnetic reference: model and date (NaN -> the log's start time).
+  const GeomagneticModel* model = nullptr;  // nullptr: declination 0, no field gate
+  double decimal_year = NAN;
+  const FieldReference* field_reference = nullptr;  // the site map, or nullptr
+
+  // Measurement noise and gates.
+  double compass_sigma_rad = 0.05;        // per window (~3 degrees)
+  double compass_gate_chi2 = 9.0;         // 1 dof, 3 sigma
+  double compass_epoch_standing_s = 1.0;  // compass window while standing
+  double gnss_min_sigma_m = 1.5;
+  double gnss_sigma_scale = 1.0;          // reported accuracy * scale = 1 sigma
+  double gnss_max_accuracy_m = 50.0;      // fixes worse than this are ignored
+  double gnss_gate_chi2 = 13.8;           // 2 dof, 99.9 %
+  int gnss_recover_after = 5;             // consecutive rejections -> fuse anyway
+  double gnss_azimuth_min_distance_m = 10.0;
+  double gnss_azimuth_max_window_s = 20.0;
+  double gnss_azimuth_max_turn_rad = 0.12;
+  double gnss_azimuth_sigma_inflation = 2.0;  // GNSS errors are correlated in time
+  double reference_sigma_m = 0.5;
+  // Zero-rate updates of the gyro bias while the device is still.
+  bool zero_rate_updates = true;
+  double still_window_s = 1.0;
+  double still_gyro_radps = 0.03;
+  double still_acc_std_mps2 = 0.15;
+  // Barometer: floor height and the hysteresis of a floor change.
+  double floor_height_m = 4.0;
+  double floor_hysteresis_frac = 0.3;
+
+  // Initial uncertainties.
+  double init_sigma_pos_m = 3.0;
+  double init_sigma_azimuth_rad = 0.35;
+  double init_sigma_gyro_bias_radps = 0.01;
+  double init_sigma_step_scale = 0.15;
+  double init_sigma_compass_bias_rad = 0.15;
+};
+
+// One epoch of the output trajectory.
+struct TrajectoryPoint {
+  double t_s = 0.0;
+  double lat_deg = 0.0, lon_deg = 0.0;
+  double east_m = 0.0, north_m = 0.0, up_m = 0.0;
+  double heading_rad = 0.0;           // walker's facing azimuth (swing removed)
+  double sigma_east_m = 0.0, sigma_north_m = 0.0, cov_en_m2 = 0.0;
+  double sigma_heading_rad = 0.0;
+  bool gnss_mode = false;             // a GNSS fix fused within the last 3 s
+  bool step = false;
+  MotionDirection direction = MotionDirection::kForward;
+  double step_length_m = 0.0;
+  CompassDecision compass = CompassDecision::kNone;
+  bool map_used = false;              // the compass used the site map here
+  int floor = 0;
+  double gyro_bias_radps = 0.0;
+  double step_scale = 1.0;
+  double compass_bias_rad = 0.0;
+};
+
+struct NavSummary {
+  double duration_s = 0.0;
+  double distance_m = 0.0;
+  int steps = 0;
+  int steps_backward = 0, steps_left = 0, steps_right = 0;
+  double time_dr_s = 0.0;             // time without a GNSS fix in the last 3 s
+  int compass_fused = 0, compass_rejected = 0, compass_recovered = 0;
+  int gnss_fused = 0, gnss_rejected = 0, gnss_azimuth_fused = 0;
+  int zero_rate_updates = 0;
+  int floor_changes = 0;
+  double final_gyro_bias_deg_s = 0.0;
+  double final_step_scale = 1.0;
+  double final_compass_bias_deg = 0.0;
+  double origin_lat_deg = 0.0, origin_lon_deg = 0.0;
+  double declination_deg = 0.0;
+  std::string start_source;           // "gnss", "reference", "option", "local"
+  bool smoothed = false;
+};
+
+struct NavResult {
+  std::vector<TrajectoryPoint> points;
+  NavSummary summary;
+};
+
+// Runs the navigator over a log. Throws InputError when the log cannot be
+// navigated (no gyro or accelerometer, no start position).
+NavResult Navigate(const SensorLog& log, const NavigatorOptions& options);
+
+}  // namespace magmap

@@ -1,0 +1,81 @@
+#include "magmap/navcore/attitude.h"
+
+#include <cmath>
+
+namespace magmap {
+
+AttitudeEstimator::AttitudeEstimator(const AttitudeOptions& options) : options_(options) {}
+
+void AttitudeEstimator::InitializeFromAccel(const Eigen::Vector3d& acc_body_mps2) {
+  // The specific force at rest points up in the level frame: find the
+  // rotation that maps the measured direction onto z_up, with zero yaw.
+  const Eigen::Vector3d up_body = acc_body_mps2.normalized();
+  // Pick the body axis that is most horizontal as the heading reference.
+  Eigen::Vector3d ref = Eigen::Vector3d::UnitX();
+  if (std::abs(up_body.dot(ref)) > 0.9) ref = Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d north_body = (ref - ref.dot(up_body) * up_body).normalized();
+  const Eigen::Vector3d east_body = north_body.cross(up_body);
+  Eigen::Matrix3d R_body_lvl;  // columns: level axes (east, north, up) in body coordinates
+  R_body_lvl.col(0) = east_body;
+  R_body_lvl.col(1) = north_body;
+  R_body_lvl.col(2) = up_body;
+  q_lvl_body_ = Eigen::Quaterniond(R_body_lvl.transpose());
+  q_lvl_body_.normalize();
+  g_body_ = acc_body_mps2;
+  initialized_ = true;
+}
+
+void AttitudeEstimator::Update(const Eigen::Vector3d& gyro_body_radps,
+                               const Eigen::Vector3d& acc_body_mps2, double dt_s) {
+  if (!initialized_) {
+    InitializeFromAccel(acc_body_mps2);
+    return;
+  }
+  // Low-passed specific force, carried along with the body's rotation.
+  const double rot = gyro_body_radps.norm() * dt_s;
+  if (rot > 1e-12)
+    g_body_ = Eigen::AngleAxisd(-rot, gyro_body_radps.normalized()) * g_body_;
+  const double alpha = dt_s / (dt_s + options_.gravity_tau_s);
+  g_body_ += alpha * (acc_body_mps2 - g_body_);
+
+  Eigen::Vector3d omega = gyro_body_radps;
+  const double g_norm = g_body_.norm();
+  if (g_norm > 1e-6 && std::abs(g_norm - options_.gravity_mps2) < options_.gate_acc_mps2) {
+    // Predicted up direction in the body frame vs the measured one.
+    const Eigen::Vector3d up_pred_body = q_lvl_body_.conjugate() * Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d e = (g_body_ / g_norm).cross(up_pred_body);
+    omega += options_.tilt_gain_per_s * e;
+  }
+  // Exact exponential of the body rate over dt (right multiplication).
+  const double angle = omega.norm() * dt_s;
+  if (angle > 1e-12) {
+    q_lvl_body_ = q_lvl_body_ * Eigen::Quaterniond(Eigen::AngleAxisd(angle, omega.normalized()));
+    q_lvl_body_.normalize();
+  }
+}
+
+Eigen::Matrix3d AttitudeEstimator::TiltOnly() const {
+  // Remove the yaw: rotate about z so that the body's most horizontal of
+  // x/y maps to the frame's north, i.e. undo the azimuth of that axis.
+  const Eigen::Matrix3d R = R_lvl_body();
+  const Eigen::Vector3d x = R.col(0);
+  const Eigen::Vector3d y = R.col(1);
+  const Eigen::Vector3d ref = std::hypot(x.x(), x.y()) > 0.3 ? x : y;
+  const double yaw = std::atan2(ref.x(), ref.y());
+  return Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix() * R;
+}
+
+double AxisAzimuth(const Eigen::Matrix3d& R_lvl_body, const Eigen::Vector3d& axis_body,
+                   const Eigen::Vector3d& fallback_axis_body) {
+  const Eigen::Vector3d a = R_lvl_body * axis_body;
+  const double h = std::hypot(a.x(), a.y());
+  if (h >= 0.42) return std::atan2(a.x(), a.y());  // within ~65 deg of horizontal
+  // Blend toward the fallback axis as the primary one turns vertical, so
+  // the azimuth is continuous while the device is pitched up or down.
+  const Eigen::Vector3d b = R_lvl_body * fallback_axis_body;
+  const double w = h / 0.42;  // 1 at the threshold, 0 when vertical
+  const Eigen::Vector3d blend = w * a + (1.0 - w) * b;
+  return std::atan2(blend.x(), blend.y());
+}
+
+}  // namespace magmap

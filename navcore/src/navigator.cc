@@ -1,0 +1,655 @@
+#include "magmap/navcore/navigator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <limits>
+
+#include "magmap/navcore/errors.h"
+#include "magmap/navcore/frames.h"
+#include "magmap/navcore/time.h"
+
+namespace magmap {
+namespace {
+
+using Slot = PdrEkf::Slot;
+
+// Gyro-integrated azimuth history, for the swing correction (mean over the
+// last stride) and the straightness test of GNSS azimuths.
+class YawHistory {
+ public:
+  void Push(double t, double psi) {
+    buf_.push_back({t, psi});
+    while (!buf_.empty() && buf_.front().t < t - kKeep_s) buf_.pop_front();
+  }
+  // Mean of psi over [t0, t1] (unwrapped values, so a plain mean).
+  double Mean(double t0, double t1, double fallback) const {
+    double sum = 0.0;
+    int n = 0;
+    for (auto it = buf_.rbegin(); it != buf_.rend() && it->t >= t0; ++it)
+      if (it->t <= t1) {
+        sum += it->psi;
+        ++n;
+      }
+    return n > 0 ? sum / n : fallback;
+  }
+  // Largest deviation of psi from its mean over [t0, t1].
+  double MaxDeviation(double t0, double t1) const {
+    const double m = Mean(t0, t1, 0.0);
+    double dev = 0.0;
+    for (auto it = buf_.rbegin(); it != buf_.rend() && it->t >= t0; ++it)
+      if (it->t <= t1) dev = std::max(dev, std::abs(it->psi - m));
+    return dev;
+  }
+  double ValueAt(double t, double fallback) const {
+    for (auto it = buf_.rbegin(); it != buf_.rend(); ++it)
+      if (it->t <= t) return it->psi;
+    return fallback;
+  }
+
+ private:
+  static constexpr double kKeep_s = 40.0;
+  struct Entry {
+    double t, psi;
+  };
+  std::deque<Entry> buf_;
+};
+
+// Level-frame accelerations for the motion-direction classifier.
+class AccWindow {
+ public:
+  void Push(double t, double v, double f, double l) {
+    buf_.push_back({t, v, f, l});
+    while (!buf_.empty() && buf_.front().t < t - 4.0) buf_.pop_front();
+  }
+  void Extract(double t0, double t1, std::vector<double>* v, std::vector<double>* f,
+               std::vector<double>* l) const {
+    v->clear();
+    f->clear();
+    l->clear();
+    for (const auto& e : buf_)
+      if (e.t >= t0 && e.t <= t1) {
+        v->push_back(e.v);
+        f->push_back(e.f);
+        l->push_back(e.l);
+      }
+  }
+
+ private:
+  struct Entry {
+    double t, v, f, l;
+  };
+  std::deque<Entry> buf_;
+};
+
+// Detects still intervals from gyro and accelerometer norms over a window.
+class StillDetector {
+ public:
+  StillDetector(double window_s, double gyro_max, double acc_std_max)
+      : window_s_(window_s), gyro_max_(gyro_max), acc_std_max_(acc_std_max) {}
+  void AddGyro(double t, double norm, double rate_az) {
+    if (t0_ < 0.0) t0_ = t;
+    gyro_max_seen_ = std::max(gyro_max_seen_, norm);
+    up_sum_ += rate_az;
+    ++n_gyro_;
+  }
+  void AddAcc(double a) {
+    acc_sum_ += a;
+    acc_sum2_ += a * a;
+    ++n_acc_;
+  }
+  // At the end of a window: true when still; *mean_rate_az the mean
+  // vertical rate, *T the window length. Resets for the next window.
+  bool Check(double t, double* mean_rate_az, double* T) {
+    if (t0_ < 0.0 || t - t0_ < window_s_) return false;
+    bool still = false;
+    if (n_gyro_ > 5 && n_acc_ > 5) {
+      const double m = acc_sum_ / n_acc_;
+      const double sd = std::sqrt(std::max(0.0, acc_sum2_ / n_acc_ - m * m));
+      still = gyro_max_seen_ < gyro_max_ && sd < acc_std_max_;
+      *mean_rate_az = up_sum_ / n_gyro_;
+      *T = t - t0_;
+    }
+    t0_ = t;
+    gyro_max_seen_ = 0.0;
+    up_sum_ = acc_sum_ = acc_sum2_ = 0.0;
+    n_gyro_ = n_acc_ = 0;
+    return still;
+  }
+
+ private:
+  double window_s_, gyro_max_, acc_std_max_;
+  double t0_ = -1.0;
+  double gyro_max_seen_ = 0.0, up_sum_ = 0.0, acc_sum_ = 0.0, acc_sum2_ = 0.0;
+  int n_gyro_ = 0, n_acc_ = 0;
+};
+
+// Barometric height relative to the start, and the floor it implies.
+//   h = 44330.77 (1 - (p / p0)^0.190263)   (international standard
+//   atmosphere, troposphere; ICAO Doc 7488)
+class BaroFloor {
+ public:
+  BaroFloor(double floor_height_m, double hysteresis_frac, int start_floor)
+      : floor_height_m_(floor_height_m), hyst_(hysteresis_frac), floor_(start_floor),
+        start_floor_(start_floor) {}
+  void Add(double t, double p_hPa) {
+    if (!(p_hPa > 100.0 && p_hPa < 1200.0)) return;
+    if (p0_ < 0.0) {
+      p0_ = p_hPa;
+      t_last_ = t;
+    }
+    const double h = 44330.77 * (1.0 - std::pow(p_hPa / p0_, 0.190263));
+    const double dt = std::max(0.0, t - t_last_);
+    t_last_ = t;
+    const double alpha = dt / (dt + kTau_s);
+    h_ = have_ ? h_ + alpha * (h - h_) : h;
+    have_ = true;
+    const double level = h_ / floor_height_m_;
+    const int rel = floor_ - start_floor_;
+    if (level > rel + 0.5 + hyst_) {
+      ++floor_;
+      ++changes_;
+    } else if (level < rel - 0.5 - hyst_) {
+      --floor_;
+      ++changes_;
+    }
+  }
+  double height_m() const { return have_ ? h_ : 0.0; }
+  int floor() const { return floor_; }
+  int changes() const { return changes_; }
+
+ private:
+  static constexpr double kTau_s = 1.5;
+  double floor_height_m_, hyst_;
+  int floor_, start_floor_;
+  double p0_ = -1.0, h_ = 0.0, t_last_ = 0.0;
+  bool have_ = false;
+  int changes_ = 0;
+};
+
+struct CompassAccumulator {
+  double sum_cos = 0, sum_sin = 0, sum_mag = 0, sum_incl = 0;
+  int n = 0;
+  void Add(double c, double mag, double incl) {
+    sum_cos += std::cos(c);
+    sum_sin += std::sin(c);
+    sum_mag += mag;
+    sum_incl += incl;
+    ++n;
+  }
+  CompassWindowStats Stats() const {
+    CompassWindowStats s;
+    s.n = n;
+    if (n == 0) return s;
+    s.offset_rad = std::atan2(sum_sin, sum_cos);
+    const double r = std::min(1.0, std::hypot(sum_sin, sum_cos) / n);
+    s.spread_rad = std::sqrt(std::max(0.0, -2.0 * std::log(std::max(r, 1e-12))));
+    s.magnitude_uT = sum_mag / n;
+    s.inclination_rad = sum_incl / n;
+    return s;
+  }
+  void Reset() { *this = CompassAccumulator{}; }
+};
+
+void DefaultAxes(AxisConvention axes, Eigen::Vector3d* fwd, Eigen::Vector3d* fallback) {
+  switch (axes) {
+    case AxisConvention::kAndroid:
+      *fwd = Eigen::Vector3d::UnitY();       // top of the screen
+      *fallback = -Eigen::Vector3d::UnitZ(); // back of an upright phone faces forward
+      break;
+    case AxisConvention::kFrd:
+      *fwd = Eigen::Vector3d::UnitX();
+      *fallback = Eigen::Vector3d::UnitZ();  // down: pitched up 90 deg, z points forward
+      break;
+    case AxisConvention::kFlu:
+    case AxisConvention::kUnknown:
+      *fwd = Eigen::Vector3d::UnitX();
+      *fallback = -Eigen::Vector3d::UnitZ();
+      break;
+  }
+}
+
+}  // namespace
+
+NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
+  if (log.gyro_radps.size() < 10)
+    throw InputError(log.source_path, 0, "gyro", "the log has no gyroscope samples to navigate");
+  if (log.acc_mps2.size() < 10)
+    throw InputError(log.source_path, 0, "acc",
+                     "the log has no accelerometer samples to detect steps");
+
+  Eigen::Vector3d fwd_axis = opt.forward_axis_body, fb_axis = opt.fallback_axis_body;
+  {
+    Eigen::Vector3d f = Eigen::Vector3d::UnitX(), b = -Eigen::Vector3d::UnitZ();
+    DefaultAxes(log.axes, &f, &b);
+    if (!fwd_axis.allFinite()) fwd_axis = f;
+    if (!fb_axis.allFinite()) fb_axis = b;
+  }
+  const Eigen::Matrix3d S_inv = opt.mag_soft_iron.inverse();
+  const bool compass_on = opt.use_compass && !log.mag_uT.empty();
+
+  // ---- start position and the ENU origin --------------------------------
+  NavResult result;
+  NavSummary& sum = result.summary;
+  double start_t = std::numeric_limits<double>::quiet_NaN();
+  double start_lat = NAN, start_lon = NAN;
+  Eigen::Vector2d start_local(NAN, NAN);
+  const auto gnss_usable = [&](const GnssFix& g) {
+    return opt.use_gnss && g.t_s <= opt.no_gnss_after_s &&
+           !(g.h_accuracy_m > opt.gnss_max_accuracy_m) && std::isfinite(g.lat_deg) &&
+           std::isfinite(g.lon_deg);
+  };
+  std::size_t first_ref_used = std::numeric_limits<std::size_t>::max();
+  if (std::isfinite(opt.start_lat_deg) && std::isfinite(opt.start_lon_deg)) {
+    start_lat = opt.start_lat_deg;
+    start_lon = opt.start_lon_deg;
+    start_t = log.gyro_radps.front().t_s;
+    sum.start_source = "option";
+  } else {
+    const GnssFix* first_fix = nullptr;
+    for (const auto& g : log.gnss)
+      if (gnss_usable(g)) {
+        first_fix = &g;
+        break;
+      }
+    if (first_fix != nullptr) {
+      start_lat = first_fix->lat_deg;
+      start_lon = first_fix->lon_deg;
+      start_t = first_fix->t_s;
+      sum.start_source = "gnss";
+    } else if (!log.reference.empty()) {
+      const ReferencePoint& r = log.reference.front();
+      first_ref_used = 0;
+      start_t = r.t_s;
+      if (r.has_latlon) {
+        start_lat = r.lat_deg;
+        start_lon = r.lon_deg;
+        sum.start_source = "reference";
+      } else if (r.has_local) {
+        start_local = Eigen::Vector2d(r.east_m, r.north_m);
+        sum.start_source = "local";
+      }
+    }
+  }
+  if (!std::isfinite(start_t) || (!std::isfinite(start_lat) && !start_local.allFinite()))
+    throw InputError(log.source_path, 0, "start",
+                     "no start position: the log has no usable GNSS fix and no reference "
+                     "point; give --start-lat and --start-lon");
+  const double origin_lat = std::isfinite(opt.origin_lat_deg) ? opt.origin_lat_deg
+                            : std::isfinite(start_lat)         ? start_lat
+                                                               : 0.0;
+  const double origin_lon = std::isfinite(opt.origin_lon_deg) ? opt.origin_lon_deg
+                            : std::isfinite(start_lon)         ? start_lon
+                                                               : 0.0;
+  const LocalEnu enu(origin_lat, origin_lon, opt.origin_height_m);
+  sum.origin_lat_deg = origin_lat;
+  sum.origin_lon_deg = origin_lon;
+  const Eigen::Vector2d start_en =
+      std::isfinite(start_lat) ? Eigen::Vector2d(enu.ToEnu(start_lat, start_lon, opt.origin_height_m).head<2>())
+                               : start_local;
+
+  // ---- geomagnetic reference -------------------------------------------
+  double year = opt.decimal_year;
+  if (!std::isfinite(year) && std::isfinite(log.start_unix_s))
+    year = DecimalYearFromUnix(log.start_unix_s);
+  if (!std::isfinite(year)) year = DecimalYear(TodayUtc());
+  double decl = 0.0, field_uT = 0.0, incl = 0.0;
+  if (opt.model != nullptr) {
+    const GeomagElements e = opt.model->Evaluate(origin_lat, origin_lon, opt.origin_height_m, year);
+    decl = DegToRad(e.declination_deg);
+    field_uT = e.total_nT * kUtPerNt;
+    incl = DegToRad(e.inclination_deg);
+  }
+  sum.declination_deg = RadToDeg(decl);
+  const ModelFieldReference model_ref(field_uT, incl);
+
+  // ---- state -----------------------------------------------------------
+  AttitudeEstimator attitude(opt.attitude);
+  StepDetector step_detector(opt.steps);
+  MotionDirectionClassifier classifier(opt.motion);
+  CompassGate gate(opt.compass_gate);
+  StillDetector still(opt.still_window_s, opt.still_gyro_radps, opt.still_acc_std_mps2);
+  BaroFloor baro(opt.floor_height_m, opt.floor_hysteresis_frac, opt.start_floor);
+  PdrFilter filter;
+  filter.set_recording(opt.smooth);
+  YawHistory yaw_hist;
+  AccWindow acc_win;
+  CompassAccumulator compass_acc;
+  bool azimuth_known = std::isfinite(opt.start_azimuth_deg);
+
+  Eigen::Vector3d latest_acc = log.acc_mps2.front().v;
+  double psi_gyro = 0.0, pending_dpsi = 0.0;
+  double t_prev_gyro = NAN;
+  double last_step_t = -1e9, last_step_interval = 0.55;
+  double last_epoch_t = -1e9;
+  double last_gnss_fused_t = -1e9;
+  double last_nonforward_t = -1e9;
+  int gnss_rejects = 0;
+  struct FixRecord {
+    double t;
+    Eigen::Vector2d p;
+    double sigma;
+  };
+  std::deque<FixRecord> fixes;
+  double azimuth_pair_end_t = -1e9;
+  std::vector<double> wv, wf, wl;
+
+  const auto swing_correction = [&](double t) {
+    const double stride = std::min(1.5, std::max(0.6, 2.0 * last_step_interval));
+    return yaw_hist.Mean(t - stride, t, psi_gyro) - psi_gyro;
+  };
+
+  const auto field_expectation = [&](FieldExpectation* fe) {
+    const Eigen::Vector2d p = filter.x().head<2>();
+    if (opt.field_reference != nullptr && opt.field_reference->Lookup(p, baro.floor(), fe)) return;
+    model_ref.Lookup(p, baro.floor(), fe);
+  };
+
+  const auto emit = [&](double t, bool step, MotionDirection dir, double length,
+                        CompassDecision cd, bool map_used) {
+    filter.MarkEpoch();
+    const auto& x = filter.x();
+    const auto& P = filter.P();
+    TrajectoryPoint pt;
+    pt.t_s = t;
+    pt.east_m = x(Slot::kEast);
+    pt.north_m = x(Slot::kNorth);
+    pt.up_m = baro.height_m();
+    pt.heading_rad = WrapPi(x(Slot::kAzimuth) + swing_correction(t) + opt.mounting_offset_rad);
+    pt.sigma_east_m = std::sqrt(std::max(0.0, P(Slot::kEast, Slot::kEast)));
+    pt.sigma_north_m = std::sqrt(std::max(0.0, P(Slot::kNorth, Slot::kNorth)));
+    pt.cov_en_m2 = P(Slot::kEast, Slot::kNorth);
+    pt.sigma_heading_rad = std::sqrt(std::max(0.0, P(Slot::kAzimuth, Slot::kAzimuth)));
+    pt.gnss_mode = t - last_gnss_fused_t < 3.0;
+    pt.step = step;
+    pt.direction = dir;
+    pt.step_length_m = length;
+    pt.compass = cd;
+    pt.map_used = map_used;
+    pt.floor = baro.floor();
+    pt.gyro_bias_radps = x(Slot::kGyroBias);
+    pt.step_scale = x(Slot::kStepScale);
+    pt.compass_bias_rad = x(Slot::kCompassBias);
+    if (!result.points.empty() && !result.points.back().gnss_mode)
+      sum.time_dr_s += t - result.points.back().t_s;
+    result.points.push_back(pt);
+    last_epoch_t = t;
+  };
+
+  // Compass window -> gate -> update, at an epoch whose propagation is done.
+  const auto compass_epoch = [&](double t, bool* map_used) -> CompassDecision {
+    *map_used = false;
+    if (!compass_on || compass_acc.n < 3) return CompassDecision::kNone;
+    CompassWindowStats w = compass_acc.Stats();
+    compass_acc.Reset();
+    FieldExpectation fe;
+    field_expectation(&fe);
+    *map_used = fe.from_map;
+    w.expected_magnitude_uT = fe.magnitude_uT;
+    w.expected_inclination_rad = fe.inclination_rad;
+    w.expected_magnitude_sigma_uT = fe.magnitude_sigma_uT;
+    const double z = WrapPi(psi_gyro + w.offset_rad + fe.deviation_rad);
+    const Eigen::Vector2d g = fe.deviation_gradient_rad_per_m;
+    const double var = opt.compass_sigma_rad * opt.compass_sigma_rad +
+                       fe.deviation_sigma_rad * fe.deviation_sigma_rad +
+                       g.dot(filter.P().block<2, 2>(0, 0) * g);
+    if (!azimuth_known) {
+      const bool usable = w.spread_rad <= opt.compass_gate.spread_max_rad;
+      if (!usable) return CompassDecision::kSpread;
+      filter.ResetSlot(Slot::kAzimuth, WrapPi(z - filter.x()(Slot::kCompassBias)),
+                       opt.init_sigma_azimuth_rad * opt.init_sigma_azimuth_rad);
+      azimuth_known = true;
+      gate.Decide(t, w, true);
+      return CompassDecision::kFuse;
+    }
+    const UpdateStatus test = filter.TestAzimuth(z, 0.0, var, true, opt.compass_gate_chi2);
+    const CompassDecision d = gate.Decide(t, w, test.test_ratio <= 1.0);
+    if (d == CompassDecision::kFuse) {
+      filter.UpdateAzimuth(z, 0.0, var, true, opt.compass_gate_chi2, true);
+      ++sum.compass_fused;
+    } else if (d == CompassDecision::kRecover) {
+      const double v = var * opt.compass_gate.recovery_var_factor;
+      filter.InflateAzimuth(test.innovation * test.innovation);
+      filter.UpdateAzimuth(z, 0.0, v, true, opt.compass_gate_chi2, true);
+      ++sum.compass_recovered;
+    } else {
+      ++sum.compass_rejected;
+    }
+    return d;
+  };
+
+  const auto init_filter = [&](double t, const Eigen::Vector2d& p, double sigma_pos) {
+    PdrFilter::Vector x = PdrFilter::Vector::Zero();
+    x(Slot::kEast) = p.x();
+    x(Slot::kNorth) = p.y();
+    x(Slot::kStepScale) = 1.0;
+    double sig_az = opt.init_sigma_azimuth_rad;
+    if (azimuth_known) x(Slot::kAzimuth) = WrapPi(DegToRad(opt.start_azimuth_deg) - opt.mounting_offset_rad);
+    else sig_az = kPi;
+    PdrFilter::Matrix P = PdrFilter::Matrix::Zero();
+    P(Slot::kEast, Slot::kEast) = P(Slot::kNorth, Slot::kNorth) = sigma_pos * sigma_pos;
+    P(Slot::kAzimuth, Slot::kAzimuth) = sig_az * sig_az;
+    P(Slot::kGyroBias, Slot::kGyroBias) =
+        opt.init_sigma_gyro_bias_radps * opt.init_sigma_gyro_bias_radps;
+    P(Slot::kStepScale, Slot::kStepScale) = opt.init_sigma_step_scale * opt.init_sigma_step_scale;
+    P(Slot::kCompassBias, Slot::kCompassBias) =
+        opt.init_sigma_compass_bias_rad * opt.init_sigma_compass_bias_rad;
+    filter.Initialize(t, x, P);
+    filter.set_recording(opt.smooth);
+    pending_dpsi = 0.0;
+    compass_acc.Reset();
+    emit(t, false, MotionDirection::kForward, 0.0, CompassDecision::kNone, false);
+  };
+
+  // ---- the merged pass over all streams ---------------------------------
+  std::size_t ia = 0, ig = 0, im = 0, in = 0, ip = 0, ir = 0;
+  const double inf = std::numeric_limits<double>::infinity();
+  const auto next_t = [&](const auto& v, std::size_t i) { return i < v.size() ? v[i].t_s : inf; };
+  while (true) {
+    const double ta = next_t(log.acc_mps2, ia), tg = next_t(log.gyro_radps, ig);
+    const double tm = compass_on ? next_t(log.mag_uT, im) : inf;
+    const double tn = next_t(log.gnss, in), tp = next_t(log.pressure, ip);
+    const double tr = next_t(log.reference, ir);
+    const double t = std::min({ta, tg, tm, tn, tp, tr});
+    if (t == inf) break;
+
+    if (!filter.initialized() && t >= start_t && attitude.initialized() &&
+        sum.start_source != "gnss") {
+      init_filter(t, start_en, 0.5);
+      if (first_ref_used == 0) ir = std::max<std::size_t>(ir, 1);
+    }
+
+    if (ta == t) {
+      const Eigen::Vector3d& a = log.acc_mps2[ia++].v;
+      latest_acc = a;
+      const double a_norm = a.norm();
+      still.AddAcc(a_norm);
+      if (!attitude.initialized()) attitude.InitializeFromAccel(a);
+      const Eigen::Matrix3d R = attitude.R_lvl_body();
+      const Eigen::Vector3d a_lvl = R * a;
+      const double beta = AxisAzimuth(R, fwd_axis, fb_axis);
+      const double fwd = a_lvl.x() * std::sin(beta) + a_lvl.y() * std::cos(beta);
+      const double left = -a_lvl.x() * std::cos(beta) + a_lvl.y() * std::sin(beta);
+      acc_win.Push(t, a_lvl.z() - opt.attitude.gravity_mps2, fwd, left);
+      StepEvent step;
+      if (step_detector.Add(t, a_norm, &step) && filter.initialized()) {
+        filter.PropagateGyro(t, pending_dpsi, opt.noise);
+        pending_dpsi = 0.0;
+        const double interval = step.interval_s > 0.0 ? step.interval_s : last_step_interval;
+        const double win = std::min(1.5, std::max(0.6, 2.0 * interval));
+        acc_win.Extract(step.t_s - win + 0.1, step.t_s + 0.1, &wv, &wf, &wl);
+        const MotionDirection dir = classifier.Classify(wv, wf, wl);
+        if (step.interval_s > 0.0) last_step_interval = step.interval_s;
+        const double length = opt.step_length.Length(step);
+        const double w = swing_correction(t) + opt.mounting_offset_rad + MotionDirectionOffset(dir);
+        filter.PropagateStep(length, w, opt.noise);
+        ++sum.steps;
+        if (dir == MotionDirection::kBackward) ++sum.steps_backward;
+        if (dir == MotionDirection::kLeft) ++sum.steps_left;
+        if (dir == MotionDirection::kRight) ++sum.steps_right;
+        if (dir != MotionDirection::kForward) last_nonforward_t = t;
+        sum.distance_m += filter.x()(Slot::kStepScale) * length;
+        last_step_t = t;
+        bool map_used = false;
+        const CompassDecision cd = compass_epoch(t, &map_used);
+        emit(t, true, dir, filter.x()(Slot::kStepScale) * length, cd, map_used);
+      }
+    } else if (tg == t) {
+      const Eigen::Vector3d w_body = log.gyro_radps[ig++].v - opt.gyro_bias_body_radps;
+      if (std::isfinite(t_prev_gyro)) {
+        const double dt = t - t_prev_gyro;
+        if (dt > 0.0 && dt < 1.0) {
+          attitude.Update(w_body, latest_acc, dt);
+          // Azimuth grows clockwise, i.e. about -z_up.
+          const double rate_az = -(attitude.R_lvl_body() * w_body).z();
+          psi_gyro += rate_az * dt;
+          pending_dpsi += rate_az * dt;
+          still.AddGyro(t, w_body.norm(), rate_az);
+        }
+      }
+      t_prev_gyro = t;
+      yaw_hist.Push(t, psi_gyro);
+      double mean_rate = 0.0, T = 0.0;
+      if (still.Check(t, &mean_rate, &T) && opt.zero_rate_updates && filter.initialized() &&
+          t - last_step_t > 1.0) {
+        filter.PropagateGyro(t, pending_dpsi, opt.noise);
+        pending_dpsi = 0.0;
+        const double var = opt.noise.gyro_arw_rad_sqrt_s * opt.noise.gyro_arw_rad_sqrt_s / T +
+                           1e-4 * 1e-4;
+        if (filter.UpdateSlot(Slot::kGyroBias, mean_rate, var, 25.0).fused) ++sum.zero_rate_updates;
+        bool map_used = false;
+        const CompassDecision cd = compass_epoch(t, &map_used);
+        emit(t, false, MotionDirection::kForward, 0.0, cd, map_used);
+      }
+    } else if (tm == t) {
+      const Eigen::Vector3d m = S_inv * (log.mag_uT[im++].v - opt.mag_hard_iron_uT);
+      if (attitude.initialized()) {
+        const Eigen::Matrix3d R = attitude.R_lvl_body();
+        const Eigen::Vector3d m_lvl = R * m;
+        const double h = std::hypot(m_lvl.x(), m_lvl.y());
+        if (h > 1e-6) {
+          const double beta = AxisAzimuth(R, fwd_axis, fb_axis);
+          const double compass = beta - std::atan2(m_lvl.x(), m_lvl.y()) + decl;
+          compass_acc.Add(WrapPi(compass - psi_gyro), m.norm(), std::atan2(-m_lvl.z(), h));
+        }
+      }
+      // Standing: a compass epoch once a second without steps.
+      if (filter.initialized() && t - last_epoch_t >= opt.compass_epoch_standing_s &&
+          compass_acc.n >= 3) {
+        filter.PropagateGyro(t, pending_dpsi, opt.noise);
+        pending_dpsi = 0.0;
+        bool map_used = false;
+        const CompassDecision cd = compass_epoch(t, &map_used);
+        emit(t, false, MotionDirection::kForward, 0.0, cd, map_used);
+      }
+    } else if (tp == t) {
+      baro.Add(t, log.pressure[ip++].pressure_hPa);
+    } else if (tn == t) {
+      const GnssFix& g = log.gnss[in++];
+      if (!gnss_usable(g)) continue;
+      const Eigen::Vector2d p = enu.ToEnu(g.lat_deg, g.lon_deg, opt.origin_height_m).head<2>();
+      const double sigma = std::max(opt.gnss_min_sigma_m,
+                                    std::isfinite(g.h_accuracy_m) ? g.h_accuracy_m * opt.gnss_sigma_scale
+                                                                  : 5.0);
+      if (!filter.initialized()) {
+        if (attitude.initialized() && t >= start_t) {
+          init_filter(t, p, sigma);
+          last_gnss_fused_t = t;
+          fixes.push_back({t, p, sigma});
+        }
+        continue;
+      }
+      filter.PropagateGyro(t, pending_dpsi, opt.noise);
+      pending_dpsi = 0.0;
+      const bool force = gnss_rejects >= opt.gnss_recover_after;
+      const UpdateStatus st =
+          filter.UpdatePosition(p, Eigen::Matrix2d::Identity() * sigma * sigma, opt.gnss_gate_chi2, force);
+      if (st.fused) {
+        ++sum.gnss_fused;
+        gnss_rejects = 0;
+        last_gnss_fused_t = t;
+        // GNSS azimuth from positions far enough apart on a straight stretch.
+        fixes.push_back({t, p, sigma});
+        while (!fixes.empty() && fixes.front().t < t - opt.gnss_azimuth_max_window_s) fixes.pop_front();
+        for (auto it = fixes.rbegin(); it != fixes.rend(); ++it) {
+          if (it->t < azimuth_pair_end_t) break;
+          const Eigen::Vector2d d = p - it->p;
+          if (d.norm() < opt.gnss_azimuth_min_distance_m) continue;
+          if (it->t < last_nonforward_t) break;
+          if (yaw_hist.MaxDeviation(it->t, t) > opt.gnss_azimuth_max_turn_rad) break;
+          const double z_walk = std::atan2(d.x(), d.y());
+          const double z_psi =
+              z_walk - opt.mounting_offset_rad + (psi_gyro - yaw_hist.Mean(it->t, t, psi_gyro));
+          const double sig = opt.gnss_azimuth_sigma_inflation *
+                             std::sqrt(sigma * sigma + it->sigma * it->sigma) / d.norm();
+          if (!azimuth_known) {
+            filter.ResetSlot(Slot::kAzimuth, WrapPi(z_psi), sig * sig);
+            azimuth_known = true;
+            ++sum.gnss_azimuth_fused;
+          } else if (filter.UpdateAzimuth(z_psi, 0.0, sig * sig, false, 9.0).fused) {
+            ++sum.gnss_azimuth_fused;
+          }
+          azimuth_pair_end_t = t;
+          break;
+        }
+      } else {
+        ++sum.gnss_rejected;
+        ++gnss_rejects;
+      }
+      emit(t, false, MotionDirection::kForward, 0.0, CompassDecision::kNone, false);
+    } else if (tr == t) {
+      const ReferencePoint& r = log.reference[ir++];
+      if (!opt.use_reference_points || !filter.initialized()) continue;
+      Eigen::Vector2d p;
+      if (r.has_latlon) p = enu.ToEnu(r.lat_deg, r.lon_deg, opt.origin_height_m).head<2>();
+      else if (r.has_local) p = Eigen::Vector2d(r.east_m, r.north_m);
+      else continue;
+      filter.PropagateGyro(t, pending_dpsi, opt.noise);
+      pending_dpsi = 0.0;
+      filter.UpdatePosition(p, Eigen::Matrix2d::Identity() * opt.reference_sigma_m * opt.reference_sigma_m,
+                            0.0, true);
+      emit(t, false, MotionDirection::kForward, 0.0, CompassDecision::kNone, false);
+    }
+  }
+
+  if (!filter.initialized())
+    throw InputError(log.source_path, 0, "start",
+                     "navigation never started: no usable start position within the log");
+
+  // ---- smoothing and the summary ----------------------------------------
+  if (opt.smooth && filter.epochs().size() == result.points.size()) {
+    std::vector<PdrFilter::Vector> xs;
+    std::vector<PdrFilter::Matrix> Ps;
+    filter.Smooth(&xs, &Ps);
+    for (std::size_t k = 0; k < xs.size(); ++k) {
+      TrajectoryPoint& pt = result.points[k];
+      const double swing = pt.heading_rad - WrapPi(filter.epochs()[k].x_filt(Slot::kAzimuth) +
+                                                   opt.mounting_offset_rad);
+      pt.east_m = xs[k](Slot::kEast);
+      pt.north_m = xs[k](Slot::kNorth);
+      pt.heading_rad = WrapPi(xs[k](Slot::kAzimuth) + opt.mounting_offset_rad + swing);
+      pt.sigma_east_m = std::sqrt(std::max(0.0, Ps[k](Slot::kEast, Slot::kEast)));
+      pt.sigma_north_m = std::sqrt(std::max(0.0, Ps[k](Slot::kNorth, Slot::kNorth)));
+      pt.cov_en_m2 = Ps[k](Slot::kEast, Slot::kNorth);
+      pt.sigma_heading_rad = std::sqrt(std::max(0.0, Ps[k](Slot::kAzimuth, Slot::kAzimuth)));
+      pt.gyro_bias_radps = xs[k](Slot::kGyroBias);
+      pt.step_scale = xs[k](Slot::kStepScale);
+      pt.compass_bias_rad = xs[k](Slot::kCompassBias);
+    }
+    sum.smoothed = true;
+  }
+  for (auto& pt : result.points) {
+    const GeodeticPoint g = enu.ToGeodetic(Eigen::Vector3d(pt.east_m, pt.north_m, pt.up_m));
+    pt.lat_deg = g.lat_deg;
+    pt.lon_deg = g.lon_deg;
+  }
+  sum.duration_s = result.points.empty() ? 0.0 : result.points.back().t_s - result.points.front().t_s;
+  sum.floor_changes = baro.changes();
+  const auto& xf = filter.x();
+  sum.final_gyro_bias_deg_s = RadToDeg(xf(Slot::kGyroBias));
+  sum.final_step_scale = xf(Slot::kStepScale);
+  sum.final_compass_bias_deg = RadToDeg(xf(Slot::kCompassBias));
+  return result;
+}
+
+}  // namespace magmap

@@ -1,0 +1,86 @@
+// Gyro calibration: bias from detected still intervals, scale from full
+// turns (magnetometer reference or known turn count), temperature.
+#include "magmap/calib/gyro_calibration.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "calib/calib_synth.h"
+#include "magmap/navcore/frames.h"
+
+namespace magmap {
+namespace {
+
+std::vector<test::MotionSegment> TurnsMotion(double turns, double rate_radps) {
+  return {{4.0, Eigen::Vector3d::Zero()},
+          {turns * 2.0 * kPi / std::fabs(rate_radps), Eigen::Vector3d(0, 0, rate_radps)},
+          {4.0, Eigen::Vector3d::Zero()}};
+}
+
+TEST(GyroCalibrationTest, BiasFromTheStillIntervalsOfADance) {
+  const test::SynthDevice dev;
+  const SensorLog log =
+      test::SimulateLog(test::DanceMotion(20, 1), Eigen::Matrix3d::Identity(), dev, 100.0, 2);
+  const GyroCalibrationSummary s = CalibrateGyro(log);
+  ASSERT_TRUE(s.ok) << s.message;
+  ASSERT_EQ(s.still.size(), 2u);  // the rests at the start and the end
+  // ~5 s of rest at 100 Hz, noise 0.002 rad/s: standard error 1e-4.
+  constexpr double kBiasTol_radps = 5e-4;
+  EXPECT_LT((s.calibration.bias_radps - dev.gyro_bias_radps).norm(), kBiasTol_radps);
+  EXPECT_GT(s.still_time_s, 4.0);
+}
+
+TEST(GyroCalibrationTest, ASteadyTurnIsNotMistakenForRest) {
+  const test::SynthDevice dev;
+  const std::vector<test::MotionSegment> motion = {{20.0, Eigen::Vector3d(0, 0, 0.5)}};
+  const SensorLog log = test::SimulateLog(motion, Eigen::Matrix3d::Identity(), dev, 100.0, 3);
+  const GyroCalibrationSummary s = CalibrateGyro(log);
+  EXPECT_FALSE(s.ok);
+  EXPECT_NE(s.message.find("put the device down"), std::string::npos) << s.message;
+}
+
+TEST(GyroCalibrationTest, ScaleFromFullTurnsWithTheCompass) {
+  test::SynthDevice dev;
+  dev.gyro_scale = Eigen::Vector3d(1.0, 1.0, 1.02);
+  const SensorLog log =
+      test::SimulateLog(TurnsMotion(3.0, 1.0), Eigen::Matrix3d::Identity(), dev, 100.0, 4);
+  const GyroCalibrationSummary s = CalibrateGyro(log, {}, &dev.distortion);
+  ASSERT_TRUE(s.scale_ok) << s.message;
+  EXPECT_TRUE(s.calibration.scale_measured[2]);
+  EXPECT_FALSE(s.calibration.scale_measured[0]);
+  // 3 turns, compass noise ~1 deg at each end: 2 deg / 1080 deg = 0.2 %.
+  constexpr double kScaleTol = 0.003;
+  EXPECT_NEAR(s.calibration.scale.z(), 1.02, kScaleTol);
+  ASSERT_EQ(s.turns.size(), 1u);
+  EXPECT_NEAR(s.turns[0].true_angle_rad, 6.0 * kPi, DegToRad(3.0));
+}
+
+TEST(GyroCalibrationTest, ScaleFromAKnownTurnCount) {
+  test::SynthDevice dev;
+  dev.gyro_scale = Eigen::Vector3d(1.0, 1.0, 0.985);
+  const SensorLog log =
+      test::SimulateLog(TurnsMotion(2.0, -0.8), Eigen::Matrix3d::Identity(), dev, 100.0, 5);
+  GyroCalibrationOptions options;
+  options.known_turns = -2;  // clockwise seen from above
+  const GyroCalibrationSummary s = CalibrateGyro(log, options, nullptr);
+  ASSERT_TRUE(s.scale_ok) << s.message;
+  constexpr double kScaleTol = 0.003;  // one simulated sample of rotation at each end
+  EXPECT_NEAR(s.calibration.scale.z(), 0.985, kScaleTol);
+}
+
+TEST(GyroCalibrationTest, NotesTheTemperatureWhenTheLogHasOne) {
+  const test::SynthDevice dev;
+  SensorLog log =
+      test::SimulateLog(test::DanceMotion(5, 6), Eigen::Matrix3d::Identity(), dev, 100.0, 7);
+  for (double t = 0.0; t < log.Duration_s(); t += 0.5) log.pressure.push_back({t, 960.0, 23.5});
+  const GyroCalibrationSummary s = CalibrateGyro(log);
+  ASSERT_TRUE(s.ok);
+  EXPECT_DOUBLE_EQ(s.calibration.temperature_C, 23.5);
+  SensorLog no_temp = log;
+  no_temp.pressure.clear();
+  EXPECT_TRUE(std::isnan(CalibrateGyro(no_temp).calibration.temperature_C));
+}
+
+}  // namespace
+}  // namespace magmap

@@ -1,0 +1,207 @@
+// The PDR filter end to end on synthetic walks: gyro bias with GNSS, pure
+// dead reckoning, compass gating on an injected disturbance, the smoother
+// against the filter, and a Monte-Carlo check of the covariance.
+#include <cmath>
+#include <numeric>
+
+#include <gtest/gtest.h>
+
+#include "magmap/navcore/errors.h"
+#include "magmap/navcore/geomag.h"
+#include "magmap/navcore/navigator.h"
+#include "navcore/synthetic_walk.h"
+#include "test_paths.h"
+
+namespace magmap {
+namespace {
+
+const GeomagneticModel& Model() {
+  static const GeomagneticModel m =
+      GeomagneticModel::LoadCof(test::SourcePath("maps/models/WMM2025.COF"));
+  return m;
+}
+
+test::WalkConfig BaseConfig() {
+  test::WalkConfig c;
+  const auto e = Model().Evaluate(c.lat0_deg, c.lon0_deg, 0.0, DecimalYearFromUnix(1780000000.0));
+  c.field_enu_uT = e.FieldEnu_uT();
+  return c;
+}
+
+NavigatorOptions BaseOptions() {
+  NavigatorOptions o;
+  o.model = &Model();
+  o.origin_lat_deg = 46.5191;
+  o.origin_lon_deg = 6.5668;
+  return o;
+}
+
+struct Errors {
+  double rms_m = 0, max_m = 0, final_m = 0, heading_rms_deg = 0;
+};
+
+Errors Evaluate(const NavResult& r, const test::WalkTruth& truth, double rate_hz,
+                double from_t = 0.0) {
+  Errors e;
+  double s2 = 0, h2 = 0;
+  int n = 0;
+  for (const auto& p : r.points) {
+    if (p.t_s < from_t) continue;
+    const std::size_t i = std::min(truth.t_s.size() - 1, static_cast<std::size_t>(std::lround(p.t_s * rate_hz)));
+    const double err = std::hypot(p.east_m - truth.east_m[i], p.north_m - truth.north_m[i]);
+    s2 += err * err;
+    e.max_m = std::max(e.max_m, err);
+    const double dh = RadToDeg(WrapPi(p.heading_rad - truth.heading_rad[i]));
+    h2 += dh * dh;
+    ++n;
+    e.final_m = err;
+  }
+  e.rms_m = std::sqrt(s2 / std::max(1, n));
+  e.heading_rms_deg = std::sqrt(h2 / std::max(1, n));
+  return e;
+}
+
+// A square loop of 4 x `side` steps.
+std::vector<test::WalkSegment> Square(int side, int loops = 1) {
+  std::vector<test::WalkSegment> s;
+  for (int l = 0; l < loops; ++l)
+    for (double az : {0.0, 90.0, 180.0, 270.0}) s.push_back({az, side});
+  return s;
+}
+
+TEST(PdrFilterTest, RecoversGyroBiasWithin400mOfGnssWalking) {
+  // The classic design's figure: gyro bias known to < 0.1 deg/s within
+  // 400 m of walking with GNSS.
+  test::WalkConfig c = BaseConfig();
+  c.gyro_bias_dps = 0.4;
+  c.gnss_sigma_m = 2.0;
+  test::WalkTruth truth;
+  const SensorLog log = test::SimulateWalk(Square(139), c, &truth);  // ~400 m
+  ASSERT_GT(truth.distance_m, 390.0);
+  NavigatorOptions o = BaseOptions();
+  o.use_compass = false;  // the bias must come from GNSS alone
+  const NavResult r = Navigate(log, o);
+  EXPECT_NEAR(r.summary.final_gyro_bias_deg_s, 0.4, 0.1);
+  EXPECT_GT(r.summary.gnss_azimuth_fused, 5);
+  // The step-length scale learns the walker: 0.72 m steps against 0.75 m of the model.
+  EXPECT_NEAR(r.summary.final_step_scale, 0.72 / 0.75, 0.03);
+  const Errors e = Evaluate(r, truth, c.rate_hz, 30.0);
+  EXPECT_LT(e.rms_m, 2.5);
+}
+
+TEST(PdrFilterTest, DeadReckoningAfterGnssCalibration) {
+  test::WalkConfig c = BaseConfig();
+  c.gyro_bias_dps = 0.2;
+  c.gnss_sigma_m = 2.0;
+  c.gnss_until_s = 300.0;  // ~300 m of calibration, then no GNSS
+  test::WalkTruth truth;
+  const SensorLog log = test::SimulateWalk(Square(139, 3), c, &truth);
+  NavigatorOptions o = BaseOptions();
+  const NavResult r = Navigate(log, o);
+  const Errors e = Evaluate(r, truth, c.rate_hz);
+  // ~1200 m in all, 900 m of it without GNSS: compass-aided DR in a clean
+  // field stays within 1 % of the distance.
+  EXPECT_LT(e.final_m, 0.01 * truth.distance_m) << e.final_m;
+  EXPECT_LT(e.heading_rms_deg, 3.0);
+  EXPECT_NEAR(r.summary.distance_m, truth.distance_m, 0.02 * truth.distance_m);
+  EXPECT_GT(r.summary.time_dr_s, 600.0);
+}
+
+TEST(PdrFilterTest, CompassGateRejectsAnInjectedDisturbance) {
+  test::WalkConfig c = BaseConfig();
+  c.disturb_deg = 35.0;  // a steel structure bends the horizontal field
+  c.disturb_from_m = 60.0;
+  c.disturb_to_m = 110.0;
+  test::WalkTruth truth;
+  const SensorLog log = test::SimulateWalk({{0.0, 220}}, c, &truth);
+  NavigatorOptions gated = BaseOptions();
+  gated.origin_lat_deg = gated.start_lat_deg = 46.5191;
+  gated.origin_lon_deg = gated.start_lon_deg = 6.5668;
+  gated.start_azimuth_deg = 0.0;
+  const NavResult rg = Navigate(log, gated);
+  // The same run with every gate open.
+  NavigatorOptions open = gated;
+  open.compass_gate.magnitude_tol_frac = 10.0;
+  open.compass_gate.inclination_tol_rad = 10.0;
+  open.compass_gate.spread_max_rad = 10.0;
+  open.compass_gate.change_max_rad = 10.0;
+  open.compass_gate_chi2 = 1e9;
+  const NavResult ro = Navigate(log, open);
+  double max_g = 0, max_o = 0;
+  for (const auto* r : {&rg, &ro}) {
+    double& m = r == &rg ? max_g : max_o;
+    for (const auto& p : r->points) {
+      const std::size_t i = static_cast<std::size_t>(std::lround(p.t_s * c.rate_hz));
+      if (i >= truth.t_s.size()) continue;
+      m = std::max(m, std::abs(RadToDeg(WrapPi(p.heading_rad - truth.heading_rad[i]))));
+    }
+  }
+  EXPECT_LT(max_g, 5.0);   // the gyro carried the heading through the disturbance
+  EXPECT_GT(max_o, 15.0);  // an ungated compass follows the bent field
+  EXPECT_GT(rg.summary.compass_rejected, 10);
+  // Outside the disturbance the compass is used again.
+  EXPECT_GT(rg.summary.compass_fused, 50);
+}
+
+TEST(PdrFilterTest, SmootherIsNeverWorseThanTheFilter) {
+  for (unsigned seed : {3u, 4u, 5u}) {
+    test::WalkConfig c = BaseConfig();
+    c.seed = seed;
+    c.gyro_bias_dps = 0.3;
+    c.gnss_sigma_m = 3.0;
+    c.gnss_rate_hz = 0.2;  // sparse fixes: the smoother has something to do
+    test::WalkTruth truth;
+    const SensorLog log = test::SimulateWalk(Square(60, 2), c, &truth);
+    NavigatorOptions o = BaseOptions();
+    o.use_compass = false;
+    const Errors ef = Evaluate(Navigate(log, o), truth, c.rate_hz, 20.0);
+    o.smooth = true;
+    const NavResult rs = Navigate(log, o);
+    EXPECT_TRUE(rs.summary.smoothed);
+    const Errors es = Evaluate(rs, truth, c.rate_hz, 20.0);
+    EXPECT_LE(es.rms_m, ef.rms_m * 1.02 + 0.05) << "seed " << seed;
+  }
+}
+
+TEST(PdrFilterTest, CovarianceIsConsistentOverMonteCarloRuns) {
+  // Normalised estimation error squared of the final position and heading
+  // over independent runs: mean NEES ~ dof when the covariance is right.
+  // Accept [0.25, 4] x dof: neither overconfident nor useless.
+  const int kRuns = 24;
+  double nees_pos = 0, nees_head = 0;
+  for (int run = 0; run < kRuns; ++run) {
+    test::WalkConfig c = BaseConfig();
+    c.seed = 100 + run;
+    c.gyro_bias_dps = 0.2;
+    c.gnss_sigma_m = 2.5;
+    c.gnss_until_s = 120.0;
+    test::WalkTruth truth;
+    const SensorLog log = test::SimulateWalk(Square(60, 2), c, &truth);
+    NavigatorOptions o = BaseOptions();
+    const NavResult r = Navigate(log, o);
+    const TrajectoryPoint& p = r.points.back();
+    const std::size_t i = std::min(truth.t_s.size() - 1, static_cast<std::size_t>(std::lround(p.t_s * c.rate_hz)));
+    const Eigen::Vector2d err(p.east_m - truth.east_m[i], p.north_m - truth.north_m[i]);
+    Eigen::Matrix2d P;
+    P << p.sigma_east_m * p.sigma_east_m, p.cov_en_m2, p.cov_en_m2, p.sigma_north_m * p.sigma_north_m;
+    nees_pos += err.dot(P.inverse() * err);
+    const double dh = WrapPi(p.heading_rad - truth.heading_rad[i]);
+    nees_head += dh * dh / (p.sigma_heading_rad * p.sigma_heading_rad);
+  }
+  nees_pos /= kRuns;
+  nees_head /= kRuns;
+  EXPECT_GT(nees_pos, 0.25 * 2);
+  EXPECT_LT(nees_pos, 4.0 * 2);
+  EXPECT_GT(nees_head, 0.25);
+  EXPECT_LT(nees_head, 4.0);
+}
+
+TEST(PdrFilterTest, RefusesALogWithoutAStart) {
+  test::WalkConfig c = BaseConfig();
+  const SensorLog log = test::SimulateWalk({{0.0, 20}}, c, nullptr);
+  NavigatorOptions o = BaseOptions();
+  EXPECT_THROW(Navigate(log, o), InputError);
+}
+
+}  // namespace
+}  // namespace magmap

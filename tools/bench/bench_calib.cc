@@ -1,0 +1,182 @@
+// Benchmarks of the device calibration (calib/), section "Calibration":
+// accuracy on simulated calibration dances (three devices and seeds), the
+// magnitude spread on the real captures in ../shared/data, and speed.
+//
+// The simulated dances come from a small generator in this file (uniformly
+// random orientations of a device with a known hard and soft iron, WMM field
+// at Lausanne, 0.3 uT noise); the scenario simulator's calibration-dance
+// scenario replaces it once it exists.
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include <Eigen/Geometry>
+
+#include "bench_registry.h"
+#include "magmap/calib/compass_swing.h"
+#include "magmap/calib/mag_calibration.h"
+#include "magmap/navcore/data_paths.h"
+#include "magmap/navcore/frames.h"
+#include "magmap/navcore/geomag.h"
+#include "magmap/navcore/log_io.h"
+
+namespace magmap::bench {
+namespace {
+
+struct Device {
+  MagCalibration truth;
+  unsigned seed;
+};
+
+// Three devices: a phone-like one with cross-coupling, a strong hard iron
+// (Nexus 5 class), and an IMU with larger axis gains.
+std::vector<Device> Devices() {
+  std::vector<Device> d(3);
+  d[0].truth.hard_iron_uT = Eigen::Vector3d(35.0, -22.0, 120.0);
+  d[0].truth.soft_iron << 1.04, 0.03, -0.02, 0.03, 0.97, 0.015, -0.02, 0.015, 1.01;
+  d[0].seed = 1;
+  d[1].truth.hard_iron_uT = Eigen::Vector3d(58.6, -56.1, 409.8);
+  d[1].truth.soft_iron << 0.99, -0.028, 0.024, -0.028, 1.03, -0.014, 0.024, -0.014, 0.98;
+  d[1].seed = 2;
+  d[2].truth.hard_iron_uT = Eigen::Vector3d(-12.0, 8.0, -30.0);
+  d[2].truth.soft_iron << 1.12, 0.05, 0.0, 0.05, 0.92, -0.03, 0.0, -0.03, 1.05;
+  d[2].seed = 3;
+  return d;
+}
+
+Eigen::Vector3d FieldEnu_uT() {
+  static const Eigen::Vector3d f =
+      GeomagneticModel::LoadDefault().Evaluate(46.52, 6.57, 400.0, 2026.2).FieldEnu_uT();
+  return f;
+}
+
+Eigen::Matrix3d RandomRotation(std::mt19937& rng) {
+  std::normal_distribution<double> g(0.0, 1.0);
+  Eigen::Quaterniond q(g(rng), g(rng), g(rng), g(rng));
+  return q.normalized().toRotationMatrix();
+}
+
+std::vector<Eigen::Vector3d> Dance(const MagCalibration& truth, int n, double noise_uT,
+                                   unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g(0.0, noise_uT);
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(n);
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Matrix3d r_body_enu = RandomRotation(rng);
+    out.push_back(truth.Distort(r_body_enu * FieldEnu_uT()) +
+                  Eigen::Vector3d(g(rng), g(rng), g(rng)));
+  }
+  return out;
+}
+
+// RMS heading error (deg) of the calibrated compass for a device tilted up
+// to 30 degrees in the undisturbed field, on noise-free samples so that the
+// figure is the calibration's error alone. Gravity is taken as known.
+double HeadingErrorRmsDeg(const MagCalibration& truth, const MagCalibration& fit, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> yaw(-kPi, kPi), tilt(-DegToRad(30.0), DegToRad(30.0));
+  double ss = 0.0;
+  const int n = 2000;
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Matrix3d r_enu_body =
+        (Eigen::AngleAxisd(yaw(rng), Eigen::Vector3d::UnitZ()) *
+         Eigen::AngleAxisd(tilt(rng), Eigen::Vector3d::UnitX()) *
+         Eigen::AngleAxisd(tilt(rng), Eigen::Vector3d::UnitY()))
+            .toRotationMatrix();
+    const Eigen::Matrix3d r_body_enu = r_enu_body.transpose();
+    const Eigen::Vector3d up_body = r_body_enu * Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d fwd = Eigen::Vector3d::UnitX();
+    const double ideal = TiltCompensatedHeading(r_body_enu * FieldEnu_uT(), up_body, fwd);
+    const double got =
+        TiltCompensatedHeading(fit.Correct(truth.Distort(r_body_enu * FieldEnu_uT())), up_body, fwd);
+    ss += std::pow(WrapPi(got - ideal), 2);
+  }
+  return RadToDeg(std::sqrt(ss / n));
+}
+
+std::vector<Measurement> BenchSimulatedDances(const BenchContext& ctx) {
+  const int n = ctx.quick ? 600 : 3000;  // a 60-s dance at 50 Hz
+  double worst_h = 0.0, worst_s = 0.0, worst_heading = 0.0;
+  for (const Device& d : Devices()) {
+    const auto mag = Dance(d.truth, n, 0.3, d.seed);
+    MagCalibrationOptions options;
+    options.field_uT = FieldEnu_uT().norm();
+    const MagCalibrationSummary s = CalibrateMagnetometer(mag, options);
+    worst_h = std::max(worst_h, (s.calibration.hard_iron_uT - d.truth.hard_iron_uT).norm());
+    worst_s = std::max(worst_s, 100.0 * (s.calibration.soft_iron - d.truth.soft_iron).norm() /
+                                    d.truth.soft_iron.norm());
+    worst_heading =
+        std::max(worst_heading, HeadingErrorRmsDeg(d.truth, s.calibration, d.seed + 100));
+  }
+  return {{"hard iron error (worst of 3)", worst_h, "uT", "< 0.3 uT",
+           [](double v) { return v < 0.3; }},
+          {"|S - S_true| / |S_true| (worst of 3)", worst_s, "%", "< 0.5 %",
+           [](double v) { return v < 0.5; }},
+          {"heading error, tilted <= 30 deg (worst of 3)", worst_heading, "deg RMS", "< 0.5 deg",
+           [](double v) { return v < 0.5; }}};
+}
+
+std::vector<Eigen::Vector3d> RealMag(const std::string& rel, const std::string& map) {
+  ReadOptions ro;
+  ro.format = LogFormat::kColumns;
+  ro.column_map_path = FindDataFile("columns/" + map);
+  const SensorLog log = ReadLog(SharedDataDir() + "/" + rel, ro);
+  std::vector<Eigen::Vector3d> m;
+  for (const auto& s : CalibrationMagStream(log)) m.push_back(s.v);
+  return m;
+}
+
+std::vector<Measurement> BenchNexus5(const BenchContext&) {
+  const auto mag = RealMag("real/tyrex_attitude/datasets/android/calib_mag_Nexus5_d3/magnetometer.txt",
+                           "tyrex_attitude.yaml");
+  MagCalibrationOptions options;
+  // WMM at the authors' site (45.187778 N, 5.726945 E, 200 m) in 2016 is
+  // outside WMM2025's validity; the field is estimated instead.
+  const MagCalibrationSummary s = CalibrateMagnetometer(mag, options);
+  const Eigen::Vector3d android(58.98, -56.18, 409.82);  // README: Android's final bias
+  return {{"|mag| spread before", s.raw_magnitude_spread_pct, "%", "", {}},
+          {"|mag| spread after (per sample)", s.calibrated_magnitude_spread_pct, "%", "", {}},
+          {"|mag| spread after (means of 10 samples)", s.calibrated_magnitude_spread_block_pct,
+           "%", "< 1 %", [](double v) { return v < 1.0; }},
+          {"distance to Android's bias", (s.calibration.hard_iron_uT - android).norm(), "uT", "",
+           {}}};
+}
+
+std::vector<Measurement> BenchPlanar(const BenchContext&) {
+  const auto mag = RealMag("real/nliaudat_magcal/mag_out_sample.txt", "nliaudat_magcal.yaml");
+  const MagCalibrationSummary s = CalibrateMagnetometer(mag);
+  return {{"|mag| spread before", s.raw_magnitude_spread_pct, "%", "", {}},
+          {"|mag| spread after", s.calibrated_magnitude_spread_pct, "%", "", {}},
+          {"model chosen (0 offset, 1 diagonal, 2 full)",
+           static_cast<double>(static_cast<int>(s.calibration.model)), "", "offset (coverage)",
+           [](double v) { return v == 0.0; }}};
+}
+
+std::vector<Measurement> BenchSpeed(const BenchContext& ctx) {
+  const int n = ctx.quick ? 5000 : 100000;
+  const auto mag = Dance(Devices()[0].truth, n, 0.3, 7);
+  MagCalibrationOptions options;
+  options.field_uT = FieldEnu_uT().norm();
+  MagCalibrationSummary s;
+  const double t = TimeSeconds([&] { s = CalibrateMagnetometer(mag, options); });
+  return {{ctx.quick ? "time for 5k samples" : "time for 100k samples", t, "s", "< 1 s",
+           [](double v) { return v < 1.0; }},
+          {"solver iterations", static_cast<double>(s.iterations), "", "", {}}};
+}
+
+MAGMAP_BENCH_CASE({"Calibration", "Simulated dances, 3 devices",
+                   "full model, WMM field given; 3000 random orientations, 0.3 uT noise; "
+                   "heading error on noise-free tilted samples",
+                   BenchSimulatedDances});
+MAGMAP_BENCH_CASE({"Calibration", "Nexus 5 capture (tyrex_attitude)",
+                   "1362 raw samples, field estimated; README reference bias",
+                   BenchNexus5});
+MAGMAP_BENCH_CASE({"Calibration", "Planar HMC5883L capture (nliaudat)",
+                   "243 samples of mostly flat turns: a negative coverage case",
+                   BenchPlanar});
+MAGMAP_BENCH_CASE({"Calibration", "100k samples",
+                   "full model with WMM field, Ceres DENSE_QR, one thread", BenchSpeed});
+
+}  // namespace
+}  // namespace magmap::bench

@@ -1,0 +1,225 @@
+// `magmap navigate` and `magmap evaluate`: pedestrian dead reckoning over a
+// log, and the accuracy of a trajectory against ground truth.
+#include <cmath>
+#include <cstdio>
+#include <memory>
+
+#include <fmt/core.h>
+
+#include "cli_common.h"
+#include "commands.h"
+#include "magmap/navcore/accuracy.h"
+#include "magmap/navcore/errors.h"
+#include "magmap/navcore/frames.h"
+#include "magmap/navcore/log_io.h"
+#include "magmap/navcore/navigator.h"
+#include "magmap/navcore/trajectory_io.h"
+#include "nav_config.h"
+
+namespace magmap::cli {
+namespace {
+
+struct NavigateArgs {
+  std::string log_path, out_path, format = "csv", input_format, columns, device, config, model;
+  bool no_compass = false, no_gnss = false, smooth = false, use_reference = false, json = false;
+  double no_gnss_after_s = NAN;
+  double start_lat = NAN, start_lon = NAN, start_azimuth = NAN;
+  int start_floor = 0;
+  std::string date;
+};
+
+nlohmann::json SummaryJson(const NavSummary& s, std::size_t points) {
+  return {{"duration_s", s.duration_s},
+          {"distance_m", s.distance_m},
+          {"steps", s.steps},
+          {"steps_backward", s.steps_backward},
+          {"steps_left", s.steps_left},
+          {"steps_right", s.steps_right},
+          {"time_dr_s", s.time_dr_s},
+          {"compass_fused", s.compass_fused},
+          {"compass_rejected", s.compass_rejected},
+          {"compass_recovered", s.compass_recovered},
+          {"compass_rejected_share",
+           s.compass_fused + s.compass_rejected + s.compass_recovered > 0
+               ? static_cast<double>(s.compass_rejected) /
+                     (s.compass_fused + s.compass_rejected + s.compass_recovered)
+               : 0.0},
+          {"gnss_fused", s.gnss_fused},
+          {"gnss_rejected", s.gnss_rejected},
+          {"gnss_azimuth_fused", s.gnss_azimuth_fused},
+          {"zero_rate_updates", s.zero_rate_updates},
+          {"floor_changes", s.floor_changes},
+          {"final_gyro_bias_deg_s", s.final_gyro_bias_deg_s},
+          {"final_step_scale", s.final_step_scale},
+          {"final_compass_bias_deg", s.final_compass_bias_deg},
+          {"declination_deg", s.declination_deg},
+          {"start_source", s.start_source},
+          {"smoothed", s.smoothed},
+          {"points", points}};
+}
+
+void RunNavigate(const NavigateArgs& a) {
+  const TrajectoryFormat out_format = ParseTrajectoryFormat(a.format, "--format");
+  NavigatorOptions o;
+  if (!a.config.empty()) ApplyNavConfig(a.config, &o);
+  if (!a.device.empty()) ApplyDeviceProfile(a.device, &o);
+  ReadOptions ro;
+  if (!a.input_format.empty()) ro.format = ParseLogFormat(a.input_format, "--input-format");
+  ro.column_map_path = a.columns;
+  std::fprintf(stderr, "[1/3] reading %s\n", a.log_path.c_str());
+  const SensorLog log = ReadLog(a.log_path, ro);
+  if (!log.problems.empty())
+    std::fprintf(stderr, "  %zu problem(s) in the log (see 'magmap log info')\n", log.problems.size());
+  const GeomagneticModel model = LoadModel(a.model);
+  o.model = &model;
+  if (!a.date.empty()) o.decimal_year = DecimalYear(ParseIsoDate(a.date, "--date"));
+  o.use_compass = !a.no_compass;
+  o.use_gnss = !a.no_gnss;
+  if (std::isfinite(a.no_gnss_after_s)) o.no_gnss_after_s = a.no_gnss_after_s;
+  o.use_reference_points = a.use_reference;
+  o.smooth = a.smooth;
+  if (std::isfinite(a.start_lat) != std::isfinite(a.start_lon))
+    throw InputError("", 0, "--start-lat", "give both --start-lat and --start-lon");
+  if (std::isfinite(a.start_lat)) CheckLatLon(a.start_lat, a.start_lon);
+  o.start_lat_deg = a.start_lat;
+  o.start_lon_deg = a.start_lon;
+  o.start_azimuth_deg = a.start_azimuth;
+  o.start_floor = a.start_floor;
+  std::fprintf(stderr, "[2/3] navigating %zu gyro / %zu acc / %zu mag samples\n",
+               log.gyro_radps.size(), log.acc_mps2.size(), log.mag_uT.size());
+  const NavResult r = Navigate(log, o);
+  std::fprintf(stderr, "[3/3] writing %s\n", a.out_path.c_str());
+  WriteTrajectory(r.points, out_format, a.out_path, log.start_unix_s);
+  const NavSummary& s = r.summary;
+  const int compass_total = s.compass_fused + s.compass_rejected + s.compass_recovered;
+  std::fprintf(stderr,
+               "navigate: %.1f m in %d steps over %.1f s; %.1f s in dead reckoning; compass "
+               "rejected %.1f%% of %d windows; gyro bias %.3f deg/s, step scale %.3f\n",
+               s.distance_m, s.steps, s.duration_s, s.time_dr_s,
+               compass_total > 0 ? 100.0 * s.compass_rejected / compass_total : 0.0, compass_total,
+               s.final_gyro_bias_deg_s, s.final_step_scale);
+  if (a.json) PrintJson(SummaryJson(s, r.points.size()));
+}
+
+struct EvaluateArgs {
+  std::string traj, truth, truth_format;
+  bool json = false;
+};
+
+Track TrackFromLog(const std::string& path, const ReadOptions& ro) {
+  const SensorLog log = ReadLog(path, ro);
+  Track t;
+  t.path = path;
+  for (const auto& r : log.reference) {
+    TrackPoint p;
+    p.t_s = r.t_s;
+    p.has_latlon = r.has_latlon;
+    p.lat_deg = r.lat_deg;
+    p.lon_deg = r.lon_deg;
+    p.has_en = r.has_local;
+    p.east_m = r.east_m;
+    p.north_m = r.north_m;
+    p.floor = r.floor;
+    p.has_floor = r.has_floor;
+    p.checkpoint = true;
+    t.points.push_back(p);
+  }
+  if (t.points.empty()) throw InputError(path, 0, "reference", "the log has no reference points");
+  return t;
+}
+
+void RunEvaluate(const EvaluateArgs& a) {
+  const Track est = ReadTrackCsv(a.traj);
+  Track truth;
+  ReadOptions ro;
+  if (!a.truth_format.empty()) ro.format = ParseLogFormat(a.truth_format, "--truth-format");
+  const LogFormat detected = ro.format == LogFormat::kAuto ? DetectLogFormat(a.truth) : ro.format;
+  if (detected == LogFormat::kAuto || detected == LogFormat::kMagmapCsv) {
+    // A plain trajectory CSV (simulator truth or a reference trajectory),
+    // unless it is a magmap log with reference points.
+    truth = detected == LogFormat::kMagmapCsv ? TrackFromLog(a.truth, ro) : ReadTrackCsv(a.truth);
+  } else {
+    truth = TrackFromLog(a.truth, ro);
+  }
+  const AccuracyReport r = EvaluateTrack(est, truth);
+  if (a.json) {
+    PrintJson({{"points", r.n},
+               {"mean_m", r.mean_m},
+               {"rms_m", r.rms_m},
+               {"p50_m", r.p50_m},
+               {"p75_m", r.p75_m},
+               {"p95_m", r.p95_m},
+               {"max_m", r.max_m},
+               {"final_m", r.final_m},
+               {"checkpoints", r.checkpoints},
+               {"checkpoint_errors_m", r.checkpoint_errors_m},
+               {"checkpoint_mean_m", r.checkpoint_mean_m},
+               {"checkpoint_p75_m", r.checkpoint_p75_m},
+               {"checkpoint_max_m", r.checkpoint_max_m},
+               {"wrong_floors", r.wrong_floors},
+               {"ipin_score_m", r.ipin_score_m},
+               {"truth_distance_m", r.truth_distance_m},
+               {"estimate_distance_m", r.estimate_distance_m},
+               {"distance_error_pct", r.distance_error_pct},
+               {"final_error_pct_of_distance", r.final_error_pct_of_distance},
+               {"mean_error_pct_of_distance", r.mean_error_pct_of_distance},
+               {"heading_points", r.heading_n},
+               {"heading_rms_deg", r.heading_rms_deg}});
+    return;
+  }
+  fmt::print("horizontal error over {} truth points:\n", r.n);
+  fmt::print("  mean {:.2f} m, RMS {:.2f} m, p50 {:.2f} m, p75 {:.2f} m, p95 {:.2f} m, max {:.2f} m\n",
+             r.mean_m, r.rms_m, r.p50_m, r.p75_m, r.p95_m, r.max_m);
+  fmt::print("  final {:.2f} m ({:.2f} % of {:.1f} m travelled)\n", r.final_m,
+             r.final_error_pct_of_distance, r.truth_distance_m);
+  fmt::print("travelled distance: estimate {:.1f} m vs truth {:.1f} m ({:+.2f} %)\n",
+             r.estimate_distance_m, r.truth_distance_m, r.distance_error_pct);
+  if (r.checkpoints > 0)
+    fmt::print("checkpoints: {} , mean {:.2f} m, p75 {:.2f} m, max {:.2f} m, wrong floors {}, IPIN score {:.2f} m\n",
+               r.checkpoints, r.checkpoint_mean_m, r.checkpoint_p75_m, r.checkpoint_max_m,
+               r.wrong_floors, r.ipin_score_m);
+  if (r.heading_n > 0) fmt::print("heading RMS: {:.2f} deg over {} points\n", r.heading_rms_deg, r.heading_n);
+}
+
+}  // namespace
+
+void AddNavigateCommand(CLI::App& app) {
+  auto a = std::make_shared<NavigateArgs>();
+  CLI::App* cmd = app.add_subcommand("navigate", "Pedestrian dead reckoning over a sensor log");
+  cmd->add_option("LOG", a->log_path, "Sensor log (any format 'magmap log info' reads)")->required();
+  cmd->add_option("--out", a->out_path, "Trajectory file to write")->required();
+  cmd->add_option("--format", a->format, "Trajectory format: csv, geojson, gpx, kml")->capture_default_str();
+  cmd->add_option("--input-format", a->input_format, "Log format (default: detected)");
+  cmd->add_option("--columns", a->columns, "Column map (YAML) for --input-format columns");
+  cmd->add_option("--device", a->device, "Device profile JSON from 'magmap calibrate'");
+  cmd->add_option("--config", a->config, "Navigation config YAML (see docs/navigation.md)");
+  cmd->add_option("--model", a->model, "Geomagnetic model COF file (default: WMM2025)");
+  cmd->add_option("--date", a->date, "Date for the geomagnetic model (default: the log's)");
+  cmd->add_flag("--no-compass", a->no_compass, "Do not use the magnetometer");
+  cmd->add_flag("--no-gnss", a->no_gnss, "Do not use GNSS (start position still needed)");
+  cmd->add_option("--no-gnss-after", a->no_gnss_after_s, "Ignore GNSS after this many seconds");
+  cmd->add_flag("--use-reference-points", a->use_reference,
+                "Fuse the log's reference points after the first (normally ground truth)");
+  cmd->add_flag("--smooth", a->smooth, "Rauch-Tung-Striebel smoothing (offline)");
+  cmd->add_option("--start-lat", a->start_lat, "Start latitude (when no GNSS or reference point)");
+  cmd->add_option("--start-lon", a->start_lon, "Start longitude");
+  cmd->add_option("--start-azimuth", a->start_azimuth, "Start walking azimuth, degrees from true north");
+  cmd->add_option("--start-floor", a->start_floor, "Floor at the start")->capture_default_str();
+  cmd->add_flag("--json", a->json, "Print the summary as one JSON object on stdout");
+  cmd->callback([a] { RunNavigate(*a); });
+}
+
+void AddEvaluateCommand(CLI::App& app) {
+  auto a = std::make_shared<EvaluateArgs>();
+  CLI::App* cmd = app.add_subcommand("evaluate", "Accuracy of a trajectory against ground truth");
+  cmd->add_option("TRAJ", a->traj, "Trajectory CSV from 'magmap navigate'")->required();
+  cmd->add_option("TRUTH", a->truth,
+                  "Truth: simulator truth trajectory CSV, a reference trajectory CSV, or a log "
+                  "whose reference points (POSI, waypoints) are the truth")
+      ->required();
+  cmd->add_option("--truth-format", a->truth_format, "Log format of TRUTH (default: detected)");
+  cmd->add_flag("--json", a->json, "Print one JSON object");
+  cmd->callback([a] { RunEvaluate(*a); });
+}
+
+}  // namespace magmap::cli

@@ -1,0 +1,157 @@
+#include "nav_config.h"
+
+#include <fstream>
+#include <functional>
+#include <map>
+
+#include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include "magmap/navcore/errors.h"
+#include "magmap/navcore/frames.h"
+
+namespace magmap::cli {
+namespace {
+
+
+template <typename T>
+T As(const YAML::Node& n, const std::string& path, const std::string& key) {
+  try {
+    return n.as<T>();
+  } catch (const YAML::Exception&) {
+    throw InputError(path, static_cast<std::size_t>(n.Mark().line + 1), key,
+                     "bad value for this key");
+  }
+}
+
+// key -> setter; degrees at the interface, radians inside.
+std::map<std::string, std::function<void(double, NavigatorOptions*)>> NumericKeys() {
+  std::map<std::string, std::function<void(double, NavigatorOptions*)>> k;
+  auto& m = k;
+  m["attitude.tilt_gain_per_s"] = [](double v, NavigatorOptions* o) { o->attitude.tilt_gain_per_s = v; };
+  m["attitude.gravity_tau_s"] = [](double v, NavigatorOptions* o) { o->attitude.gravity_tau_s = v; };
+  m["attitude.gate_acc_mps2"] = [](double v, NavigatorOptions* o) { o->attitude.gate_acc_mps2 = v; };
+  m["steps.cutoff_hz"] = [](double v, NavigatorOptions* o) { o->steps.cutoff_hz = v; };
+  m["steps.min_peak_mps2"] = [](double v, NavigatorOptions* o) { o->steps.min_peak_mps2 = v; };
+  m["steps.min_swing_mps2"] = [](double v, NavigatorOptions* o) { o->steps.min_swing_mps2 = v; };
+  m["steps.min_interval_s"] = [](double v, NavigatorOptions* o) { o->steps.min_interval_s = v; };
+  m["steps.max_interval_s"] = [](double v, NavigatorOptions* o) { o->steps.max_interval_s = v; };
+  m["step_length.a_m"] = [](double v, NavigatorOptions* o) { o->step_length.a_m = v; };
+  m["step_length.b_m_per_hz"] = [](double v, NavigatorOptions* o) { o->step_length.b_m_per_hz = v; };
+  m["step_length.c_m_per_var"] = [](double v, NavigatorOptions* o) { o->step_length.c_m_per_var = v; };
+  m["step_length.weinberg_k"] = [](double v, NavigatorOptions* o) { o->step_length.weinberg_k = v; };
+  m["noise.gyro_arw_deg_sqrt_s"] = [](double v, NavigatorOptions* o) { o->noise.gyro_arw_rad_sqrt_s = DegToRad(v); };
+  m["noise.gyro_bias_rw_deg_s_sqrt_s"] = [](double v, NavigatorOptions* o) { o->noise.gyro_bias_rw_rad_s_sqrt_s = DegToRad(v); };
+  m["noise.step_scale_rw_per_sqrt_s"] = [](double v, NavigatorOptions* o) { o->noise.step_scale_rw_per_sqrt_s = v; };
+  m["noise.compass_bias_rw_deg_sqrt_s"] = [](double v, NavigatorOptions* o) { o->noise.compass_bias_rw_rad_sqrt_s = DegToRad(v); };
+  m["noise.step_length_sigma_frac"] = [](double v, NavigatorOptions* o) { o->noise.step_length_sigma_frac = v; };
+  m["noise.step_azimuth_sigma_deg"] = [](double v, NavigatorOptions* o) { o->noise.step_azimuth_sigma_rad = DegToRad(v); };
+  m["compass.sigma_deg"] = [](double v, NavigatorOptions* o) { o->compass_sigma_rad = DegToRad(v); };
+  m["compass.gate_chi2"] = [](double v, NavigatorOptions* o) { o->compass_gate_chi2 = v; };
+  m["compass.magnitude_tol_frac"] = [](double v, NavigatorOptions* o) { o->compass_gate.magnitude_tol_frac = v; };
+  m["compass.inclination_tol_deg"] = [](double v, NavigatorOptions* o) { o->compass_gate.inclination_tol_rad = DegToRad(v); };
+  m["compass.spread_max_deg"] = [](double v, NavigatorOptions* o) { o->compass_gate.spread_max_rad = DegToRad(v); };
+  m["compass.change_max_deg"] = [](double v, NavigatorOptions* o) { o->compass_gate.change_max_rad = DegToRad(v); };
+  m["compass.change_rate_deg_per_s"] = [](double v, NavigatorOptions* o) { o->compass_gate.change_rate_rad_per_s = DegToRad(v); };
+  m["compass.recovery_s"] = [](double v, NavigatorOptions* o) { o->compass_gate.recovery_s = v; };
+  m["gnss.min_sigma_m"] = [](double v, NavigatorOptions* o) { o->gnss_min_sigma_m = v; };
+  m["gnss.sigma_scale"] = [](double v, NavigatorOptions* o) { o->gnss_sigma_scale = v; };
+  m["gnss.max_accuracy_m"] = [](double v, NavigatorOptions* o) { o->gnss_max_accuracy_m = v; };
+  m["gnss.gate_chi2"] = [](double v, NavigatorOptions* o) { o->gnss_gate_chi2 = v; };
+  m["gnss.recover_after"] = [](double v, NavigatorOptions* o) { o->gnss_recover_after = static_cast<int>(v); };
+  m["gnss.azimuth_min_distance_m"] = [](double v, NavigatorOptions* o) { o->gnss_azimuth_min_distance_m = v; };
+  m["gnss.azimuth_max_turn_deg"] = [](double v, NavigatorOptions* o) { o->gnss_azimuth_max_turn_rad = DegToRad(v); };
+  m["gnss.azimuth_sigma_inflation"] = [](double v, NavigatorOptions* o) { o->gnss_azimuth_sigma_inflation = v; };
+  m["baro.floor_height_m"] = [](double v, NavigatorOptions* o) { o->floor_height_m = v; };
+  m["baro.floor_hysteresis_frac"] = [](double v, NavigatorOptions* o) { o->floor_hysteresis_frac = v; };
+  m["still.window_s"] = [](double v, NavigatorOptions* o) { o->still_window_s = v; };
+  m["still.gyro_max_deg_s"] = [](double v, NavigatorOptions* o) { o->still_gyro_radps = DegToRad(v); };
+  m["still.acc_std_max_mps2"] = [](double v, NavigatorOptions* o) { o->still_acc_std_mps2 = v; };
+  m["device.mounting_offset_deg"] = [](double v, NavigatorOptions* o) { o->mounting_offset_rad = DegToRad(v); };
+  m["init.sigma_pos_m"] = [](double v, NavigatorOptions* o) { o->init_sigma_pos_m = v; };
+  m["init.sigma_azimuth_deg"] = [](double v, NavigatorOptions* o) { o->init_sigma_azimuth_rad = DegToRad(v); };
+  m["init.sigma_gyro_bias_deg_s"] = [](double v, NavigatorOptions* o) { o->init_sigma_gyro_bias_radps = DegToRad(v); };
+  m["init.sigma_step_scale"] = [](double v, NavigatorOptions* o) { o->init_sigma_step_scale = v; };
+  m["init.sigma_compass_bias_deg"] = [](double v, NavigatorOptions* o) { o->init_sigma_compass_bias_rad = DegToRad(v); };
+  return k;
+}
+
+Eigen::Vector3d Vec3(const nlohmann::json& j, const std::string& path, const char* key) {
+  if (!j.is_array() || j.size() != 3)
+    throw InputError(path, 0, key, "expected an array of 3 numbers");
+  Eigen::Vector3d v;
+  for (int i = 0; i < 3; ++i) {
+    if (!j[i].is_number()) throw InputError(path, 0, key, "expected numbers");
+    v(i) = j[i].get<double>();
+  }
+  return v;
+}
+
+}  // namespace
+
+void ApplyNavConfig(const std::string& path, NavigatorOptions* o) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw InputError(path, 0, "", "cannot open the config file");
+  } catch (const YAML::Exception& e) {
+    throw InputError(path, static_cast<std::size_t>(e.mark.line + 1), "", e.msg);
+  }
+  if (!root.IsMap()) throw InputError(path, 1, "", "expected a mapping of sections");
+  const auto keys = NumericKeys();
+  for (const auto& section : root) {
+    const std::string s = section.first.as<std::string>();
+    if (!section.second.IsMap())
+      throw InputError(path, static_cast<std::size_t>(section.first.Mark().line + 1), s,
+                       "expected a section of key: value pairs");
+    for (const auto& kv : section.second) {
+      const std::string key = s + "." + kv.first.as<std::string>();
+      const std::size_t line = static_cast<std::size_t>(kv.first.Mark().line + 1);
+      if (key == "step_length.model") {
+        if (!ParseStepLengthModel(As<std::string>(kv.second, path, key), &o->step_length.kind))
+          throw InputError(path, line, key, "expected linear or weinberg");
+        continue;
+      }
+      auto it = keys.find(key);
+      if (it == keys.end()) throw InputError(path, line, key, "unknown key");
+      it->second(As<double>(kv.second, path, key), o);
+    }
+  }
+}
+
+void ApplyDeviceProfile(const std::string& path, NavigatorOptions* o) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, 0, "", "cannot open the device profile");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(path, 0, "", std::string("not valid JSON: ") + e.what());
+  }
+  if (j.contains("hard_iron_uT")) o->mag_hard_iron_uT = Vec3(j["hard_iron_uT"], path, "hard_iron_uT");
+  if (j.contains("soft_iron")) {
+    const auto& s = j["soft_iron"];
+    if (!s.is_array() || s.size() != 3) throw InputError(path, 0, "soft_iron", "expected a 3x3 array");
+    for (int r = 0; r < 3; ++r) o->mag_soft_iron.row(r) = Vec3(s[r], path, "soft_iron").transpose();
+    if (std::abs(o->mag_soft_iron.determinant()) < 1e-6)
+      throw InputError(path, 0, "soft_iron", "the soft-iron matrix is singular");
+  }
+  const nlohmann::json* gyro = j.contains("gyro") ? &j["gyro"] : &j;
+  if (gyro->contains("bias_radps")) o->gyro_bias_body_radps = Vec3((*gyro)["bias_radps"], path, "gyro.bias_radps");
+  if (j.contains("gyro_bias_radps")) o->gyro_bias_body_radps = Vec3(j["gyro_bias_radps"], path, "gyro_bias_radps");
+  if (j.contains("mounting_offset_deg") && j["mounting_offset_deg"].is_number())
+    o->mounting_offset_rad = DegToRad(j["mounting_offset_deg"].get<double>());
+  if (j.contains("step_model") && j["step_model"].is_object()) {
+    const auto& s = j["step_model"];
+    if (s.contains("kind") && s["kind"].is_string() &&
+        !ParseStepLengthModel(s["kind"].get<std::string>(), &o->step_length.kind))
+      throw InputError(path, 0, "step_model.kind", "expected linear or weinberg");
+    if (s.contains("a_m")) o->step_length.a_m = s["a_m"].get<double>();
+    if (s.contains("b_m_per_hz")) o->step_length.b_m_per_hz = s["b_m_per_hz"].get<double>();
+    if (s.contains("c_m_per_var")) o->step_length.c_m_per_var = s["c_m_per_var"].get<double>();
+    if (s.contains("weinberg_k")) o->step_length.weinberg_k = s["weinberg_k"].get<double>();
+  }
+}
+
+}  // namespace magmap::cli
