@@ -22,7 +22,7 @@ double Percentile(std::vector<double> v, double p) {
 namespace {
 
 struct Xy {
-  double t, x, y, heading;
+  double t, x, y, heading, step_length;
   int floor;
   bool has_floor, checkpoint;
 };
@@ -31,7 +31,7 @@ std::vector<Xy> ToLocal(const Track& tr, bool use_latlon, const LocalEnu* enu) {
   std::vector<Xy> out;
   out.reserve(tr.points.size());
   for (const auto& p : tr.points) {
-    Xy q{p.t_s, 0, 0, p.heading_rad, p.floor, p.has_floor, p.checkpoint};
+    Xy q{p.t_s, 0, 0, p.heading_rad, p.step_length_m, p.floor, p.has_floor, p.checkpoint};
     if (use_latlon) {
       const Eigen::Vector3d e = enu->ToEnu(p.lat_deg, p.lon_deg, 0.0);
       q.x = e.x();
@@ -45,8 +45,16 @@ std::vector<Xy> ToLocal(const Track& tr, bool use_latlon, const LocalEnu* enu) {
   return out;
 }
 
+// Travelled distance over [t0, t1]: the sum of the step lengths when the
+// track is a navigator trajectory (position fixes make its polyline zig-zag,
+// which is not distance walked), else the polyline length.
 double PathLength(const std::vector<Xy>& v, double t0, double t1) {
   double L = 0;
+  if (!v.empty() && std::isfinite(v.front().step_length)) {
+    for (const auto& q : v)
+      if (q.t > t0 && q.t <= t1 && std::isfinite(q.step_length)) L += q.step_length;
+    return L;
+  }
   for (std::size_t i = 1; i < v.size(); ++i)
     if (v[i - 1].t >= t0 && v[i].t <= t1) L += std::hypot(v[i].x - v[i - 1].x, v[i].y - v[i - 1].y);
   return L;

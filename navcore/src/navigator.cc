@@ -14,6 +14,8 @@ namespace {
 
 using Slot = PdrEkf::Slot;
 
+constexpr double kFastTurn_radps = 0.5;  // ~29 deg/s
+
 // Gyro-integrated azimuth history, for the swing correction (mean over the
 // last stride) and the straightness test of GNSS azimuths.
 class YawHistory {
@@ -40,6 +42,30 @@ class YawHistory {
     for (auto it = buf_.rbegin(); it != buf_.rend() && it->t >= t0; ++it)
       if (it->t <= t1) dev = std::max(dev, std::abs(it->psi - m));
     return dev;
+  }
+  // Least-squares fit over [t0, t1] of
+  //   psi(t) = a + b (t - t1) + c sin(w t) + d cos(w t)
+  // with w the stride's angular frequency: the hip swing is the sinusoid,
+  // the walker's facing azimuth the trend a + b (t - t1). Unlike a stride
+  // mean, the trend does not lag a turn made while walking. Returns false
+  // when the window holds too few samples.
+  bool FitTrend(double t0, double t1, double w, double* a, double* b) const {
+    Eigen::Matrix4d N = Eigen::Matrix4d::Zero();
+    Eigen::Vector4d r = Eigen::Vector4d::Zero();
+    int n = 0;
+    for (auto it = buf_.rbegin(); it != buf_.rend() && it->t >= t0; ++it) {
+      if (it->t > t1) continue;
+      const Eigen::Vector4d h(1.0, it->t - t1, std::sin(w * it->t), std::cos(w * it->t));
+      N += h * h.transpose();
+      r += h * it->psi;
+      ++n;
+    }
+    if (n < 12) return false;
+    const Eigen::Vector4d x = N.ldlt().solve(r);
+    if (!x.allFinite()) return false;
+    *a = x(0);
+    *b = x(1);
+    return true;
   }
   double ValueAt(double t, double fallback) const {
     for (auto it = buf_.rbegin(); it != buf_.rend(); ++it)
@@ -321,7 +347,9 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
   double psi_gyro = 0.0, pending_dpsi = 0.0;
   double t_prev_gyro = NAN;
   double last_step_t = -1e9, last_step_interval = 0.55;
+  double walk_start_t = -1e9;  // first step of the current walk
   double last_epoch_t = -1e9;
+  double last_compass_t = -1e9;
   double last_gnss_fused_t = -1e9;
   double last_nonforward_t = -1e9;
   int gnss_rejects = 0;
@@ -334,10 +362,32 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
   double azimuth_pair_end_t = -1e9;
   std::vector<double> wv, wf, wl;
 
-  const auto swing_correction = [&](double t) {
+  // Hip swing exists only while walking: standing or turning in place, the
+  // gyro azimuth is the facing azimuth (a stride mean would lag a turn).
+  // The correction is the swing-free facing azimuth (the trend of a
+  // trend + sinusoid fit over the last two strides) minus the gyro azimuth,
+  // averaged over the last `span_s` (a step's own interval for a step;
+  // 0 for the heading at t).
+  const auto swing_correction_over = [&](double t, double span_s) {
+    if (t - last_step_t > 1.5) return 0.0;
     const double stride = std::min(1.5, std::max(0.6, 2.0 * last_step_interval));
+    const double w = 2.0 * kPi / stride;
+    // Turning fast right now (faster than any hip swing): take the gyro.
+    if (std::abs(psi_gyro - yaw_hist.ValueAt(t - 0.25, psi_gyro)) > 0.25 * kFastTurn_radps)
+      return 0.0;
+    // Only the current walk: a turn made standing is no swing.
+    const double t0 = std::max(t - 2.0 * stride, walk_start_t);
+    if (t - t0 < stride) return 0.0;
+    double a = 0.0, b = 0.0;
+    if (yaw_hist.FitTrend(t0, t, w, &a, &b)) {
+      // A fast turn (faster than any hip swing, ~17 deg/s for 3 degrees at
+      // 0.9 Hz) is not a trend plus a sinusoid: take the gyro as it is.
+      if (std::abs(b) > kFastTurn_radps) return 0.0;
+      return a - 0.5 * b * span_s - psi_gyro;
+    }
     return yaw_hist.Mean(t - stride, t, psi_gyro) - psi_gyro;
   };
+  const auto swing_correction = [&](double t) { return swing_correction_over(t, 0.0); };
 
   const auto field_expectation = [&](FieldExpectation* fe) {
     const Eigen::Vector2d p = filter.x().head<2>();
@@ -379,6 +429,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
   // Compass window -> gate -> update, at an epoch whose propagation is done.
   const auto compass_epoch = [&](double t, bool* map_used) -> CompassDecision {
     *map_used = false;
+    last_compass_t = t;
     if (!compass_on || compass_acc.n < 3) return CompassDecision::kNone;
     CompassWindowStats w = compass_acc.Stats();
     compass_acc.Reset();
@@ -480,8 +531,10 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
         acc_win.Extract(step.t_s - win + 0.1, step.t_s + 0.1, &wv, &wf, &wl);
         const MotionDirection dir = classifier.Classify(wv, wf, wl);
         if (step.interval_s > 0.0) last_step_interval = step.interval_s;
+        if (step.first_of_walk || t - last_step_t > 1.5) walk_start_t = step.t_s;
         const double length = opt.step_length.Length(step);
-        const double w = swing_correction(t) + opt.mounting_offset_rad + MotionDirectionOffset(dir);
+        const double w = swing_correction_over(t, interval) + opt.mounting_offset_rad +
+                         MotionDirectionOffset(dir);
         filter.PropagateStep(length, w, opt.noise);
         ++sum.steps;
         if (dir == MotionDirection::kBackward) ++sum.steps_backward;
@@ -509,6 +562,11 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       }
       t_prev_gyro = t;
       yaw_hist.Push(t, psi_gyro);
+      if (filter.initialized() && t - last_epoch_t >= opt.output_interval_s) {
+        filter.PropagateGyro(t, pending_dpsi, opt.noise);
+        pending_dpsi = 0.0;
+        emit(t, false, MotionDirection::kForward, 0.0, CompassDecision::kNone, false);
+      }
       double mean_rate = 0.0, T = 0.0;
       if (still.Check(t, &mean_rate, &T) && opt.zero_rate_updates && filter.initialized() &&
           t - last_step_t > 1.0) {
@@ -534,7 +592,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
         }
       }
       // Standing: a compass epoch once a second without steps.
-      if (filter.initialized() && t - last_epoch_t >= opt.compass_epoch_standing_s &&
+      if (filter.initialized() && t - last_compass_t >= opt.compass_epoch_standing_s &&
           compass_acc.n >= 3) {
         filter.PropagateGyro(t, pending_dpsi, opt.noise);
         pending_dpsi = 0.0;

@@ -756,21 +756,28 @@ class ColumnsReader {
   }
 
  private:
+  // The name of a folder, also when it is given as "." or with a trailing
+  // slash.
+  static std::string FolderName(const fs::path& dir) {
+    std::error_code ec;
+    fs::path abs = fs::absolute(dir, ec).lexically_normal();
+    if (abs.filename().empty()) abs = abs.parent_path();
+    return abs.filename().string();
+  }
+
   void MakeContext() {
     std::error_code ec;
     const fs::path p(path_);
     ctx_.data_path = path_;
     if (fs::is_directory(p, ec)) {
       ctx_.data_dir = p;
-      ctx_.stem = p.filename().string();
-      if (ctx_.stem.empty()) ctx_.stem = p.parent_path().filename().string();
+      ctx_.stem = FolderName(p);
     } else {
       if (!fs::exists(p, ec)) throw InputError(path_, 0, "", "cannot open the file");
       ctx_.data_dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
       ctx_.stem = p.stem().string();
     }
-    ctx_.dir = ctx_.data_dir.filename().string();
-    if (ctx_.dir.empty()) ctx_.dir = ctx_.data_dir.parent_path().filename().string();
+    ctx_.dir = FolderName(ctx_.data_dir);
     const fs::path mp(map_.path);
     ctx_.map_dir = mp.has_parent_path() ? mp.parent_path() : fs::path(".");
     if (!map_.key_pattern.empty()) {

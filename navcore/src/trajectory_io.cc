@@ -128,7 +128,7 @@ Track ReadTrackCsv(const std::string& path) {
     return -1;
   };
   int c_t = -1, c_e = -1, c_n = -1, c_lat = -1, c_lon = -1, c_hd = -1, c_hr = -1, c_floor = -1,
-      c_cp = -1;
+      c_cp = -1, c_sl = -1;
   while (std::getline(in, line)) {
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.pop_back();
@@ -149,6 +149,7 @@ Track ReadTrackCsv(const std::string& path) {
       c_hr = find({"heading_rad"});
       c_floor = find({"floor"});
       c_cp = find({"checkpoint"});
+      c_sl = find({"step_length_m"});
       if (c_t < 0) throw InputError(path, line_no, "t_s", "no time column (t_s) in the header");
       if ((c_e < 0 || c_n < 0) && (c_lat < 0 || c_lon < 0))
         throw InputError(path, line_no, "east_m",
@@ -193,6 +194,7 @@ Track ReadTrackCsv(const std::string& path) {
         p.has_floor = true;
       }
     }
+    if (c_sl >= 0) p.step_length_m = num(c_sl, "step length", false);
     if (c_cp >= 0) {
       const double f = num(c_cp, "checkpoint", false);
       p.checkpoint = std::isfinite(f) && f != 0.0;

@@ -158,12 +158,11 @@ TEST(StoreSchemaTest, NewFileHasTheSignatureWalAndTheCurrentSchema) {
   EXPECT_TRUE(db.Check().empty());
 }
 
-TEST(StoreSchemaTest, ForeignKeysAreEnforcedOnOurConnections) {
+TEST(StoreSchemaTest, ReferencesToMissingSurveysOrFloorsAreRefused) {
   ScratchDir dir;
   SiteDatabase db = CreateTestDb(dir.File("site.db"));
-  // A survey on a floor the site does not have is refused before SQL, and
-  // the FK would refuse it too; check the FK path through a map write whose
-  // survey does not exist.
+  // A map solved from a survey the site does not have, a survey on a floor
+  // it does not have: InputError, nothing written.
   store::MapWrite w;
   w.map = SeedMap(1, TestGrid(5, 4), 1);
   w.survey_ids = {42};

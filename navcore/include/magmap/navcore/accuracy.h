@@ -7,7 +7,8 @@
 //   - error at checkpoints (truth points marked as such, or all points of a
 //     POSI set), and the IPIN competition score: the 75th percentile of the
 //     checkpoint errors with 15 m added per wrong floor (EvAAL/IPIN rules);
-//   - distance: path length of truth and estimate over the common span,
+//   - distance: travelled distance of truth and estimate over the common
+//     span (the estimate's step lengths when it has them, else polylines),
 //     travelled-distance error % = (L_est - L_true) / L_true * 100;
 //     final error as % of the truth distance;
 //   - heading RMS against the truth heading (when the truth has one).

@@ -6,9 +6,14 @@
 //   - a bad line is skipped and recorded as a LogProblem (file, line, field,
 //     kind, count) in SensorLog::problems; with ReadOptions::strict the first
 //     problem throws InputError instead (exit code 2 at the command line);
+//   - it appends samples through the shared time-order policy (log_text.h:
+//     an earlier time is reported and the stream later sorted; an identical
+//     repeat is reported and dropped; the same time with other values kept);
 //   - after parsing, ValidateLog() checks the streams (time order,
 //     duplicates, gaps, NaN/Inf, saturation, units) and records what it finds;
+//   - SensorLog::format is set to LogFormatName() of the reader's format;
 //   - the vectors are shrunk to fit (the memory budget of sensor_log.h).
+// The formats and the validation policy are documented in docs/formats.md.
 // A file that cannot be opened throws InputError naming the file (the user
 // gave a wrong path; exit code 2).
 #pragma once

@@ -97,7 +97,7 @@ struct LogProblem {
 
 struct SensorLog {
   std::string source_path;
-  std::string format;               // reader that produced it: "magmap-csv", "ipin", ...
+  std::string format;               // reader that produced it: LogFormatName(), "csv", "ipin", ...
   std::string device;               // make/model when the file says
   AxisConvention axes = AxisConvention::kUnknown;
   double start_unix_s = NAN;        // UTC epoch of t_s = 0 (Unix seconds); NaN unknown

@@ -31,6 +31,7 @@ struct TrackPoint {
   int floor = 0;
   bool has_floor = false;
   bool checkpoint = false;    // a surveyed point (POSI, waypoint, checkpoint)
+  double step_length_m = NAN; // a navigator trajectory: the step ending here (0: none)
 };
 struct Track {
   std::string path;
@@ -39,7 +40,8 @@ struct Track {
 
 // Reads a CSV with a header naming its columns: time (t_s | t | time_s),
 // position (east_m, north_m | lat_deg, lon_deg), optionally heading_deg
-// (or walk_azimuth_deg / heading_rad), floor, checkpoint. Throws
+// (or walk_azimuth_deg / heading_rad), floor, checkpoint, step_length_m.
+// Throws
 // InputError naming file, line and column on bad content.
 Track ReadTrackCsv(const std::string& path);
 

@@ -1,0 +1,193 @@
+// `magmap navigate` and `magmap evaluate` through the built binary: a
+// synthetic walk written in the project's CSV is navigated, the trajectory
+// files are checked, the accuracy is evaluated against the walk's truth,
+// and bad input gives exit code 2 with one clear line.
+#include <array>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "cli/cli_harness.h"
+#include "magmap/navcore/geomag.h"
+#include "magmap/navcore/log_io.h"
+#include "navcore/synthetic_walk.h"
+#include "test_paths.h"
+
+namespace magmap::test {
+namespace {
+
+class NavigateCliTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new std::string(::testing::TempDir() + "navcli_" + std::to_string(getpid()));
+    std::system(("mkdir -p " + *dir_).c_str());
+    const auto model = GeomagneticModel::LoadCof(SourcePath("maps/models/WMM2025.COF"));
+    WalkConfig c;
+    c.field_enu_uT = model.Evaluate(c.lat0_deg, c.lon0_deg, 0.0, DecimalYearFromUnix(1780000000.0))
+                         .FieldEnu_uT();
+    c.gnss_sigma_m = 2.0;
+    c.gnss_until_s = 100.0;
+    WalkTruth truth;
+    std::vector<WalkSegment> segs;
+    for (double az : {0.0, 90.0, 180.0, 270.0}) segs.push_back({az, 70});
+    SensorLog log = SimulateWalk(segs, c, &truth);
+    WriteMagmapCsv(log, *dir_ + "/walk.csv");
+    std::ofstream t(*dir_ + "/truth.csv");
+    t << "t_s,east_m,north_m,heading_deg\n";
+    // The walk's truth in the navigator's frame: the origin is the start.
+    for (std::size_t i = 0; i < truth.t_s.size(); i += 10)
+      t << truth.t_s[i] << "," << truth.east_m[i] << "," << truth.north_m[i] << ","
+        << truth.heading_rad[i] * 180.0 / 3.14159265358979 << "\n";
+    distance_m_ = truth.distance_m;
+  }
+  static std::string* dir_;
+  static double distance_m_;
+};
+std::string* NavigateCliTest::dir_ = nullptr;
+double NavigateCliTest::distance_m_ = 0.0;
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+TEST_F(NavigateCliTest, WritesTheTrajectoryCsvWithTheDocumentedHeader) {
+  const std::string out = *dir_ + "/traj.csv";
+  const RunResult r = RunMagmap({"navigate", *dir_ + "/walk.csv", "--out", out, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string csv = Slurp(out);
+  const std::string header = csv.substr(0, csv.find('\n'));
+  for (const char* col : {"t_s", "lat_deg", "lon_deg", "east_m", "north_m", "up_m", "heading_deg",
+                          "sigma_east_m", "sigma_north_m", "sigma_heading_deg", "mode", "step",
+                          "compass"})
+    EXPECT_NE(header.find(col), std::string::npos) << col;
+  EXPECT_NE(csv.find(",gnss,"), std::string::npos);
+  EXPECT_NE(csv.find(",dr,"), std::string::npos);  // GNSS stops after 100 s
+  // The summary on stderr, and as JSON on stdout.
+  EXPECT_NE(r.err.find("navigate:"), std::string::npos);
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_NEAR(j.at("steps").get<int>(), 280, 3);
+  EXPECT_NEAR(j.at("distance_m").get<double>(), distance_m_, 0.03 * distance_m_);
+  EXPECT_GT(j.at("time_dr_s").get<double>(), 50.0);
+}
+
+TEST_F(NavigateCliTest, EvaluateReportsTheErrorsAgainstTheTruth) {
+  const std::string out = *dir_ + "/traj_eval.csv";
+  ASSERT_EQ(RunMagmap({"navigate", *dir_ + "/walk.csv", "--out", out}).exit_code, 0);
+  const RunResult r = RunMagmap({"evaluate", out, *dir_ + "/truth.csv", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* k : {"mean_m", "rms_m", "p50_m", "p75_m", "p95_m", "max_m", "final_m",
+                        "distance_error_pct", "heading_rms_deg", "final_error_pct_of_distance"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  // Recompute the mean and max error independently from the two files.
+  std::vector<std::array<double, 3>> est, tru;
+  const auto load = [](const std::string& path, int ce, int cn, std::vector<std::array<double, 3>>* v) {
+    std::ifstream in(path);
+    std::string line;
+    std::getline(in, line);
+    while (std::getline(in, line)) {
+      std::stringstream ss(line);
+      std::vector<std::string> c;
+      for (std::string x; std::getline(ss, x, ',');) c.push_back(x);
+      v->push_back({std::stod(c[0]), std::stod(c[ce]), std::stod(c[cn])});
+    }
+  };
+  load(out, 3, 4, &est);
+  load(*dir_ + "/truth.csv", 1, 2, &tru);
+  double sum = 0, mx = 0;
+  int n = 0;
+  std::size_t k = 0;
+  for (const auto& q : tru) {
+    if (q[0] < est.front()[0] || q[0] > est.back()[0]) continue;
+    while (k + 1 < est.size() && est[k + 1][0] < q[0]) ++k;
+    const auto& a = est[k];
+    const auto& b = est[std::min(k + 1, est.size() - 1)];
+    const double w = b[0] > a[0] ? (q[0] - a[0]) / (b[0] - a[0]) : 0.0;
+    const double e = std::hypot(a[1] + w * (b[1] - a[1]) - q[1], a[2] + w * (b[2] - a[2]) - q[2]);
+    sum += e;
+    mx = std::max(mx, e);
+    ++n;
+  }
+  // The CSV rounds positions to a millimetre.
+  EXPECT_NEAR(j.at("mean_m").get<double>(), sum / n, 2e-3);
+  EXPECT_NEAR(j.at("max_m").get<double>(), mx, 2e-3);
+  EXPECT_EQ(j.at("points").get<int>(), n);
+  // GNSS for 100 s, then 180 s of compass-aided dead reckoning.
+  EXPECT_LT(j.at("max_m").get<double>(), 8.0);
+  EXPECT_LT(std::abs(j.at("distance_error_pct").get<double>()), 3.0);
+  EXPECT_LT(j.at("heading_rms_deg").get<double>(), 3.0);
+  EXPECT_LE(j.at("p50_m").get<double>(), j.at("p95_m").get<double>());
+  const RunResult text = RunMagmap({"evaluate", out, *dir_ + "/truth.csv"});
+  EXPECT_NE(text.out.find("horizontal error"), std::string::npos);
+}
+
+TEST_F(NavigateCliTest, OtherTrajectoryFormats) {
+  for (const char* f : {"geojson", "gpx", "kml"}) {
+    const std::string out = *dir_ + "/traj." + f;
+    const RunResult r = RunMagmap({"navigate", *dir_ + "/walk.csv", "--out", out, "--format", f});
+    ASSERT_EQ(r.exit_code, 0) << f << r.err;
+    const std::string s = Slurp(out);
+    EXPECT_NE(s.find(std::string(f) == "geojson" ? "LineString" : std::string(f) == "gpx" ? "<trkpt" : "<coordinates>"),
+              std::string::npos)
+        << f;
+  }
+}
+
+TEST_F(NavigateCliTest, SmoothAndNoCompassRun) {
+  const std::string out = *dir_ + "/traj_s.csv";
+  const RunResult r = RunMagmap(
+      {"navigate", *dir_ + "/walk.csv", "--out", out, "--smooth", "--no-compass", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(j.at("smoothed").get<bool>());
+  EXPECT_EQ(j.at("compass_fused").get<int>(), 0);
+}
+
+TEST_F(NavigateCliTest, BadInputGivesExitCode2AndOneLine) {
+  const std::string cfg = *dir_ + "/bad.yaml";
+  std::ofstream(cfg) << "compass:\n  sigma_deg: 3\n  no_such_key: 1\n";
+  struct Case {
+    std::vector<std::string> args;
+    std::string expect;
+  };
+  const std::vector<Case> cases = {
+      {{"navigate", *dir_ + "/missing.csv", "--out", *dir_ + "/x.csv"}, "missing.csv"},
+      {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--format", "shp"}, "--format"},
+      {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--config", cfg},
+       cfg + ":3: field 'compass.no_such_key'"},
+      {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--start-lat", "46"},
+       "--start-lon"},
+      {{"evaluate", *dir_ + "/truth.csv", *dir_ + "/nothing.csv"}, "nothing.csv"},
+  };
+  for (const auto& c : cases) {
+    const RunResult r = RunMagmap(c.args);
+    EXPECT_EQ(r.exit_code, 2) << c.expect << "\n" << r.err;
+    EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
+    EXPECT_EQ(CountLines(r.err.substr(r.err.find("magmap: error"))), 1) << r.err;
+  }
+}
+
+TEST_F(NavigateCliTest, WithoutAStartPositionItSaysWhatToGive) {
+  // A walk without GNSS and without reference points.
+  WalkConfig c;
+  SensorLog log = SimulateWalk({{0.0, 20}}, c, nullptr);
+  const std::string path = *dir_ + "/nostart.csv";
+  WriteMagmapCsv(log, path);
+  const RunResult r = RunMagmap({"navigate", path, "--out", *dir_ + "/y.csv"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--start-lat"), std::string::npos) << r.err;
+  const RunResult ok = RunMagmap({"navigate", path, "--out", *dir_ + "/y.csv", "--start-lat",
+                                  "46.5", "--start-lon", "6.6", "--start-azimuth", "0"});
+  EXPECT_EQ(ok.exit_code, 0) << ok.err;
+}
+
+}  // namespace
+}  // namespace magmap::test
