@@ -43,6 +43,7 @@ routes:
     speed_mps: 1.4
     closed: true
     laps: 3
+    checkpoints: listed          # every fifth point (lane markings at known places)
     points:
       - {p: [-42.2, -36.8], checkpoint: true}
       - [-21.1, -36.8]

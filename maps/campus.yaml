@@ -35,15 +35,15 @@ sources:
        height_m: 5, volume_m3: 0.025, chi_axial: 80, remanent_std_Am2: 2, dipole_spacing_m: 0.5,
        core_radius_m: 0.1}
   rebar:
-    - {name: A-slab0, min_m: [0, 0], max_m: [40, 25], z_m: -0.1, cell_m: 1.0}
-    - {name: A-slab1, min_m: [0, 0], max_m: [40, 25], z_m: 3.5, cell_m: 1.0}
-    - {name: A-roof, min_m: [0, 0], max_m: [40, 25], z_m: 7.1, cell_m: 1.0}
-    - {name: B-slab0, min_m: [70, 10], max_m: [100, 40], z_m: -0.1, cell_m: 1.0}
-    - {name: B-slab1, min_m: [70, 10], max_m: [100, 40], z_m: 3.5, cell_m: 1.0}
-    - {name: B-roof, min_m: [70, 10], max_m: [100, 40], z_m: 7.1, cell_m: 1.0}
-    - {name: C-slab0, min_m: [20, 60], max_m: [60, 85], z_m: -0.1, cell_m: 1.0}
-    - {name: C-slab1, min_m: [20, 60], max_m: [60, 85], z_m: 3.5, cell_m: 1.0}
-    - {name: C-roof, min_m: [20, 60], max_m: [60, 85], z_m: 7.1, cell_m: 1.0}
+    - {name: A-slab0, min_m: [0, 0], max_m: [40, 25], z_m: -0.1, cell_m: 2.0, remanent_std_Am2: 20, core_radius_m: 1.0}
+    - {name: A-slab1, min_m: [0, 0], max_m: [40, 25], z_m: 3.5, cell_m: 2.0, remanent_std_Am2: 20, core_radius_m: 1.0}
+    - {name: A-roof, min_m: [0, 0], max_m: [40, 25], z_m: 7.1, cell_m: 2.0, remanent_std_Am2: 20, core_radius_m: 1.0}
+    - {name: B-slab0, min_m: [70, 10], max_m: [100, 40], z_m: -0.1, cell_m: 2.0, remanent_std_Am2: 20, core_radius_m: 1.0}
+    - {name: B-slab1, min_m: [70, 10], max_m: [100, 40], z_m: 3.5, cell_m: 2.0, remanent_std_Am2: 20, core_radius_m: 1.0}
+    - {name: B-roof, min_m: [70, 10], max_m: [100, 40], z_m: 7.1, cell_m: 2.0, remanent_std_Am2: 20, core_radius_m: 1.0}
+    - {name: C-slab0, min_m: [20, 60], max_m: [60, 85], z_m: -0.1, cell_m: 2.0, remanent_std_Am2: 20, core_radius_m: 1.0}
+    - {name: C-slab1, min_m: [20, 60], max_m: [60, 85], z_m: 3.5, cell_m: 2.0, remanent_std_Am2: 20, core_radius_m: 1.0}
+    - {name: C-roof, min_m: [20, 60], max_m: [60, 85], z_m: 7.1, cell_m: 2.0, remanent_std_Am2: 20, core_radius_m: 1.0}
   dipoles:
     # Workshop machines on the ground floor of A, a lab magnet cabinet in C.
     - {name: A-lathe, position_m: [12, 20, 0.8], moment_Am2: [40, -25, -120], core_radius_m: 0.8}

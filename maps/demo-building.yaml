@@ -35,7 +35,8 @@ sources:
       volume_m3: 0.057
       chi_axial: 60
       chi_transverse: 2
-      remanent_std_Am2: 6
+      remanent_std_Am2: 20          # shared by the column
+      piece_remanent_std_Am2: 15    # per 0.25 m piece (welds, joints)
     # Elevator shaft: four heavy corner posts running through the floors.
     - name: elevator-shaft
       positions_m: [[57.2, 15.2], [59.8, 15.2], [57.2, 17.8], [59.8, 17.8]]
@@ -43,12 +44,18 @@ sources:
       height_m: 11
       volume_m3: 0.12
       chi_axial: 80
-      remanent_std_Am2: 10
+      remanent_std_Am2: 30
+      piece_remanent_std_Am2: 8
   rebar:
-    - {name: floor-slab, min_m: [0, 0], max_m: [60, 40], z_m: -0.1, cell_m: 1.0,
-       steel_m3_per_m2: 0.0113, chi_in_plane: 30, chi_normal: 2, remanent_std_Am2: 0.3}
-    - {name: ceiling-slab, min_m: [0, 0], max_m: [60, 40], z_m: 3.4, cell_m: 1.0,
-       steel_m3_per_m2: 0.0113, chi_in_plane: 30, chi_normal: 2, remanent_std_Am2: 0.3}
+    # 2 m cells: a slab 1.4 m below the device cannot show finer detail (the
+    # field of sources at depth d loses wavelengths below ~2 pi d / 3 as
+    # exp(-2 pi d / wavelength)); 30 A m^2 of random remanence per 4 m^2.
+    - {name: floor-slab, min_m: [0, 0], max_m: [60, 40], z_m: -0.1, cell_m: 2.0,
+       steel_m3_per_m2: 0.0113, chi_in_plane: 30, chi_normal: 2, remanent_std_Am2: 30,
+       core_radius_m: 1.0}
+    - {name: ceiling-slab, min_m: [0, 0], max_m: [60, 40], z_m: 3.4, cell_m: 2.0,
+       steel_m3_per_m2: 0.0113, chi_in_plane: 30, chi_normal: 2, remanent_std_Am2: 30,
+       core_radius_m: 1.0}
   dipoles:
     - {name: elevator-counterweight, position_m: [58.5, 16.5, 1.5], moment_Am2: [10, -20, -200],
        core_radius_m: 0.6}
@@ -56,12 +63,27 @@ sources:
        core_radius_m: 1.0}
     - {name: ups, position_m: [57.5, 9.0, 0.8], moment_Am2: [30, 40, -60], core_radius_m: 0.5}
     - {name: safe, position_m: [8, 38.5, 0.6], moment_Am2: [-20, 15, -60], core_radius_m: 0.4}
+    # Office equipment next to the lanes (1.25 m from the nearest lane).
+    - {name: vending-machine, position_m: [28.5, 38.25, 0.9], moment_Am2: [50, -40, -110],
+       core_radius_m: 0.6}
+    - {name: copier, position_m: [16.5, 25.75, 0.6], moment_Am2: [-25, 20, -45], core_radius_m: 0.5}
+    - {name: fire-door, position_m: [1.0, 18.25, 1.1], moment_Am2: [30, 10, -35], core_radius_m: 0.6}
   dipole_rows:
     # Server racks (remanent steel cabinets), two rows between survey lanes.
     - {name: racks-a, from_m: [42, 5.75, 1.0], to_m: [54, 5.75, 1.0], spacing_m: 0.8,
        probability: 1.0, moment_std_Am2: 8, core_radius_m: 0.4}
     - {name: racks-b, from_m: [42, 8.25, 1.0], to_m: [54, 8.25, 1.0], spacing_m: 0.8,
        probability: 1.0, moment_std_Am2: 8, core_radius_m: 0.4}
+    # Steel desks and drawer pedestals, in rows between the survey lanes
+    # (y = 3.25 + 2.5 k), half the places taken.
+    - {name: desks-1, from_m: [2, 15.75, 0.6], to_m: [56, 15.75, 0.6], spacing_m: 1.6,
+       probability: 0.5, moment_std_Am2: 25, core_radius_m: 0.4}
+    - {name: desks-2, from_m: [2, 23.25, 0.6], to_m: [56, 23.25, 0.6], spacing_m: 1.6,
+       probability: 0.5, moment_std_Am2: 25, core_radius_m: 0.4}
+    - {name: desks-3, from_m: [2, 30.75, 0.6], to_m: [56, 30.75, 0.6], spacing_m: 1.6,
+       probability: 0.5, moment_std_Am2: 25, core_radius_m: 0.4}
+    - {name: cabinets, from_m: [2, 35.75, 0.7], to_m: [56, 35.75, 0.7], spacing_m: 2.4,
+       probability: 0.6, moment_std_Am2: 40, core_radius_m: 0.4}
     # Radiators under the windows.
     - {name: radiators-south, from_m: [2, 0.4, 0.5], to_m: [58, 0.4, 0.5], spacing_m: 4,
        probability: 0.8, moment_std_Am2: 3, core_radius_m: 0.3}
@@ -71,6 +93,9 @@ sources:
     # Cable tray over the racks: net unbalanced DC-equivalent and 50 Hz parts.
     - {name: server-tray, points_m: [[40, 7, 2.8], [56, 7, 2.8], [56, 12, 2.8]],
        current_A: 20, ac_amplitude_A: 8, ac_frequency_hz: 50}
+    # Floor trunking with power cables, 5 cm under the floor.
+    - {name: floor-trunking, points_m: [[2, 18.25, -0.05], [56, 18.25, -0.05]], current_A: 3,
+       ac_amplitude_A: 6}
     # Vertical power riser through the slabs.
     - {name: riser, points_m: [[39, 13.25, -4], [39, 13.25, 8]], current_A: 12,
        ac_amplitude_A: 5}

@@ -12,6 +12,7 @@ magmap_add_library(navcore
     src/geomag.cc
     src/log_io.cc
     src/log_validation.cc
+    src/map_field_reference.cc
     src/motion_direction.cc
     src/navigator.cc
     src/pdr_ekf.cc

@@ -70,13 +70,25 @@ magmap_add_test(calibrate_cli
 add_dependencies(calibrate_cli_test magmap)
 
 magmap_add_test(navcore_nav
-  SOURCES navcore/nav_components_test.cc navcore/pdr_filter_test.cc
+  SOURCES navcore/nav_components_test.cc navcore/pdr_filter_test.cc navcore/map_aided_test.cc
   LIBS magmap::navcore)
+
+magmap_add_test(navigate_cli
+  SOURCES cli/navigate_cli_test.cc cli/cli_harness.cc
+  LIBS magmap::navcore nlohmann_json::nlohmann_json)
+add_dependencies(navigate_cli_test magmap)
 
 magmap_add_test(cli
   SOURCES cli/cli_test.cc cli/cli_harness.cc
   LIBS magmap::navcore nlohmann_json::nlohmann_json)
 add_dependencies(cli_test magmap magmap_bench)
+
+# Heatmap rendering (issue #9): the renderer, and `magmap render` end to end.
+magmap_add_test(mapper_heatmap SOURCES mapper/heatmap_test.cc LIBS magmap::mapper magmap_dep::opencv)
+magmap_add_test(render_cli
+  SOURCES cli/render_cli_test.cc cli/cli_harness.cc
+  LIBS magmap::store magmap_dep::opencv nlohmann_json::nlohmann_json)
+add_dependencies(render_cli_test magmap)
 
 magmap_add_test(sim
   SOURCES sim/magnetic_field_test.cc sim/walker_sensors_test.cc sim/scenario_test.cc

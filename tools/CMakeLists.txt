@@ -14,7 +14,9 @@ add_library(magmap_cli STATIC
   magmap/cmd_log.cc
   magmap/cmd_map.cc
   magmap/cmd_site.cc
-  magmap/cmd_calibrate.cc)
+  magmap/cmd_calibrate.cc
+  magmap/cmd_render.cc
+  magmap/cmd_survey.cc)
 target_include_directories(magmap_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/magmap
                            ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(magmap_cli PUBLIC magmap::mapper magmap::store CLI11::CLI11
@@ -34,5 +36,7 @@ add_executable(magmap_bench
   bench/bench_logs.cc
   bench/bench_logs_columns.cc
   bench/bench_store.cc
-  bench/bench_calib.cc)
+  bench/bench_calib.cc
+  bench/bench_render.cc
+  bench/bench_survey.cc)
 target_link_libraries(magmap_bench PRIVATE magmap_cli magmap_warnings)

@@ -157,6 +157,7 @@ GyroCalibrationSummary CalibrateGyro(const SensorLog& log, const GyroCalibration
     seg.t_begin_s = s.still[i].t_end_s;
     seg.t_end_s = s.still[i + 1].t_begin_s;
     Eigen::Vector3d up = s.still[i].acc_mean_mps2.normalized();
+    double total_rotation_rad = 0.0;
     up.cwiseAbs().maxCoeff(&seg.axis);
     for (std::size_t k = LowerIndex(gyro, seg.t_begin_s) + 1;
          k < gyro.size() && gyro[k].t_s <= seg.t_end_s; ++k) {
@@ -164,10 +165,14 @@ GyroCalibrationSummary CalibrateGyro(const SensorLog& log, const GyroCalibration
       if (!(dt > 0.0)) continue;
       const Eigen::Vector3d omega = 0.5 * (gyro[k].v + gyro[k - 1].v) - cal.bias_radps;
       seg.gyro_angle_rad += omega.dot(up) * dt;
+      total_rotation_rad += omega.norm() * dt;
       // A world-fixed vector seen from the turning body: d(up)/dt = -omega x up.
       up = (up - omega.cross(up) * dt).normalized();
     }
-    if (std::isfinite(psi[i]) && std::isfinite(psi[i + 1])) {
+    // Only turns about the vertical measure the scale: a tumble about a
+    // tilted axis adds rotation the vertical projection does not see.
+    seg.about_vertical = std::fabs(seg.gyro_angle_rad) >= 0.95 * total_rotation_rad;
+    if (seg.about_vertical && std::isfinite(psi[i]) && std::isfinite(psi[i + 1])) {
       // Counter-clockwise turns lower the clockwise azimuth: theta = -dpsi + 2 pi n.
       const double base = -WrapPi(psi[i + 1] - psi[i]);
       const double turns = std::round((seg.gyro_angle_rad - base) / (2.0 * kPi));
@@ -180,6 +185,7 @@ GyroCalibrationSummary CalibrateGyro(const SensorLog& log, const GyroCalibration
   if (options.known_turns != 0) {
     double total = 0.0;
     for (auto& seg : s.turns) {
+      if (!seg.about_vertical) continue;
       total += seg.gyro_angle_rad;
       seg.used = true;
       ++axis_votes[seg.axis];

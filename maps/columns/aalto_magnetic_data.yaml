@@ -15,7 +15,7 @@ description: >
 device: "{dir}"
 axes: unknown
 time_origin: first
-key_pattern: '^([0-9]+)-(time|loc|mag)\.csv$'
+key_pattern: "{key}-*.csv"     # 1-mag.csv, 1-loc.csv, 1-time.csv -> {key} = 1
 tables:
   - files: ["{key}-time.csv", "{key}-loc.csv", "{key}-mag.csv"]   # columns 0 | 1 2 | 3 4 5
     delimiter: ","

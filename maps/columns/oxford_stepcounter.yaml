@@ -10,7 +10,7 @@ description: Samsung Galaxy S6 accelerometer at 100 Hz with ground-truth step co
 device: Samsung Galaxy S6
 axes: android
 time_origin: first
-start_time: {file_name_pattern: '_([0-9]+)\.csv$', unit: ms, at: first_sample}
+start_time: {file_name_pattern: "*_{time}.csv", unit: ms, at: first_sample}
 tables:
   - delimiter: ","
     time: {column: 0, unit: ns}

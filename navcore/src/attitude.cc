@@ -23,6 +23,7 @@ void AttitudeEstimator::InitializeFromAccel(const Eigen::Vector3d& acc_body_mps2
   q_lvl_body_.normalize();
   g_body_ = acc_body_mps2;
   initialized_ = true;
+  time_since_init_s_ = 0.0;
 }
 
 void AttitudeEstimator::Update(const Eigen::Vector3d& gyro_body_radps,
@@ -35,7 +36,10 @@ void AttitudeEstimator::Update(const Eigen::Vector3d& gyro_body_radps,
   const double rot = gyro_body_radps.norm() * dt_s;
   if (rot > 1e-12)
     g_body_ = Eigen::AngleAxisd(-rot, gyro_body_radps.normalized()) * g_body_;
-  const double alpha = dt_s / (dt_s + options_.gravity_tau_s);
+  time_since_init_s_ += dt_s;
+  const bool aligning = time_since_init_s_ < options_.initial_period_s;
+  const double tau = aligning ? 0.25 * options_.gravity_tau_s : options_.gravity_tau_s;
+  const double alpha = dt_s / (dt_s + tau);
   g_body_ += alpha * (acc_body_mps2 - g_body_);
 
   Eigen::Vector3d omega = gyro_body_radps;
@@ -44,7 +48,7 @@ void AttitudeEstimator::Update(const Eigen::Vector3d& gyro_body_radps,
     // Predicted up direction in the body frame vs the measured one.
     const Eigen::Vector3d up_pred_body = q_lvl_body_.conjugate() * Eigen::Vector3d::UnitZ();
     const Eigen::Vector3d e = (g_body_ / g_norm).cross(up_pred_body);
-    omega += options_.tilt_gain_per_s * e;
+    omega += (aligning ? options_.initial_gain_per_s : options_.tilt_gain_per_s) * e;
   }
   // Exact exponential of the body rate over dt (right multiplication).
   const double angle = omega.norm() * dt_s;

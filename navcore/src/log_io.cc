@@ -3,6 +3,7 @@
 // writers share (whole-file reads, atomic writes).
 #include "magmap/navcore/log_io.h"
 
+#include <sys/mman.h>
 #include <sys/stat.h>
 
 #include <cerrno>
@@ -18,30 +19,37 @@ namespace magmap {
 
 const char* LogFormatName(LogFormat f) {
   switch (f) {
-    case LogFormat::kAuto: return "auto";
-    case LogFormat::kMagmapCsv: return "csv";
-    case LogFormat::kIpin: return "ipin";
-    case LogFormat::kIlc2020: return "ilc2020";
-    case LogFormat::kNmea: return "nmea";
-    case LogFormat::kGpx: return "gpx";
-    case LogFormat::kColumns: return "columns";
+    case LogFormat::kAuto:
+      return "auto";
+    case LogFormat::kMagmapCsv:
+      return "csv";
+    case LogFormat::kIpin:
+      return "ipin";
+    case LogFormat::kIlc2020:
+      return "ilc2020";
+    case LogFormat::kNmea:
+      return "nmea";
+    case LogFormat::kGpx:
+      return "gpx";
+    case LogFormat::kColumns:
+      return "columns";
   }
   return "auto";
 }
 
 LogFormat ParseLogFormat(const std::string& text, const std::string& field) {
-  for (LogFormat f : {LogFormat::kAuto, LogFormat::kMagmapCsv, LogFormat::kIpin,
-                      LogFormat::kIlc2020, LogFormat::kNmea, LogFormat::kGpx,
-                      LogFormat::kColumns}) {
+  for (LogFormat f :
+       {LogFormat::kAuto, LogFormat::kMagmapCsv, LogFormat::kIpin, LogFormat::kIlc2020,
+        LogFormat::kNmea, LogFormat::kGpx, LogFormat::kColumns}) {
     if (text == LogFormatName(f)) return f;
   }
   // Accepted aliases.
   if (text == "magmap" || text == "magmap-csv") return LogFormat::kMagmapCsv;
   if (text == "getsensordata") return LogFormat::kIpin;
   if (text == "ilc") return LogFormat::kIlc2020;
-  throw InputError("", 0, field,
-                   "unknown log format '" + text +
-                       "' (one of auto, csv, ipin, ilc2020, nmea, gpx, columns)");
+  throw InputError(
+      "", 0, field,
+      "unknown log format '" + text + "' (one of auto, csv, ipin, ilc2020, nmea, gpx, columns)");
 }
 
 void ProblemSink::Report(std::size_t line, const std::string& field, const std::string& kind,
@@ -129,13 +137,26 @@ SensorLog ReadLog(const std::string& path, const ReadOptions& options) {
   log.source_path = path;
   ProblemSink sink(path, options.strict, &log.problems);
   switch (format) {
-    case LogFormat::kMagmapCsv: internal::ReadMagmapCsv(path, options, sink, log); break;
-    case LogFormat::kIpin: internal::ReadIpin(path, options, sink, log); break;
-    case LogFormat::kIlc2020: internal::ReadIlc2020(path, options, sink, log); break;
-    case LogFormat::kNmea: internal::ReadNmea(path, options, sink, log); break;
-    case LogFormat::kGpx: internal::ReadGpx(path, options, sink, log); break;
-    case LogFormat::kColumns: internal::ReadColumns(path, options, sink, log); break;
-    case LogFormat::kAuto: break;
+    case LogFormat::kMagmapCsv:
+      internal::ReadMagmapCsv(path, options, sink, log);
+      break;
+    case LogFormat::kIpin:
+      internal::ReadIpin(path, options, sink, log);
+      break;
+    case LogFormat::kIlc2020:
+      internal::ReadIlc2020(path, options, sink, log);
+      break;
+    case LogFormat::kNmea:
+      internal::ReadNmea(path, options, sink, log);
+      break;
+    case LogFormat::kGpx:
+      internal::ReadGpx(path, options, sink, log);
+      break;
+    case LogFormat::kColumns:
+      internal::ReadColumns(path, options, sink, log);
+      break;
+    case LogFormat::kAuto:
+      break;
   }
   if (log.format.empty()) log.format = LogFormatName(format);
   ValidateLog(log, sink, options);
@@ -174,8 +195,10 @@ FilePtr OpenForReading(const std::string& path, std::size_t* size_bytes) {
 std::string ReadFileBytes(const std::string& path) {
   std::size_t size = 0;
   FilePtr f = OpenForReading(path, &size);
-  std::string data;
-  data.reserve(size);
+  // A regular file is read straight into place; a pipe in chunks.
+  std::string data(size, '\0');
+  std::size_t have = std::fread(data.data(), 1, size, f.get());
+  data.resize(have);
   char buf[1 << 16];
   std::size_t n;
   while ((n = std::fread(buf, 1, sizeof(buf), f.get())) > 0) data.append(buf, n);
@@ -184,6 +207,28 @@ std::string ReadFileBytes(const std::string& path) {
     throw RuntimeError(path + ": read failed: " + std::strerror(errno));
   }
   return data;
+}
+
+FileView::FileView(const std::string& path) {
+  std::size_t size = 0;
+  FilePtr f = OpenForReading(path, &size);
+  if (size > 0) {
+    void* p = mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fileno(f.get()), 0);
+    if (p != MAP_FAILED) {
+      map_ = p;
+      map_size_ = size;
+      view_ = std::string_view(static_cast<const char*>(p), size);
+      return;
+    }
+  }
+  // Not a regular file, empty, or not mappable: read it.
+  f.reset();
+  fallback_ = ReadFileBytes(path);
+  view_ = fallback_;
+}
+
+FileView::~FileView() {
+  if (map_ != nullptr) munmap(map_, map_size_);
 }
 
 std::string ReadFileHead(const std::string& path, std::size_t max_bytes) {
@@ -219,8 +264,7 @@ std::string FormatTime(double t_s) {
 void WriteFileAtomically(const std::string& path, const std::string& text) {
   const std::string tmp = path + ".tmp";
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (f == nullptr)
-    throw RuntimeError(tmp + ": cannot open for writing: " + std::strerror(errno));
+  if (f == nullptr) throw RuntimeError(tmp + ": cannot open for writing: " + std::strerror(errno));
   const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
   const bool closed = std::fclose(f) == 0;
   if (!ok || !closed) {

@@ -37,10 +37,31 @@ std::string ReadFileBytes(const std::string& path);
 // The first `max_bytes` of a file (for format detection); same errors.
 std::string ReadFileHead(const std::string& path, std::size_t max_bytes);
 
+// The bytes of a file without copying them: a regular file is mapped
+// read-only (its pages come straight from the page cache: no copy, no
+// zeroed buffer, which was half of the CSV reader's time), anything else
+// (a pipe) is read into memory. Same errors as ReadFileBytes. A file that
+// another process truncates while it is being read can fault (SIGBUS) with
+// a mapping; logs are not rewritten in place, so the speed is worth it.
+class FileView {
+ public:
+  explicit FileView(const std::string& path);
+  ~FileView();
+  FileView(const FileView&) = delete;
+  FileView& operator=(const FileView&) = delete;
+  std::string_view bytes() const { return view_; }
+
+ private:
+  void* map_ = nullptr;
+  std::size_t map_size_ = 0;
+  std::string fallback_;
+  std::string_view view_;
+};
+
 struct TextLine {
-  std::string_view text;       // without the line terminator (and without a trailing CR)
-  std::size_t number = 0;      // 1-based
-  bool unterminated = false;   // the file ends inside this line (no final newline)
+  std::string_view text;      // without the line terminator (and without a trailing CR)
+  std::size_t number = 0;     // 1-based
+  bool unterminated = false;  // the file ends inside this line (no final newline)
 };
 
 class LineReader {
@@ -110,8 +131,7 @@ enum class NumberStatus {
 // Parses a decimal floating-point number (an optional leading '+', surrounding
 // blanks allowed). The whole field must be consumed.
 inline NumberStatus ParseNumber(std::string_view s, double* out) {
-  if (!s.empty() && (s.front() == ' ' || s.back() == ' ' || s.front() == '\t' ||
-                     s.back() == '\t'))
+  if (!s.empty() && (s.front() == ' ' || s.back() == ' ' || s.front() == '\t' || s.back() == '\t'))
     s = Trim(s);
   if (s.empty()) return NumberStatus::kEmpty;
   if (s.front() == '+') {
@@ -284,8 +304,8 @@ std::string FormatTime(double t_s);
 
 // Returns whether the sample was appended (false: a dropped duplicate).
 template <typename Sample>
-bool AppendSample(std::vector<Sample>& stream, Sample&& s, std::size_t line,
-                  const char* field, ProblemSink& sink) {
+bool AppendSample(std::vector<Sample>& stream, Sample&& s, std::size_t line, const char* field,
+                  ProblemSink& sink) {
   if (!stream.empty()) {
     const Sample& last = stream.back();
     if (s.t_s < last.t_s) {
@@ -308,8 +328,17 @@ bool AppendSample(std::vector<Sample>& stream, Sample&& s, std::size_t line,
 }
 
 // The streams of a SensorLog in a fixed order (the writers' tie order).
-enum class Stream { kAcc, kGyro, kMag, kMagRaw, kMagBias, kPressure, kGnss, kReference,
-                    kOrientation };
+enum class Stream {
+  kAcc,
+  kGyro,
+  kMag,
+  kMagRaw,
+  kMagBias,
+  kPressure,
+  kGnss,
+  kReference,
+  kOrientation
+};
 inline constexpr int kStreamCount = 9;
 
 // Calls fn(stream, index) for every sample of the log, merged by time; ties
@@ -319,21 +348,30 @@ inline constexpr int kStreamCount = 9;
 template <typename Fn>
 void ForEachInTimeOrder(const SensorLog& log, Fn&& fn) {
   const std::size_t size[kStreamCount] = {
-      log.acc_mps2.size(), log.gyro_radps.size(), log.mag_uT.size(),
+      log.acc_mps2.size(),   log.gyro_radps.size(),  log.mag_uT.size(),
       log.mag_raw_uT.size(), log.mag_bias_uT.size(), log.pressure.size(),
-      log.gnss.size(), log.reference.size(), log.orientation.size()};
+      log.gnss.size(),       log.reference.size(),   log.orientation.size()};
   std::size_t next[kStreamCount] = {};
   auto time_of = [&](int k, std::size_t i) -> double {
     switch (static_cast<Stream>(k)) {
-      case Stream::kAcc: return log.acc_mps2[i].t_s;
-      case Stream::kGyro: return log.gyro_radps[i].t_s;
-      case Stream::kMag: return log.mag_uT[i].t_s;
-      case Stream::kMagRaw: return log.mag_raw_uT[i].t_s;
-      case Stream::kMagBias: return log.mag_bias_uT[i].t_s;
-      case Stream::kPressure: return log.pressure[i].t_s;
-      case Stream::kGnss: return log.gnss[i].t_s;
-      case Stream::kReference: return log.reference[i].t_s;
-      case Stream::kOrientation: break;
+      case Stream::kAcc:
+        return log.acc_mps2[i].t_s;
+      case Stream::kGyro:
+        return log.gyro_radps[i].t_s;
+      case Stream::kMag:
+        return log.mag_uT[i].t_s;
+      case Stream::kMagRaw:
+        return log.mag_raw_uT[i].t_s;
+      case Stream::kMagBias:
+        return log.mag_bias_uT[i].t_s;
+      case Stream::kPressure:
+        return log.pressure[i].t_s;
+      case Stream::kGnss:
+        return log.gnss[i].t_s;
+      case Stream::kReference:
+        return log.reference[i].t_s;
+      case Stream::kOrientation:
+        break;
     }
     return log.orientation[i].t_s;
   };

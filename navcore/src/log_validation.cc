@@ -88,8 +88,7 @@ std::string Fmt(const char* format, double v) {
   return buf;
 }
 
-bool AlreadyReported(const std::vector<LogProblem>& problems, const char* kind,
-                     const char* field) {
+bool AlreadyReported(const std::vector<LogProblem>& problems, const char* kind, const char* field) {
   for (const LogProblem& p : problems)
     if (p.kind == kind && p.field == field) return true;
   return false;
@@ -116,11 +115,14 @@ bool Finite(const OrientationSample& s) { return std::isfinite(s.t_s) && s.q_wxy
 // The order and duplicate checks of one stream (see the policy above).
 template <typename Sample>
 void CheckStream(std::vector<Sample>& v, const char* field, SensorLog& log, ProblemSink& sink) {
-  // 1. Non-finite samples.
-  const auto finite_end =
-      std::stable_partition(v.begin(), v.end(), [](const Sample& s) { return Finite(s); });
-  const std::size_t non_finite = static_cast<std::size_t>(v.end() - finite_end);
-  if (non_finite > 0) {
+  // 1. Non-finite samples (the readers reject them, so usually none: look
+  // before moving anything).
+  const bool all_finite =
+      std::all_of(v.begin(), v.end(), [](const Sample& s) { return Finite(s); });
+  if (!all_finite) {
+    const auto finite_end =
+        std::stable_partition(v.begin(), v.end(), [](const Sample& s) { return Finite(s); });
+    const std::size_t non_finite = static_cast<std::size_t>(v.end() - finite_end);
     v.erase(finite_end, v.end());
     sink.Report(0, field, "nan",
                 std::to_string(non_finite) + " samples with NaN or infinite values removed",
@@ -143,6 +145,10 @@ void CheckStream(std::vector<Sample>& v, const char* field, SensorLog& log, Prob
   // 3. Duplicates (adjacent after sorting).
   std::size_t dropped = 0, same_time = 0;
   std::size_t out = 0;
+  bool any_equal_times = false;
+  for (std::size_t i = 1; i < v.size() && !any_equal_times; ++i)
+    any_equal_times = v[i].t_s == v[i - 1].t_s;
+  if (!any_equal_times) return;
   for (std::size_t i = 0; i < v.size(); ++i) {
     if (out > 0 && v[i].t_s == v[out - 1].t_s) {
       if (SameSample(v[i], v[out - 1])) {
@@ -162,10 +168,10 @@ void CheckStream(std::vector<Sample>& v, const char* field, SensorLog& log, Prob
                 dropped);
   }
   if (same_time > 0 && !AlreadyReported(log.problems, "duplicate_time", field)) {
-    sink.Report(0, field, "duplicate_time",
-                std::to_string(same_time) +
-                    " samples share their time with a different sample; all kept",
-                same_time);
+    sink.Report(
+        0, field, "duplicate_time",
+        std::to_string(same_time) + " samples share their time with a different sample; all kept",
+        same_time);
   }
 }
 
@@ -177,9 +183,9 @@ void CheckGaps(const std::vector<Sample>& v, const char* field, const ReadOption
   if (t.gaps == 0) return;
   sink.Report(0, field, "gap",
               std::to_string(t.gaps) + " gaps longer than " + Fmt("%g", options.gap_factor) +
-                  " x the median period " + Fmt("%.4g", t.median_period_s) +
-                  " s; the longest " + Fmt("%.3f", t.longest_gap_s) + " s, the first at t = " +
-                  FormatTime(t.first_gap_t_s),
+                  " x the median period " + Fmt("%.4g", t.median_period_s) + " s; the longest " +
+                  Fmt("%.3f", t.longest_gap_s) +
+                  " s, the first at t = " + FormatTime(t.first_gap_t_s),
               t.gaps);
 }
 
@@ -203,14 +209,8 @@ void CheckSaturation(const std::vector<Vec3Sample>& v, const char* field, const 
   static const char* kAxis[3] = {"x", "y", "z"};
   for (int k = 0; k < 3; ++k) {
     double max_abs = 0.0;
-    std::vector<double> mags;
-    mags.reserve(v.size());
-    for (const Vec3Sample& s : v) {
-      max_abs = std::max(max_abs, std::abs(s.v[k]));
-      mags.push_back(std::abs(s.v[k]));
-    }
+    for (const Vec3Sample& s : v) max_abs = std::max(max_abs, std::abs(s.v[k]));
     if (max_abs == 0.0) continue;
-    if (max_abs < kSaturationOverMedian * Median(std::move(mags))) continue;
     std::size_t pinned = 0;
     double first_t = NAN;
     for (std::size_t i = 0; i < v.size();) {
@@ -227,6 +227,11 @@ void CheckSaturation(const std::vector<Vec3Sample>& v, const char* field, const 
       i = j;
     }
     if (pinned == 0) continue;
+    // Only now the median (the common case, no pinned run, skips it).
+    std::vector<double> mags;
+    mags.reserve(v.size());
+    for (const Vec3Sample& s : v) mags.push_back(std::abs(s.v[k]));
+    if (max_abs < kSaturationOverMedian * Median(std::move(mags))) continue;
     sink.Report(0, field, "saturated",
                 std::to_string(pinned) + " samples of axis " + kAxis[k] + " pinned at +/-" +
                     Fmt("%.6g", max_abs) + " " + unit +
@@ -248,12 +253,12 @@ void CheckMagUnit(const std::vector<Vec3Sample>& v, const char* field, ProblemSi
   const std::string median = "median field magnitude " + Fmt("%.4g", m) + " uT";
   if (m >= kMagNanoTeslaMin_uT) {
     sink.Report(0, field, "unit",
-                median + " looks like nT; the earth field is 25-65 uT (divide by 1000)",
-                v.size());
+                median + " looks like nT; the earth field is 25-65 uT (divide by 1000)", v.size());
   } else if (m >= kMagGaussMin && m <= kMagGaussMax) {
     sink.Report(0, field, "unit",
-                median + " looks like gauss; the earth field is 25-65 uT = 0.25-0.65 G "
-                         "(multiply by 100)",
+                median +
+                    " looks like gauss; the earth field is 25-65 uT = 0.25-0.65 G "
+                    "(multiply by 100)",
                 v.size());
   } else if (m < kMagGaussMin) {
     sink.Report(0, field, "unit",
@@ -268,8 +273,9 @@ void CheckAccUnit(const std::vector<Vec3Sample>& v, ProblemSink& sink) {
   const std::string median = "median |acc| " + Fmt("%.4g", m) + " m/s^2";
   if (m >= kAccInGMin && m <= kAccInGMax) {
     sink.Report(0, kAccField, "unit",
-                median + " looks like g; gravity is 9.81 m/s^2 (multiply by 9.80665), "
-                         "unless gravity was removed",
+                median +
+                    " looks like g; gravity is 9.81 m/s^2 (multiply by 9.80665), "
+                    "unless gravity was removed",
                 v.size());
   } else {
     sink.Report(0, kAccField, "unit",

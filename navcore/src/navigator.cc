@@ -15,6 +15,7 @@ namespace {
 using Slot = PdrEkf::Slot;
 
 constexpr double kFastTurn_radps = 0.5;  // ~29 deg/s
+constexpr double kMaxSwing_rad = 0.1;    // ~6 deg: more than any hip yaw swing
 
 // Gyro-integrated azimuth history, for the swing correction (mean over the
 // last stride) and the straightness test of GNSS azimuths.
@@ -193,14 +194,26 @@ class BaroFloor {
   int changes_ = 0;
 };
 
+// Per-window sums of the compass samples. Each sample carries its own
+// expectation (the map's deviation, magnitude and inclination at the
+// walker's position at that instant), so a deviation that changes along the
+// window is removed sample by sample, not smeared into the spread.
 struct CompassAccumulator {
   double sum_cos = 0, sum_sin = 0, sum_mag = 0, sum_incl = 0;
-  int n = 0;
-  void Add(double c, double mag, double incl) {
+  double sum_exp_mag = 0, sum_exp_incl = 0, sum_exp_mag_sigma = 0, sum_dev_var = 0;
+  Eigen::Vector2d sum_grad = Eigen::Vector2d::Zero();
+  int n = 0, n_map = 0;
+  void Add(double c, double mag, double incl, const FieldExpectation& fe) {
     sum_cos += std::cos(c);
     sum_sin += std::sin(c);
     sum_mag += mag;
     sum_incl += incl;
+    sum_exp_mag += fe.magnitude_uT;
+    sum_exp_incl += fe.inclination_rad;
+    sum_exp_mag_sigma += fe.magnitude_sigma_uT;
+    sum_dev_var += fe.deviation_sigma_rad * fe.deviation_sigma_rad;
+    sum_grad += fe.deviation_gradient_rad_per_m;
+    n_map += fe.from_map;
     ++n;
   }
   CompassWindowStats Stats() const {
@@ -212,8 +225,14 @@ struct CompassAccumulator {
     s.spread_rad = std::sqrt(std::max(0.0, -2.0 * std::log(std::max(r, 1e-12))));
     s.magnitude_uT = sum_mag / n;
     s.inclination_rad = sum_incl / n;
+    s.expected_magnitude_uT = sum_exp_mag / n;
+    s.expected_inclination_rad = sum_exp_incl / n;
+    s.expected_magnitude_sigma_uT = sum_exp_mag_sigma / n;
     return s;
   }
+  double MeanDeviationVar() const { return n > 0 ? sum_dev_var / n : 0.0; }
+  Eigen::Vector2d MeanGradient() const { return n > 0 ? Eigen::Vector2d(sum_grad / n) : Eigen::Vector2d::Zero(); }
+  bool MostlyMap() const { return 2 * n_map > n; }
   void Reset() { *this = CompassAccumulator{}; }
 };
 
@@ -344,6 +363,8 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
   bool azimuth_known = std::isfinite(opt.start_azimuth_deg);
 
   Eigen::Vector3d latest_acc = log.acc_mps2.front().v;
+  Eigen::Vector3d init_acc_sum = Eigen::Vector3d::Zero();
+  double init_acc_t0 = NAN;
   double psi_gyro = 0.0, pending_dpsi = 0.0;
   double t_prev_gyro = NAN;
   double last_step_t = -1e9, last_step_interval = 0.55;
@@ -383,14 +404,21 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       // A fast turn (faster than any hip swing, ~17 deg/s for 3 degrees at
       // 0.9 Hz) is not a trend plus a sinusoid: take the gyro as it is.
       if (std::abs(b) > kFastTurn_radps) return 0.0;
-      return a - 0.5 * b * span_s - psi_gyro;
+      // The correction removes a swing; it can never be larger than one
+      // (a turn that the fit mistakes for swing would otherwise lag).
+      return std::clamp(a - 0.5 * b * span_s - psi_gyro, -kMaxSwing_rad, kMaxSwing_rad);
     }
     return yaw_hist.Mean(t - stride, t, psi_gyro) - psi_gyro;
   };
   const auto swing_correction = [&](double t) { return swing_correction_over(t, 0.0); };
 
-  const auto field_expectation = [&](FieldExpectation* fe) {
-    const Eigen::Vector2d p = filter.x().head<2>();
+  // The expectation at the walker's position now: the filter's position
+  // carried forward along the last step's velocity (the filter moves at
+  // steps; a magnetometer sample falls in between).
+  Eigen::Vector2d step_velocity = Eigen::Vector2d::Zero();
+  const auto field_expectation = [&](double t, FieldExpectation* fe) {
+    Eigen::Vector2d p = filter.x().head<2>();
+    if (t - last_step_t < 1.5) p += step_velocity * std::min(t - last_step_t, last_step_interval);
     if (opt.field_reference != nullptr && opt.field_reference->Lookup(p, baro.floor(), fe)) return;
     model_ref.Lookup(p, baro.floor(), fe);
   };
@@ -431,19 +459,14 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
     *map_used = false;
     last_compass_t = t;
     if (!compass_on || compass_acc.n < 3) return CompassDecision::kNone;
-    CompassWindowStats w = compass_acc.Stats();
-    compass_acc.Reset();
-    FieldExpectation fe;
-    field_expectation(&fe);
-    *map_used = fe.from_map;
-    w.expected_magnitude_uT = fe.magnitude_uT;
-    w.expected_inclination_rad = fe.inclination_rad;
-    w.expected_magnitude_sigma_uT = fe.magnitude_sigma_uT;
-    const double z = WrapPi(psi_gyro + w.offset_rad + fe.deviation_rad);
-    const Eigen::Vector2d g = fe.deviation_gradient_rad_per_m;
+    const CompassWindowStats w = compass_acc.Stats();
+    *map_used = compass_acc.MostlyMap();
+    const Eigen::Vector2d g = compass_acc.MeanGradient();
     const double var = opt.compass_sigma_rad * opt.compass_sigma_rad +
-                       fe.deviation_sigma_rad * fe.deviation_sigma_rad +
-                       g.dot(filter.P().block<2, 2>(0, 0) * g);
+                       compass_acc.MeanDeviationVar() + g.dot(filter.P().block<2, 2>(0, 0) * g);
+    compass_acc.Reset();
+    // The samples' offsets already hold the map's deviation.
+    const double z = WrapPi(psi_gyro + w.offset_rad);
     if (!azimuth_known) {
       const bool usable = w.spread_rad <= opt.compass_gate.spread_max_rad;
       if (!usable) return CompassDecision::kSpread;
@@ -515,7 +538,12 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       latest_acc = a;
       const double a_norm = a.norm();
       still.AddAcc(a_norm);
-      if (!attitude.initialized()) attitude.InitializeFromAccel(a);
+      if (!attitude.initialized()) {
+        // The initial tilt from the mean specific force of the first window.
+        if (!std::isfinite(init_acc_t0)) init_acc_t0 = t;
+        init_acc_sum += a;
+        if (t - init_acc_t0 >= opt.attitude.init_window_s) attitude.InitializeFromAccel(init_acc_sum);
+      }
       const Eigen::Matrix3d R = attitude.R_lvl_body();
       const Eigen::Vector3d a_lvl = R * a;
       const double beta = AxisAzimuth(R, fwd_axis, fb_axis);
@@ -535,7 +563,9 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
         const double length = opt.step_length.Length(step);
         const double w = swing_correction_over(t, interval) + opt.mounting_offset_rad +
                          MotionDirectionOffset(dir);
+        const Eigen::Vector2d before = filter.x().head<2>();
         filter.PropagateStep(length, w, opt.noise);
+        step_velocity = (filter.x().head<2>() - before) / std::max(0.2, interval);
         ++sum.steps;
         if (dir == MotionDirection::kBackward) ++sum.steps_backward;
         if (dir == MotionDirection::kLeft) ++sum.steps_left;
@@ -551,7 +581,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       const Eigen::Vector3d w_body = log.gyro_radps[ig++].v - opt.gyro_bias_body_radps;
       if (std::isfinite(t_prev_gyro)) {
         const double dt = t - t_prev_gyro;
-        if (dt > 0.0 && dt < 1.0) {
+        if (dt > 0.0 && dt < 1.0 && attitude.initialized()) {
           attitude.Update(w_body, latest_acc, dt);
           // Azimuth grows clockwise, i.e. about -z_up.
           const double rate_az = -(attitude.R_lvl_body() * w_body).z();
@@ -581,14 +611,18 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       }
     } else if (tm == t) {
       const Eigen::Vector3d m = S_inv * (log.mag_uT[im++].v - opt.mag_hard_iron_uT);
-      if (attitude.initialized()) {
+      if (attitude.aligned()) {
         const Eigen::Matrix3d R = attitude.R_lvl_body();
         const Eigen::Vector3d m_lvl = R * m;
         const double h = std::hypot(m_lvl.x(), m_lvl.y());
         if (h > 1e-6) {
           const double beta = AxisAzimuth(R, fwd_axis, fb_axis);
           const double compass = beta - std::atan2(m_lvl.x(), m_lvl.y()) + decl;
-          compass_acc.Add(WrapPi(compass - psi_gyro), m.norm(), std::atan2(-m_lvl.z(), h));
+          FieldExpectation fe;
+          if (filter.initialized()) field_expectation(t, &fe);
+          else model_ref.Lookup(start_en, opt.start_floor, &fe);
+          compass_acc.Add(WrapPi(compass + fe.deviation_rad - psi_gyro), m.norm(),
+                          std::atan2(-m_lvl.z(), h), fe);
         }
       }
       // Standing: a compass epoch once a second without steps.
@@ -620,8 +654,13 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       filter.PropagateGyro(t, pending_dpsi, opt.noise);
       pending_dpsi = 0.0;
       const bool force = gnss_rejects >= opt.gnss_recover_after;
+      const double psi_before = filter.x()(Slot::kAzimuth);
       const UpdateStatus st =
           filter.UpdatePosition(p, Eigen::Matrix2d::Identity() * sigma * sigma, opt.gnss_gate_chi2, force);
+      // With the azimuth still unknown (sigma ~ pi) the linearised position
+      // update would throw it around: keep it out until a compass window or
+      // a GNSS azimuth sets it.
+      if (!azimuth_known) filter.ResetSlot(Slot::kAzimuth, psi_before, kPi * kPi);
       if (st.fused) {
         ++sum.gnss_fused;
         gnss_rejects = 0;

@@ -8,7 +8,7 @@
 // in s, ms, us or ns, or a constant rate for files without time stamps) and
 // the streams it holds: acc, gyro, mag, mag_raw, mag_bias, pressure,
 // orientation, reference. File names are relative to the data path or to the
-// map, with placeholders {key} (a capture of `key_pattern` on the data file
+// map, with placeholders {key} (captured by `key_pattern` from the data file
 // name), {stem} and {dir}, so one map serves every recording of a data set.
 //
 // Units are converted on reading to the SensorLog units:
@@ -37,7 +37,6 @@
 #include <initializer_list>
 #include <memory>
 #include <optional>
-#include <regex>
 #include <set>
 #include <string>
 #include <string_view>
@@ -143,6 +142,59 @@ struct ColumnMap {
   StartTimeSpec start;
   std::vector<TableSpec> tables;
 };
+
+// ---- file-name patterns ----------------------------------------------------
+
+// A file-name pattern: literal text, `*` for any run of characters, and one
+// capture `{NAME}` (one or more characters), matched against the whole name;
+// both wildcards take as much as they can, leftmost first. For example
+// "{key}-*.csv" gives key "1" for "1-mag.csv", and "*_{time}.csv" gives
+// "1506421989895" for "user1_hand_1506421989895.csv". (A glob rather than
+// std::regex: libstdc++'s regex recurses per character and can exhaust the
+// stack on a hostile pattern.)
+constexpr int kMaxPatternWildcards = 4;  // bounds the backtracking
+
+bool GlobMatch(std::string_view pat, std::string_view name, std::string_view capture,
+               std::string* captured) {
+  if (pat.empty()) return name.empty();
+  if (pat.substr(0, capture.size()) == capture) {
+    const std::string_view rest = pat.substr(capture.size());
+    for (std::size_t n = name.size(); n >= 1; --n) {
+      if (GlobMatch(rest, name.substr(n), capture, captured)) {
+        *captured = std::string(name.substr(0, n));
+        return true;
+      }
+    }
+    return false;
+  }
+  if (pat.front() == '*') {
+    for (std::size_t n = name.size() + 1; n-- > 0;) {
+      if (GlobMatch(pat.substr(1), name.substr(n), capture, captured)) return true;
+    }
+    return false;
+  }
+  return !name.empty() && name.front() == pat.front() &&
+         GlobMatch(pat.substr(1), name.substr(1), capture, captured);
+}
+
+// Whether `pat` is a valid pattern with exactly one `capture`; *why when not.
+bool CheckGlob(const std::string& pat, const std::string& capture, std::string* why) {
+  std::size_t count = 0, wildcards = 0;
+  for (std::size_t pos = pat.find(capture); pos != std::string::npos;
+       pos = pat.find(capture, pos + 1)) {
+    ++count;
+  }
+  for (char c : pat) wildcards += c == '*' ? 1 : 0;
+  if (count != 1) {
+    *why = "the pattern needs exactly one " + capture + " (e.g. '" + capture + "-*.csv')";
+    return false;
+  }
+  if (wildcards + count > static_cast<std::size_t>(kMaxPatternWildcards)) {
+    *why = "at most " + std::to_string(kMaxPatternWildcards - 1) + " '*' in a pattern";
+    return false;
+  }
+  return true;
+}
 
 // ---- the map ---------------------------------------------------------------
 
@@ -466,12 +518,8 @@ class MapLoader {
     }
     if (root["key_pattern"]) {
       map.key_pattern = Str(root["key_pattern"], "key_pattern");
-      try {
-        std::regex re(map.key_pattern);
-        if (re.mark_count() < 1) Fail(root["key_pattern"], "key_pattern", "needs a ( ) group");
-      } catch (const std::regex_error& e) {
-        Fail(root["key_pattern"], "key_pattern", std::string("bad regular expression: ") + e.what());
-      }
+      std::string why;
+      if (!CheckGlob(map.key_pattern, "{key}", &why)) Fail(root["key_pattern"], "key_pattern", why);
     }
     if (const YAML::Node st = root["start_time"]) {
       CheckKeys(st, "start_time", {"value", "properties", "key", "file_name_pattern", "unit", "at"});
@@ -490,14 +538,9 @@ class MapLoader {
       }
       if (st["file_name_pattern"]) {
         map.start.file_name_pattern = Str(st["file_name_pattern"], "start_time.file_name_pattern");
-        try {
-          std::regex re(map.start.file_name_pattern);
-          if (re.mark_count() < 1) {
-            Fail(st["file_name_pattern"], "start_time.file_name_pattern", "needs a ( ) group");
-          }
-        } catch (const std::regex_error& e) {
-          Fail(st["file_name_pattern"], "start_time.file_name_pattern",
-               std::string("bad regular expression: ") + e.what());
+        std::string why;
+        if (!CheckGlob(map.start.file_name_pattern, "{time}", &why)) {
+          Fail(st["file_name_pattern"], "start_time.file_name_pattern", why);
         }
         ++sources;
       }
@@ -782,10 +825,7 @@ class ColumnsReader {
     ctx_.map_dir = mp.has_parent_path() ? mp.parent_path() : fs::path(".");
     if (!map_.key_pattern.empty()) {
       const std::string name = fs::is_directory(p, ec) ? ctx_.stem : p.filename().string();
-      std::smatch m;
-      const std::regex re(map_.key_pattern);
-      if (std::regex_search(name, m, re) && m.size() > 1) {
-        ctx_.key = m[1].str();
+      if (GlobMatch(map_.key_pattern, name, "{key}", &ctx_.key)) {
         ctx_.has_key = true;
       } else {
         ctx_.key_error = "the file name '" + name + "' does not match the column map's key_pattern '" +
@@ -1239,9 +1279,8 @@ class ColumnsReader {
       if (!found) throw InputError(p, 0, st.key, "no line '" + st.key + " = ...' in the file");
     } else {
       const std::string name = fs::path(path_).filename().string();
-      std::smatch m;
-      const std::regex re(st.file_name_pattern);
-      if (!std::regex_search(name, m, re) || m.size() < 2 || !ParseTime(m[1].str(), &value)) {
+      std::string text;
+      if (!GlobMatch(st.file_name_pattern, name, "{time}", &text) || !ParseTime(text, &value)) {
         throw InputError(path_, 0, "file name",
                          "the file name does not give the start time (start_time.file_name_pattern '" +
                              st.file_name_pattern + "')");

@@ -157,6 +157,8 @@ class GpxParser {
 
   const std::vector<QueuedProblem>& problems() const { return problems_; }
   const std::vector<ParsedPoint>& points() const { return points_; }
+  std::size_t waypoints() const { return waypoints_; }
+  std::size_t routes() const { return routes_; }
   // No root element at all (an empty file, or text that is not XML), or a
   // root that is not GPX's.
   bool not_gpx() const { return not_gpx_ || depth_seen_ == 0; }
@@ -350,11 +352,8 @@ class GpxParser {
     points_.push_back(ParsedPoint{point_line_, time_unix_s_, fix_, name_});
   }
 
- public:
-  std::size_t waypoints_ = 0, routes_ = 0;
-
- private:
   bool strict_;
+  std::size_t waypoints_ = 0, routes_ = 0;
   XML_Parser parser_ = nullptr;
   std::exception_ptr handler_error_;
   std::vector<QueuedProblem> problems_;
@@ -425,8 +424,8 @@ void ReadGpx(const std::string& path, const ReadOptions& options, ProblemSink& s
       logtext::AppendSample(log.gnss, std::move(fix), p.line, logtext::kGnssField, sink);
     }
   }
-  if (parser.waypoints_ > 0) log.skipped_tags["GPX:wpt"] += parser.waypoints_;
-  if (parser.routes_ > 0) log.skipped_tags["GPX:rte"] += parser.routes_;
+  if (parser.waypoints() > 0) log.skipped_tags["GPX:wpt"] += parser.waypoints();
+  if (parser.routes() > 0) log.skipped_tags["GPX:rte"] += parser.routes();
 }
 
 }  // namespace magmap::internal

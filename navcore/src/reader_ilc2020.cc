@@ -148,8 +148,8 @@ class IlcReader {
   }
 
   // The values x y z [accuracy] (or more for the uncalibrated types).
-  bool Values(const lt::TextLine& line, std::string_view text, std::size_t n,
-              const char* stream, std::size_t lo, std::size_t hi) {
+  bool Values(const lt::TextLine& line, std::string_view text, std::size_t n, const char* stream,
+              std::size_t lo, std::size_t hi) {
     const std::size_t values = n - 2;
     if (values >= lo && values <= hi) return true;
     if (values > hi && SplitGlued(line, text)) return false;
@@ -190,8 +190,8 @@ class IlcReader {
     lt::AppendSample(log_.mag_bias_uT, std::move(bias), line.number, lt::kMagBiasField, sink_);
   }
 
-  void Rotation(const lt::TextLine& line, std::string_view text, std::string_view* f,
-                std::size_t n, std::int64_t ms) {
+  void Rotation(const lt::TextLine& line, std::string_view text, std::string_view* f, std::size_t n,
+                std::int64_t ms) {
     // x y z accuracy; some Android versions add the scalar part w.
     if (!Values(line, text, n, lt::kOrientationField, 3, 5)) return;
     double x, y, z;
@@ -217,8 +217,7 @@ class IlcReader {
     if (values != 2) {
       if (values > 2 && SplitGlued(line, text)) return;
       lt::ReportLine(sink_, line, lt::kReferenceField, "malformed",
-                     "expected 2 values (x y) for TYPE_WAYPOINT, found " +
-                         std::to_string(values));
+                     "expected 2 values (x y) for TYPE_WAYPOINT, found " + std::to_string(values));
       return;
     }
     ReferencePoint r;
@@ -249,12 +248,11 @@ class IlcReader {
 
 }  // namespace
 
-void ReadIlc2020(const std::string& path, const ReadOptions&, ProblemSink& sink,
-                 SensorLog& log) {
-  const std::string data = logtext::ReadFileBytes(path);
+void ReadIlc2020(const std::string& path, const ReadOptions&, ProblemSink& sink, SensorLog& log) {
+  const logtext::FileView file(path);
   log.format = LogFormatName(LogFormat::kIlc2020);
   IlcReader reader(sink, log);
-  reader.Run(data);
+  reader.Run(file.bytes());
 }
 
 }  // namespace magmap::internal

@@ -31,7 +31,8 @@
 // Without GNSS, the header's "Date of creation" (whole seconds, and minutes
 // away from the first sample in the real files) is the fallback. GetSensorData
 // repeats a fix on several lines (same fix time and values, the satellite
-// count aside); the repeats are counted in skipped_tags as "GNSS repeated fix", not kept as samples.
+// count aside); the repeats are counted in skipped_tags as "GNSS repeated fix", not kept as
+// samples.
 //
 // Streams: ACCE -> acc (m/s^2), GYRO -> gyro (rad/s), MAGN -> mag (uT,
 // Android's calibrated TYPE_MAGNETIC_FIELD: mag_calibrated), PRES ->
@@ -86,7 +87,9 @@ constexpr std::size_t kMaxFields = 16;
 constexpr double kRebasedTicksPerSecond = 1e9;
 constexpr double kGnssTicksPerSecond = 1e6;
 
-double RoundTo(double t_s, double ticks_per_s) { return std::round(t_s * ticks_per_s) / ticks_per_s; }
+double RoundTo(double t_s, double ticks_per_s) {
+  return std::round(t_s * ticks_per_s) / ticks_per_s;
+}
 
 double MedianOf(std::vector<double> x) {
   const auto mid = x.begin() + static_cast<std::ptrdiff_t>(x.size() / 2);
@@ -196,6 +199,7 @@ class IpinReader {
   }
 
   void Run(std::string_view data) {
+    Reserve(data);
     lt::LineReader lines(data);
     lt::TextLine line;
     while (lines.Next(&line)) {
@@ -211,6 +215,39 @@ class IpinReader {
   }
 
  private:
+  // Counts the lines of the sampled streams in a quick first pass and
+  // reserves them (cheaper than growing by doubling and shrinking after).
+  void Reserve(std::string_view data) {
+    std::size_t acc = 0, gyro = 0, mag = 0, pres = 0, ahrs = 0;
+    lt::LineReader lines(data);
+    lt::TextLine line;
+    while (lines.Next(&line)) {
+      const std::string_view l = line.text;
+      if (l.size() < 5 || l[4] != ';') continue;
+      const std::string_view tag = l.substr(0, 4);
+      if (tag == "ACCE")
+        ++acc;
+      else if (tag == "GYRO")
+        ++gyro;
+      else if (tag == "MAGN")
+        ++mag;
+      else if (tag == "PRES")
+        ++pres;
+      else if (tag == "AHRS")
+        ++ahrs;
+    }
+    log_.acc_mps2.reserve(acc);
+    acc_.app_s.reserve(acc);
+    log_.gyro_radps.reserve(gyro);
+    gyro_.app_s.reserve(gyro);
+    log_.mag_uT.reserve(mag);
+    mag_.app_s.reserve(mag);
+    log_.pressure.reserve(pres);
+    pressure_.app_s.reserve(pres);
+    log_.orientation.reserve(ahrs);
+    orientation_.app_s.reserve(ahrs);
+  }
+
   void Header(std::string_view l) {
     l = lt::Trim(l);
     auto value_of = [&](std::string_view key, std::string_view* value) {
@@ -251,16 +288,16 @@ class IpinReader {
     if (values >= lo && values <= hi) return true;
     const std::string expected =
         lo == hi ? std::to_string(lo) : std::to_string(lo) + " to " + std::to_string(hi);
-    lt::ReportLine(sink_, line, tag, "malformed",
-                   "expected " + expected + " fields after " + tag + ", found " +
-                       std::to_string(values));
+    lt::ReportLine(
+        sink_, line, tag, "malformed",
+        "expected " + expected + " fields after " + tag + ", found " + std::to_string(values));
     return false;
   }
 
   void Data(const lt::TextLine& line) {
     const std::string_view l = line.text;
-    if (l.size() < 5 || l[4] != ';' || !IsTagChar(l[0]) || !IsTagChar(l[1]) ||
-        !IsTagChar(l[2]) || !IsTagChar(l[3])) {
+    if (l.size() < 5 || l[4] != ';' || !IsTagChar(l[0]) || !IsTagChar(l[1]) || !IsTagChar(l[2]) ||
+        !IsTagChar(l[3])) {
       lt::ReportLine(sink_, line, "tag", "malformed",
                      "not a GetSensorData line (TAG;...): '" + lt::Excerpt(l) + "'");
       return;
@@ -330,8 +367,7 @@ class IpinReader {
       return;
     }
     s.q_wxyz = lt::QuaternionFromRotationVector(x, y, z);
-    if (lt::AppendSample(log_.orientation, std::move(s), line.number, lt::kOrientationField,
-                         sink_))
+    if (lt::AppendSample(log_.orientation, std::move(s), line.number, lt::kOrientationField, sink_))
       orientation_.app_s.push_back(app);
   }
 
@@ -353,8 +389,7 @@ class IpinReader {
         (n > 9 && !lt::OptionalNumber(f[9], "GNSS", "SatInView", line, sink_, &sats_in_view)) ||
         (n > 10 && !lt::OptionalNumber(f[10], "GNSS", "SatInUse", line, sink_, &sats_in_use)))
       return;
-    if (fix.lat_deg < -90.0 || fix.lat_deg > 90.0 || fix.lon_deg < -180.0 ||
-        fix.lon_deg > 360.0) {
+    if (fix.lat_deg < -90.0 || fix.lat_deg > 90.0 || fix.lon_deg < -180.0 || fix.lon_deg > 360.0) {
       lt::ReportLine(sink_, line, "GNSS.Latit", "malformed", "latitude/longitude out of range");
       return;
     }
@@ -441,11 +476,21 @@ class IpinReader {
       if (std::isnan(offsets[k])) continue;
       const double d = common ? hi : offsets[k];
       switch (k) {
-        case 0: Rebase(acc_, d); break;
-        case 1: Rebase(gyro_, d); break;
-        case 2: Rebase(mag_, d); break;
-        case 3: Rebase(pressure_, d); break;
-        default: Rebase(orientation_, d); break;
+        case 0:
+          Rebase(acc_, d);
+          break;
+        case 1:
+          Rebase(gyro_, d);
+          break;
+        case 2:
+          Rebase(mag_, d);
+          break;
+        case 3:
+          Rebase(pressure_, d);
+          break;
+        default:
+          Rebase(orientation_, d);
+          break;
       }
     }
 
@@ -523,10 +568,10 @@ void AppendTimes(std::string& out, const char* tag, double app_s, double sensor_
 }  // namespace
 
 void ReadIpin(const std::string& path, const ReadOptions&, ProblemSink& sink, SensorLog& log) {
-  const std::string data = logtext::ReadFileBytes(path);
+  const logtext::FileView file(path);
   log.format = LogFormatName(LogFormat::kIpin);
   IpinReader reader(sink, log);
-  reader.Run(data);
+  reader.Run(file.bytes());
 }
 
 }  // namespace magmap::internal
@@ -558,24 +603,24 @@ LogWriteSummary WriteIpinLog(const SensorLog& log, const std::string& path) {
   if (!std::isnan(log.start_unix_s)) lt::AppendShortest(out, log.start_unix_s);
   out += "\n";
   out += std::string("% magmap axes: ") + AxisConventionName(log.axes) + "\n";
-  out += std::string("% magmap mag_calibrated: ") + (log.mag_calibrated ? "true" : "false") +
-         "\n";
-  out += "%\n% LogFile Data format:\n"
-         "% Accelerometer data: 'ACCE;AppTimestamp(s);SensorTimestamp(s);Acc_X(m/s^2);"
-         "Acc_Y(m/s^2);Acc_Z(m/s^2);Accuracy(integer)'\n"
-         "% Gyroscope data: 'GYRO;AppTimestamp(s);SensorTimestamp(s);Gyr_X(rad/s);"
-         "Gyr_Y(rad/s);Gyr_Z(rad/s);Accuracy(integer)'\n"
-         "% Magnetometer data: 'MAGN;AppTimestamp(s);SensorTimestamp(s);Mag_X(uT);"
-         "Mag_Y(uT);Mag_Z(uT);Accuracy(integer)'\n"
-         "% Pressure data: 'PRES;AppTimestamp(s);SensorTimestamp(s);Pres(mbar);"
-         "Accuracy(integer)'\n"
-         "% Orientation data: 'AHRS;AppTimestamp(s);SensorTimestamp(s);PitchX(deg);"
-         "RollY(deg);YawZ(deg);Quat(2);Quat(3);Quat(4);Accuracy(int)'\n"
-         "% GNSS/GPS data: 'GNSS;AppTimestamp(s);SensorTimeStamp(s);Latit(deg);Long(deg);"
-         "Altitude(m);Bearing(deg);Accuracy(m);Speed(m/s);SatInView;SatInUse'\n"
-         "% POSI Reference: 'POSI;Timestamp(s);Counter;Latitude(degrees);"
-         "Longitude(degrees);floor ID;Building ID'\n"
-         "%\n";
+  out += std::string("% magmap mag_calibrated: ") + (log.mag_calibrated ? "true" : "false") + "\n";
+  out +=
+      "%\n% LogFile Data format:\n"
+      "% Accelerometer data: 'ACCE;AppTimestamp(s);SensorTimestamp(s);Acc_X(m/s^2);"
+      "Acc_Y(m/s^2);Acc_Z(m/s^2);Accuracy(integer)'\n"
+      "% Gyroscope data: 'GYRO;AppTimestamp(s);SensorTimestamp(s);Gyr_X(rad/s);"
+      "Gyr_Y(rad/s);Gyr_Z(rad/s);Accuracy(integer)'\n"
+      "% Magnetometer data: 'MAGN;AppTimestamp(s);SensorTimestamp(s);Mag_X(uT);"
+      "Mag_Y(uT);Mag_Z(uT);Accuracy(integer)'\n"
+      "% Pressure data: 'PRES;AppTimestamp(s);SensorTimestamp(s);Pres(mbar);"
+      "Accuracy(integer)'\n"
+      "% Orientation data: 'AHRS;AppTimestamp(s);SensorTimestamp(s);PitchX(deg);"
+      "RollY(deg);YawZ(deg);Quat(2);Quat(3);Quat(4);Accuracy(int)'\n"
+      "% GNSS/GPS data: 'GNSS;AppTimestamp(s);SensorTimeStamp(s);Latit(deg);Long(deg);"
+      "Altitude(m);Bearing(deg);Accuracy(m);Speed(m/s);SatInView;SatInUse'\n"
+      "% POSI Reference: 'POSI;Timestamp(s);Counter;Latitude(degrees);"
+      "Longitude(degrees);floor ID;Building ID'\n"
+      "%\n";
   const bool unix_known = !std::isnan(log.start_unix_s);
   std::size_t posi_counter = 0;
   using lt::Stream;
@@ -587,11 +632,21 @@ LogWriteSummary WriteIpinLog(const SensorLog& log, const std::string& path) {
       ++summary.rows;
     };
     switch (stream) {
-      case Stream::kAcc: vec3("ACCE", log.acc_mps2[i]); break;
-      case Stream::kGyro: vec3("GYRO", log.gyro_radps[i]); break;
-      case Stream::kMag: vec3("MAGN", log.mag_uT[i]); break;
-      case Stream::kMagRaw: ++summary.not_written["mag_raw"]; break;
-      case Stream::kMagBias: ++summary.not_written["mag_bias"]; break;
+      case Stream::kAcc:
+        vec3("ACCE", log.acc_mps2[i]);
+        break;
+      case Stream::kGyro:
+        vec3("GYRO", log.gyro_radps[i]);
+        break;
+      case Stream::kMag:
+        vec3("MAGN", log.mag_uT[i]);
+        break;
+      case Stream::kMagRaw:
+        ++summary.not_written["mag_raw"];
+        break;
+      case Stream::kMagBias:
+        ++summary.not_written["mag_bias"];
+        break;
       case Stream::kPressure: {
         const PressureSample& p = log.pressure[i];
         internal::AppendTimes(out, "PRES", p.t_s, p.t_s);
@@ -603,8 +658,8 @@ LogWriteSummary WriteIpinLog(const SensorLog& log, const std::string& path) {
       case Stream::kGnss: {
         const GnssFix& g = log.gnss[i];
         internal::AppendTimes(out, "GNSS", g.t_s, unix_known ? log.start_unix_s + g.t_s : g.t_s);
-        for (double v : {g.lat_deg, g.lon_deg, g.height_m, g.course_deg, g.h_accuracy_m,
-                         g.speed_mps})
+        for (double v :
+             {g.lat_deg, g.lon_deg, g.height_m, g.course_deg, g.h_accuracy_m, g.speed_mps})
           internal::AppendField(out, v);
         out += ';';  // satellites in view: unknown
         out += ';';

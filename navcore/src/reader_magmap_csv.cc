@@ -66,8 +66,8 @@ std::string FormatUtc(double unix_s) {
   const CivilDate date = CivilFromDays(d);
   const long s = micro / 1000000L;
   char buf[64];
-  std::snprintf(buf, sizeof(buf), "%04d-%02d-%02dT%02ld:%02ld:%02ld.%06ldZ", date.year,
-                date.month, date.day, s / 3600, (s / 60) % 60, s % 60, micro % 1000000L);
+  std::snprintf(buf, sizeof(buf), "%04d-%02d-%02dT%02ld:%02ld:%02ld.%06ldZ", date.year, date.month,
+                date.day, s / 3600, (s / 60) % 60, s % 60, micro % 1000000L);
   return buf;
 }
 
@@ -104,6 +104,7 @@ class CsvReader {
       : path_(path), sink_(sink), log_(log) {}
 
   void Run(std::string_view data) {
+    Reserve(data);
     lt::LineReader lines(data);
     lt::TextLine line;
     if (!lines.Next(&line) || !StartsWith(line.text, kMagicPrefix)) {
@@ -111,9 +112,9 @@ class CsvReader {
                        "not a magmap log: the first line must be '" + std::string(kMagic) + "'");
     }
     if (lt::Trim(line.text) != kMagic) {
-      throw InputError(path_, 1, "header",
-                       "unsupported magmap-log version '" + lt::Excerpt(line.text) +
-                           "' (this reader knows v1)");
+      throw InputError(
+          path_, 1, "header",
+          "unsupported magmap-log version '" + lt::Excerpt(line.text) + "' (this reader knows v1)");
     }
     while (lines.Next(&line)) {
       const std::string_view l = line.text;
@@ -129,6 +130,28 @@ class CsvReader {
   }
 
  private:
+  // Counts the rows of each 3-axis stream in a quick first pass and
+  // reserves them: growing by doubling and shrinking afterwards cost more
+  // (two copies of every sample, and a peak of up to 2x the final size).
+  void Reserve(std::string_view data) {
+    std::size_t acc = 0, gyro = 0, mag = 0;
+    lt::LineReader lines(data);
+    lt::TextLine line;
+    while (lines.Next(&line)) {
+      const std::string_view l = line.text;
+      if (l.size() < 4) continue;
+      if (l[0] == 'a' && l.compare(0, 4, "acc,") == 0)
+        ++acc;
+      else if (l[0] == 'g' && l.compare(0, 4, "gyro") == 0)
+        ++gyro;
+      else if (l[0] == 'm' && l.compare(0, 4, "mag,") == 0)
+        ++mag;
+    }
+    log_.acc_mps2.reserve(acc);
+    log_.gyro_radps.reserve(gyro);
+    log_.mag_uT.reserve(mag);
+  }
+
   static bool StartsWith(std::string_view s, std::string_view p) {
     return s.size() >= p.size() && s.compare(0, p.size(), p) == 0;
   }
@@ -159,9 +182,9 @@ class CsvReader {
       log_.device = std::string(value);
     } else if (key == "axes") {
       if (!ParseAxisConvention(std::string(lt::Trim(value)), &log_.axes)) {
-        lt::ReportLine(sink_, line, "axes", "malformed",
-                       "unknown axis convention '" + lt::Excerpt(value) +
-                           "' (android, flu, frd, unknown)");
+        lt::ReportLine(
+            sink_, line, "axes", "malformed",
+            "unknown axis convention '" + lt::Excerpt(value) + "' (android, flu, frd, unknown)");
       }
     } else if (key == "mag_calibrated") {
       const std::string_view v = lt::Trim(value);
@@ -213,13 +236,14 @@ class CsvReader {
           return Vec3(line, "mag_bias", lt::kMagBiasField, log_.mag_bias_uT, f);
         if (name == "pressure") return Pressure(line, f);
         break;
-      default: break;
+      default:
+        break;
     }
     // A row kind this reader does not know: from a newer writer (kept
     // count of), or garbage (reported).
     bool identifier = !name.empty() && comma != std::string_view::npos;
-    for (char c : name) identifier = identifier && ((c >= 'a' && c <= 'z') || c == '_' ||
-                                                    (c >= '0' && c <= '9'));
+    for (char c : name)
+      identifier = identifier && ((c >= 'a' && c <= 'z') || c == '_' || (c >= '0' && c <= '9'));
     if (identifier) {
       ++log_.skipped_tags[std::string(name)];
     } else {
@@ -231,8 +255,8 @@ class CsvReader {
   bool Count(const lt::TextLine& line, const char* row, std::size_t n, std::size_t expected) {
     if (n == expected) return true;
     lt::ReportLine(sink_, line, row, "malformed",
-                   "expected " + std::to_string(expected) + " fields in a " + row +
-                       " row, found " + std::to_string(n));
+                   "expected " + std::to_string(expected) + " fields in a " + row + " row, found " +
+                       std::to_string(n));
     return false;
   }
 
@@ -423,12 +447,11 @@ std::string OneLine(const std::string& s) {
 
 }  // namespace
 
-void ReadMagmapCsv(const std::string& path, const ReadOptions&, ProblemSink& sink,
-                   SensorLog& log) {
-  const std::string data = logtext::ReadFileBytes(path);
+void ReadMagmapCsv(const std::string& path, const ReadOptions&, ProblemSink& sink, SensorLog& log) {
+  const logtext::FileView file(path);
   log.format = LogFormatName(LogFormat::kMagmapCsv);
   CsvReader reader(path, sink, log);
-  reader.Run(data);
+  reader.Run(file.bytes());
 }
 
 }  // namespace magmap::internal
@@ -463,11 +486,21 @@ LogWriteSummary WriteMagmapCsv(const SensorLog& log, const std::string& path) {
   lt::ForEachInTimeOrder(log, [&](Stream stream, std::size_t i) {
     ++summary.rows;
     switch (stream) {
-      case Stream::kAcc: internal::AppendVec3(out, "acc", log.acc_mps2[i]); break;
-      case Stream::kGyro: internal::AppendVec3(out, "gyro", log.gyro_radps[i]); break;
-      case Stream::kMag: internal::AppendVec3(out, "mag", log.mag_uT[i]); break;
-      case Stream::kMagRaw: internal::AppendVec3(out, "mag_raw", log.mag_raw_uT[i]); break;
-      case Stream::kMagBias: internal::AppendVec3(out, "mag_bias", log.mag_bias_uT[i]); break;
+      case Stream::kAcc:
+        internal::AppendVec3(out, "acc", log.acc_mps2[i]);
+        break;
+      case Stream::kGyro:
+        internal::AppendVec3(out, "gyro", log.gyro_radps[i]);
+        break;
+      case Stream::kMag:
+        internal::AppendVec3(out, "mag", log.mag_uT[i]);
+        break;
+      case Stream::kMagRaw:
+        internal::AppendVec3(out, "mag_raw", log.mag_raw_uT[i]);
+        break;
+      case Stream::kMagBias:
+        internal::AppendVec3(out, "mag_bias", log.mag_bias_uT[i]);
+        break;
       case Stream::kPressure: {
         const PressureSample& p = log.pressure[i];
         out += "pressure,";
@@ -483,8 +516,8 @@ LogWriteSummary WriteMagmapCsv(const SensorLog& log, const std::string& path) {
         const GnssFix& g = log.gnss[i];
         out += "gnss,";
         lt::AppendShortest(out, g.t_s);
-        for (double v : {g.lat_deg, g.lon_deg, g.height_m, g.h_accuracy_m, g.speed_mps,
-                         g.course_deg}) {
+        for (double v :
+             {g.lat_deg, g.lon_deg, g.height_m, g.h_accuracy_m, g.speed_mps, g.course_deg}) {
           out += ',';
           internal::AppendOptional(out, v);
         }

@@ -4,6 +4,7 @@
 #include "magmap/calib/mag_calibration.h"
 
 #include <cmath>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -75,7 +76,11 @@ INSTANTIATE_TEST_SUITE_P(NoiseLevels, MagRecoveryTest,
                          ::testing::Values(NoiseCase{0.0, 1e-6, 1e-8},
                                            NoiseCase{0.1, 0.02, 0.0005},
                                            NoiseCase{0.5, 0.1, 0.0025},
-                                           NoiseCase{2.0, 0.4, 0.01}));
+                                           NoiseCase{2.0, 0.4, 0.01}),
+                         [](const ::testing::TestParamInfo<NoiseCase>& param_info) {
+                           return "Noise" + std::to_string(std::lround(param_info.param.noise_uT * 100)) +
+                                  "cuT";
+                         });
 
 TEST(MagCalibrationTest, WithoutFieldNormalisesDetSAndEstimatesTheField) {
   const MagCalibration truth = test::TypicalDistortion();

@@ -1,12 +1,12 @@
 // `magmap log info` and `magmap log convert` through the built binary: the
 // JSON summary on real files, the problem summary, --strict's exit code 2
 // with one error line, and conversions that read back identically.
+#include <gtest/gtest.h>
+
 #include <cstdio>
 #include <fstream>
-#include <string>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "cli/cli_harness.h"
 #include "magmap/navcore/log_io.h"
@@ -97,10 +97,8 @@ TEST(LogCliTest, BadUsageIsExitCode2) {
   EXPECT_EQ(RunMagmap({"log", "info", "/nonexistent/file.txt"}).exit_code, 2);
   EXPECT_EQ(RunMagmap({"log", "info", Ipin01(), "--format", "xlsx"}).exit_code, 2);
   EXPECT_EQ(RunMagmap({"log", "info", Ipin01(), "--format", "columns"}).exit_code, 2);
-  EXPECT_EQ(RunMagmap({"log", "convert", Ipin01(), Scratch("x.gpx"), "--to", "gpx"}).exit_code,
-            2);
-  const RunResult undetectable =
-      RunMagmap({"log", "info", Scratch("plain.csv", "time,ax\n0,1\n")});
+  EXPECT_EQ(RunMagmap({"log", "convert", Ipin01(), Scratch("x.gpx"), "--to", "gpx"}).exit_code, 2);
+  const RunResult undetectable = RunMagmap({"log", "info", Scratch("plain.csv", "time,ax\n0,1\n")});
   EXPECT_EQ(undetectable.exit_code, 2);
   EXPECT_NE(undetectable.err.find("--format"), std::string::npos) << undetectable.err;
 }

@@ -407,7 +407,9 @@ TEST_F(CraftedColumns, UnitTypoAndUnknownKeysInTheMapAreInputErrorsWithTheMapLin
   }
   for (const char* bad : {"magmap_column_map: 2\ntables: []\n", "tables: [{}]\n", ": : :\n",
                           "magmap_column_map: 1\ntables:\n  - time: {column: 0, unit: hours}\n"
-                          "    acc: {columns: [1, 2, 3], unit: g}\n"}) {
+                          "    acc: {columns: [1, 2, 3], unit: g}\n",
+                          "magmap_column_map: 1\nkey_pattern: '*.csv'\ntables:\n"
+                          "  - time: {column: 0, unit: s}\n    acc: {columns: [1, 2, 3], unit: g}\n"}) {
     EXPECT_THROW(ReadWithMap(data, Write("bad.yaml", bad)), InputError) << bad;
   }
   EXPECT_THROW(ReadWithMap(data, (dir_ / "no_such_map.yaml").string()), InputError);
@@ -474,7 +476,7 @@ TEST_F(CraftedColumns, JoinedFilesWithMagUnitsMissingTokensAndUnequalRows) {
   Write("3-mag.csv", "0.2,0.3,0.1\nnan,nan,nan\n0.2,0.3,0.1\n");  // gauss; one row short
   Write("3-loc.csv", "1500,2500\n1510,2510\n1520,2520\n1530,2530\n");  // mm
   const std::string map = Write("joined.yaml", R"(magmap_column_map: 1
-key_pattern: '^([0-9]+)-'
+key_pattern: "{key}-*.csv"
 tables:
   - files: ["{key}-time.csv", "{key}-mag.csv", "{key}-loc.csv"]
     missing: [nan]

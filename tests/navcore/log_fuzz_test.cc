@@ -5,6 +5,8 @@
 // crash or throw in the default mode, and every data line that was not
 // mutated must still be in the log (the reader never drops a good sample).
 // The expected samples come from the unmutated lines by plain splitting.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdlib>
 #include <functional>
@@ -14,8 +16,6 @@
 #include <tuple>
 #include <vector>
 
-#include <gtest/gtest.h>
-
 #include "magmap/navcore/errors.h"
 #include "magmap/navcore/log_io.h"
 #include "navcore/log_test_util.h"
@@ -24,7 +24,7 @@
 namespace magmap::test {
 namespace {
 
-constexpr int kRounds = 60;           // mutated files per format (bounded CI time)
+constexpr int kRounds = 60;  // mutated files per format (bounded CI time)
 constexpr double kMutatedFraction = 0.03;
 constexpr std::size_t kExcerptLines = 2500;
 
@@ -42,8 +42,12 @@ std::string Mutate(std::string line, std::mt19937& rng, char sep) {
     case 1:
       if (!line.empty()) line.erase(pick(line.size()), 1);
       break;
-    case 2: line.insert(line.begin() + static_cast<std::ptrdiff_t>(pick(line.size() + 1)), c); break;
-    case 3: line.resize(pick(line.size() + 1)); break;
+    case 2:
+      line.insert(line.begin() + static_cast<std::ptrdiff_t>(pick(line.size() + 1)), c);
+      break;
+    case 3:
+      line.resize(pick(line.size() + 1));
+      break;
     default: {
       std::vector<std::string> f = Split(line, sep);
       const char* repl[] = {"nan", "inf", "-inf", "", "1e999", "NaN", "0x10", "1e-999"};
@@ -72,8 +76,7 @@ struct Format {
 std::multiset<Key> Vec3Keys(const SensorLog& log, bool with_time) {
   std::multiset<Key> k;
   auto add = [&](const char* n, const std::vector<Vec3Sample>& v) {
-    for (const Vec3Sample& s : v)
-      k.insert({n, with_time ? s.t_s : 0.0, s.v.x(), s.v.y(), s.v.z()});
+    for (const Vec3Sample& s : v) k.insert({n, with_time ? s.t_s : 0.0, s.v.x(), s.v.y(), s.v.z()});
   };
   add("acc", log.acc_mps2);
   add("gyro", log.gyro_radps);
@@ -137,9 +140,8 @@ void RunProperty(const Format& fmt, const std::string& valid, std::uint32_t seed
     const std::multiset<Key> got = fmt.keys(log);
     for (const Key& k : expected) {
       ASSERT_TRUE(got.count(k) > 0)
-          << fmt.name << " round " << round << ": a good " << std::get<0>(k)
-          << " sample was lost (" << std::get<2>(k) << ", " << std::get<3>(k) << ", "
-          << std::get<4>(k) << ")\n"
+          << fmt.name << " round " << round << ": a good " << std::get<0>(k) << " sample was lost ("
+          << std::get<2>(k) << ", " << std::get<3>(k) << ", " << std::get<4>(k) << ")\n"
           << ProblemList(log);
     }
   }
@@ -160,18 +162,19 @@ std::string Excerpt(const std::string& path, std::size_t max_lines) {
 TEST(LogFuzzTest, MagmapCsvMutationsKeepEveryGoodLine) {
   const std::string path = ScratchPath("fuzz_source.csv");
   WriteMagmapCsv(RandomLog(11, 400), path);
-  Format fmt{"csv", ',',
-             [](const std::string& l) { return !l.empty() && l[0] != '#' && l.rfind("sensor,", 0) != 0; },
-             [](const std::string& l) -> Key {
-               const std::vector<std::string> f = Split(l, ',');
-               if (f[0] == "pressure") return {"pressure", Num(f[1]), Num(f[2]), 0, 0};
-               if (f[0] == "orient") return {"orient", Num(f[1]), Num(f[3]), Num(f[4]), Num(f[5])};
-               if (f[0] != "acc" && f[0] != "gyro" && f[0] != "mag" && f[0] != "mag_raw" &&
-                   f[0] != "mag_bias")
-                 return {};
-               return {f[0], Num(f[1]), Num(f[2]), Num(f[3]), Num(f[4])};
-             },
-             [](const SensorLog& log) { return Vec3Keys(log, true); }};
+  Format fmt{
+      "csv", ',',
+      [](const std::string& l) { return !l.empty() && l[0] != '#' && l.rfind("sensor,", 0) != 0; },
+      [](const std::string& l) -> Key {
+        const std::vector<std::string> f = Split(l, ',');
+        if (f[0] == "pressure") return {"pressure", Num(f[1]), Num(f[2]), 0, 0};
+        if (f[0] == "orient") return {"orient", Num(f[1]), Num(f[3]), Num(f[4]), Num(f[5])};
+        if (f[0] != "acc" && f[0] != "gyro" && f[0] != "mag" && f[0] != "mag_raw" &&
+            f[0] != "mag_bias")
+          return {};
+        return {f[0], Num(f[1]), Num(f[2]), Num(f[3]), Num(f[4])};
+      },
+      [](const SensorLog& log) { return Vec3Keys(log, true); }};
   RunProperty(fmt, ReadText(path), 1);
 }
 
@@ -202,9 +205,10 @@ TEST(LogFuzzTest, IpinMutationsKeepEveryGoodLine) {
 }
 
 TEST(LogFuzzTest, Ilc2020MutationsKeepEveryGoodLine) {
-  const std::string valid = Excerpt(
-      SharedDataPath("real/ilc2020_msft/data/site1/F1/path_data_files/5dd9ef829191710006b5707a.txt"),
-      kExcerptLines);
+  const std::string valid =
+      Excerpt(SharedDataPath(
+                  "real/ilc2020_msft/data/site1/F1/path_data_files/5dd9ef829191710006b5707a.txt"),
+              kExcerptLines);
   const long long start_ms = 1574561832944LL;  // the startTime header of this trace
   Format fmt{"ilc2020", '\t', [](const std::string& l) { return !l.empty() && l[0] != '#'; },
              [start_ms](const std::string& l) -> Key {
@@ -212,7 +216,8 @@ TEST(LogFuzzTest, Ilc2020MutationsKeepEveryGoodLine) {
                const double t = static_cast<double>(std::atoll(f[0].c_str()) - start_ms) / 1000.0;
                if (f[1] == "TYPE_ACCELEROMETER") return {"acc", t, Num(f[2]), Num(f[3]), Num(f[4])};
                if (f[1] == "TYPE_GYROSCOPE") return {"gyro", t, Num(f[2]), Num(f[3]), Num(f[4])};
-               if (f[1] == "TYPE_MAGNETIC_FIELD") return {"mag", t, Num(f[2]), Num(f[3]), Num(f[4])};
+               if (f[1] == "TYPE_MAGNETIC_FIELD")
+                 return {"mag", t, Num(f[2]), Num(f[3]), Num(f[4])};
                if (f[1] == "TYPE_MAGNETIC_FIELD_UNCALIBRATED")
                  return {"mag_raw", t, Num(f[2]), Num(f[3]), Num(f[4])};
                if (f[1] == "TYPE_ROTATION_VECTOR")
@@ -231,9 +236,9 @@ TEST(LogFuzzTest, ArbitraryBytesNeverCrashAnyReader) {
   WriteMagmapCsv(RandomLog(5, 60), csv_path);
   const std::vector<std::string> sources = {
       ReadText(csv_path),
-      Excerpt(SharedDataPath(
-                  "real/ipin2023_t3/logfiles/IPIN2023_T3_TrainingTrial21_repetition01.txt"),
-              300),
+      Excerpt(
+          SharedDataPath("real/ipin2023_t3/logfiles/IPIN2023_T3_TrainingTrial21_repetition01.txt"),
+          300),
       Excerpt(SharedDataPath(
                   "real/ilc2020_msft/data/site1/F1/path_data_files/5dd9ef979191710006b57086.txt"),
               300)};
@@ -248,8 +253,8 @@ TEST(LogFuzzTest, ArbitraryBytesNeverCrashAnyReader) {
       }
     }
     const std::string path = WriteScratch("fuzz_any" + std::to_string(round), text);
-    for (LogFormat f : {LogFormat::kAuto, LogFormat::kMagmapCsv, LogFormat::kIpin,
-                        LogFormat::kIlc2020}) {
+    for (LogFormat f :
+         {LogFormat::kAuto, LogFormat::kMagmapCsv, LogFormat::kIpin, LogFormat::kIlc2020}) {
       for (bool strict : {false, true}) {
         ReadOptions o;
         o.format = f;

@@ -2,13 +2,13 @@
 // site1/F1 traces against an independent scan of the text, the
 // raw/bias/calibrated magnetometer relation, waypoints, and a line that lost
 // its newline.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdlib>
 #include <map>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "magmap/navcore/log_io.h"
 #include "navcore/log_test_util.h"
@@ -67,10 +67,10 @@ TEST_P(IlcRealTest, MatchesAnIndependentScanOfTheFile) {
     const std::vector<Vec3Sample>* samples;
     const char* type;
   };
-  for (const Stream& s : {Stream{&log.acc_mps2, "TYPE_ACCELEROMETER"},
-                          Stream{&log.gyro_radps, "TYPE_GYROSCOPE"},
-                          Stream{&log.mag_uT, "TYPE_MAGNETIC_FIELD"},
-                          Stream{&log.mag_raw_uT, "TYPE_MAGNETIC_FIELD_UNCALIBRATED"}}) {
+  for (const Stream& s :
+       {Stream{&log.acc_mps2, "TYPE_ACCELEROMETER"}, Stream{&log.gyro_radps, "TYPE_GYROSCOPE"},
+        Stream{&log.mag_uT, "TYPE_MAGNETIC_FIELD"},
+        Stream{&log.mag_raw_uT, "TYPE_MAGNETIC_FIELD_UNCALIBRATED"}}) {
     const auto& lines = scan.lines.at(s.type);
     ASSERT_EQ(s.samples->size(), lines.size()) << s.type;
     for (const auto& [sample, f] : {std::make_pair(s.samples->front(), lines.front()),
@@ -129,13 +129,12 @@ TEST(Ilc2020Test, HardIronAndCalibratedFieldAgree) {
 }
 
 TEST(Ilc2020Test, LineWithoutItsNewlineIsSplitAndBothKept) {
-  const std::string path = WriteScratch(
-      "glued.txt",
-      "#\tstartTime:1574561832944\n"
-      "1574561833000\tTYPE_ACCELEROMETER\t0.1\t0.2\t9.8\t3"
-      "1574561833020\tTYPE_GYROSCOPE\t0.01\t0.02\t0.03\t3\n"
-      "1574561833040\tTYPE_WAYPOINT\t1.5\t2.5"
-      "1574561833041\tTYPE_ACCELEROMETER\t0.3\t0.4\t9.7\t3\n");
+  const std::string path = WriteScratch("glued.txt",
+                                        "#\tstartTime:1574561832944\n"
+                                        "1574561833000\tTYPE_ACCELEROMETER\t0.1\t0.2\t9.8\t3"
+                                        "1574561833020\tTYPE_GYROSCOPE\t0.01\t0.02\t0.03\t3\n"
+                                        "1574561833040\tTYPE_WAYPOINT\t1.5\t2.5"
+                                        "1574561833041\tTYPE_ACCELEROMETER\t0.3\t0.4\t9.7\t3\n");
   const SensorLog log = ReadLog(path);
   ASSERT_EQ(log.acc_mps2.size(), 2u) << ProblemList(log);
   ASSERT_EQ(log.gyro_radps.size(), 1u);
@@ -164,15 +163,14 @@ TEST(Ilc2020Test, OnlyUncalibratedMagnetometerBecomesThePrimaryStream) {
 }
 
 TEST(Ilc2020Test, BadLinesAreReportedWithTheirLine) {
-  const std::string path = WriteScratch(
-      "bad_ilc.txt",
-      "#\tstartTime:1000000000000\n"
-      "1000000000020\tTYPE_ACCELEROMETER\t0.1\t0.2\t9.8\t3\n"
-      "10000000x0040\tTYPE_ACCELEROMETER\t0.1\t0.2\t9.8\t3\n"
-      "1000000000060\tTYPE_ACCELEROMETER\t0.1\tNaN\t9.8\t3\n"
-      "1000000000080\tTYPE_ACCELEROMETER\t0.1\n"
-      "1000000000100\tTYPE_ACCELEROMETER\t0.1\t0.2\t9.9\t3\n"
-      "1000000000120\tTYPE_ACCELEROMETER\t0.1\t0.2");
+  const std::string path = WriteScratch("bad_ilc.txt",
+                                        "#\tstartTime:1000000000000\n"
+                                        "1000000000020\tTYPE_ACCELEROMETER\t0.1\t0.2\t9.8\t3\n"
+                                        "10000000x0040\tTYPE_ACCELEROMETER\t0.1\t0.2\t9.8\t3\n"
+                                        "1000000000060\tTYPE_ACCELEROMETER\t0.1\tNaN\t9.8\t3\n"
+                                        "1000000000080\tTYPE_ACCELEROMETER\t0.1\n"
+                                        "1000000000100\tTYPE_ACCELEROMETER\t0.1\t0.2\t9.9\t3\n"
+                                        "1000000000120\tTYPE_ACCELEROMETER\t0.1\t0.2");
   const SensorLog log = ReadLog(path);
   EXPECT_EQ(log.acc_mps2.size(), 2u);
   EXPECT_TRUE(HasProblem(log, "malformed", "time"));

@@ -1,10 +1,11 @@
 // Format names, detection from content, and ReadLog()'s errors.
-#include <string>
+#include "magmap/navcore/log_io.h"
 
 #include <gtest/gtest.h>
 
+#include <string>
+
 #include "magmap/navcore/errors.h"
-#include "magmap/navcore/log_io.h"
 #include "navcore/log_test_util.h"
 #include "test_paths.h"
 
@@ -71,8 +72,8 @@ TEST(LogIoTest, UndetectableFormatAsksForFormat) {
 
 TEST(LogIoTest, MissingFileOrDirectoryIsAnInputErrorNamingIt) {
   for (const std::string& path : {std::string("/nonexistent/dir/log.txt"), ::testing::TempDir()}) {
-    for (LogFormat f : {LogFormat::kAuto, LogFormat::kMagmapCsv, LogFormat::kIpin,
-                        LogFormat::kIlc2020}) {
+    for (LogFormat f :
+         {LogFormat::kAuto, LogFormat::kMagmapCsv, LogFormat::kIpin, LogFormat::kIlc2020}) {
       ReadOptions o;
       o.format = f;
       try {

@@ -2,14 +2,14 @@
 // Track 3 logs (counts, rates, time base, first and last values, against an
 // independent scan of the file text), and the round trip through the IPIN
 // writer.
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <map>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "magmap/navcore/log_io.h"
 #include "navcore/log_test_util.h"
@@ -97,9 +97,8 @@ TEST_P(IpinRealTest, MatchesAnIndependentScanOfTheFile) {
 
   // First and last samples: values as written, times re-based.
   auto check_vec3 = [&](const std::vector<Vec3Sample>& v, const char* tag) {
-    for (const auto& [sample, fields] :
-         {std::make_pair(v.front(), scan.lines.at(tag).front()),
-          std::make_pair(v.back(), scan.lines.at(tag).back())}) {
+    for (const auto& [sample, fields] : {std::make_pair(v.front(), scan.lines.at(tag).front()),
+                                         std::make_pair(v.back(), scan.lines.at(tag).back())}) {
       EXPECT_NEAR(sample.t_s, Num(fields[2]) - scan.offset, kTimeTol_s) << tag;
       EXPECT_EQ(sample.v.x(), Num(fields[3])) << tag;
       EXPECT_EQ(sample.v.y(), Num(fields[4])) << tag;
@@ -176,8 +175,7 @@ TEST(IpinTest, KnownFactsOfTrial01) {
   // Android's other location provider reports a fix 20 s old every 20 s:
   // kept, sorted, reported.
   EXPECT_TRUE(HasProblem(log, "non_monotonic", "gnss")) << ProblemList(log);
-  for (std::size_t i = 1; i < log.gnss.size(); ++i)
-    ASSERT_LE(log.gnss[i - 1].t_s, log.gnss[i].t_s);
+  for (std::size_t i = 1; i < log.gnss.size(); ++i) ASSERT_LE(log.gnss[i - 1].t_s, log.gnss[i].t_s);
 }
 
 TEST(IpinTest, FloorsOfTrial51) {

@@ -1,9 +1,9 @@
 // The project's CSV ("magmap-log v1"): exact round trips through the writer,
 // the documented layout, and the reader's handling of bad files.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "magmap/navcore/errors.h"
 #include "magmap/navcore/log_io.h"
@@ -79,14 +79,14 @@ TEST(MagmapCsvTest, WriterFollowsTheDocumentedLayout) {
 }
 
 TEST(MagmapCsvTest, ReadsHandWrittenRowsAndMetadata) {
-  const std::string path = WriteScratch(
-      "hand.csv", std::string(kHead) +
-                      "acc,0,0.1,0.2,9.8\r\n"  // CRLF tolerated
-                      "pressure,0.1,1000\n"    // temperature column omitted
-                      "gnss,1,46.5,6.5,,,,,,\n"
-                      "ref,2,,,10,-5,,,\"a, \"\"b\"\"\"\n"
-                      "orient,3,1,0,0,0\n"
-                      "future_sensor,4,1,2\n");
+  const std::string path =
+      WriteScratch("hand.csv", std::string(kHead) +
+                                   "acc,0,0.1,0.2,9.8\r\n"  // CRLF tolerated
+                                   "pressure,0.1,1000\n"    // temperature column omitted
+                                   "gnss,1,46.5,6.5,,,,,,\n"
+                                   "ref,2,,,10,-5,,,\"a, \"\"b\"\"\"\n"
+                                   "orient,3,1,0,0,0\n"
+                                   "future_sensor,4,1,2\n");
   const SensorLog log = ReadLog(path, Csv());
   EXPECT_TRUE(log.problems.empty()) << ProblemList(log);
   EXPECT_EQ(log.device, "unit test");
@@ -125,8 +125,8 @@ TEST(MagmapCsvTest, RefusesOtherFilesAndVersions) {
   }
   const std::string v2 = WriteScratch("v2.csv", "# magmap-log v2\nacc,0,0,0,9.8\n");
   EXPECT_THROW(ReadLog(v2), InputError);
-  const std::string layout = WriteScratch(
-      "layout_bad.csv", "# magmap-log v1\n# layout acc: t_s,z_mps2,y_mps2,x_mps2\n");
+  const std::string layout =
+      WriteScratch("layout_bad.csv", "# magmap-log v1\n# layout acc: t_s,z_mps2,y_mps2,x_mps2\n");
   try {
     ReadLog(layout);
     FAIL() << "expected InputError";
@@ -137,18 +137,18 @@ TEST(MagmapCsvTest, RefusesOtherFilesAndVersions) {
 }
 
 TEST(MagmapCsvTest, BadRowsAreSkippedWithTheirLineAndGoodRowsKept) {
-  const std::string path = WriteScratch(
-      "bad.csv", std::string(kHead) +   // lines 1-6
-                     "acc,0.00,0,0,9.8\n"   // 7 good
-                     "acc,0.01,0,0\n"       // 8 too few fields
-                     "acc,0.02,0,x,9.8\n"   // 9 not a number
-                     "acc,0.03,0,nan,9.8\n" // 10 NaN
-                     "acc,0.04,0,0,9.8\n"   // 11 good
-                     "gnss,1,95,6,,,,,,\n"  // 12 latitude out of range
-                     "ref,2,46,,,,,,\n"     // 13 lat without lon
-                     "#comment\n"           // 14
-                     "garbage line\n"       // 15
-                     "acc,0.05,0,0,9.8");   // 16 good, no final newline
+  const std::string path =
+      WriteScratch("bad.csv", std::string(kHead) +        // lines 1-6
+                                  "acc,0.00,0,0,9.8\n"    // 7 good
+                                  "acc,0.01,0,0\n"        // 8 too few fields
+                                  "acc,0.02,0,x,9.8\n"    // 9 not a number
+                                  "acc,0.03,0,nan,9.8\n"  // 10 NaN
+                                  "acc,0.04,0,0,9.8\n"    // 11 good
+                                  "gnss,1,95,6,,,,,,\n"   // 12 latitude out of range
+                                  "ref,2,46,,,,,,\n"      // 13 lat without lon
+                                  "#comment\n"            // 14
+                                  "garbage line\n"        // 15
+                                  "acc,0.05,0,0,9.8");    // 16 good, no final newline
   const SensorLog log = ReadLog(path, Csv());
   ASSERT_EQ(log.acc_mps2.size(), 3u) << ProblemList(log);
   EXPECT_EQ(log.acc_mps2[2].t_s, 0.05);

@@ -4,6 +4,7 @@
 // file text by plain string splitting, not from the reader under test).
 #pragma once
 
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -14,8 +15,6 @@
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "magmap/navcore/log_io.h"
 #include "magmap/navcore/sensor_log.h"
@@ -97,12 +96,18 @@ inline SensorLog RandomLog(std::uint32_t seed, std::size_t n) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   auto awkward = [&](std::size_t i) -> double {
     switch (i % 11) {
-      case 0: return -0.0;
-      case 1: return 5e-324;                // smallest subnormal
-      case 2: return 1.0 / 3.0;
-      case 3: return 1e300 * u(rng);
-      case 4: return 1e-300 * u(rng);
-      default: return 50.0 * u(rng);
+      case 0:
+        return -0.0;
+      case 1:
+        return 5e-324;  // smallest subnormal
+      case 2:
+        return 1.0 / 3.0;
+      case 3:
+        return 1e300 * u(rng);
+      case 4:
+        return 1e-300 * u(rng);
+      default:
+        return 50.0 * u(rng);
     }
   };
   SensorLog log;
@@ -174,8 +179,7 @@ template <typename Sample, typename Eq>
 void ExpectStreamsEqual(const std::vector<Sample>& a, const std::vector<Sample>& b,
                         const char* name, Eq eq) {
   ASSERT_EQ(a.size(), b.size()) << name;
-  for (std::size_t i = 0; i < a.size(); ++i)
-    ASSERT_TRUE(eq(a[i], b[i])) << name << " sample " << i;
+  for (std::size_t i = 0; i < a.size(); ++i) ASSERT_TRUE(eq(a[i], b[i])) << name << " sample " << i;
 }
 
 inline bool SameVec3(const Vec3Sample& a, const Vec3Sample& b) {
@@ -210,15 +214,14 @@ inline void ExpectLogsBitEqual(const SensorLog& a, const SensorLog& b) {
            same_opt(x.course_deg, y.course_deg) && x.satellites == y.satellites &&
            same_opt(x.hdop, y.hdop);
   });
-  ExpectStreamsEqual(a.reference, b.reference, "reference",
-                     [&](const ReferencePoint& x, const ReferencePoint& y) {
-                       return SameBits(x.t_s, y.t_s) && x.has_latlon == y.has_latlon &&
-                              same_opt(x.lat_deg, y.lat_deg) && same_opt(x.lon_deg, y.lon_deg) &&
-                              x.has_local == y.has_local && same_opt(x.east_m, y.east_m) &&
-                              same_opt(x.north_m, y.north_m) && same_opt(x.up_m, y.up_m) &&
-                              x.floor == y.floor && x.has_floor == y.has_floor &&
-                              x.label == y.label;
-                     });
+  ExpectStreamsEqual(
+      a.reference, b.reference, "reference", [&](const ReferencePoint& x, const ReferencePoint& y) {
+        return SameBits(x.t_s, y.t_s) && x.has_latlon == y.has_latlon &&
+               same_opt(x.lat_deg, y.lat_deg) && same_opt(x.lon_deg, y.lon_deg) &&
+               x.has_local == y.has_local && same_opt(x.east_m, y.east_m) &&
+               same_opt(x.north_m, y.north_m) && same_opt(x.up_m, y.up_m) && x.floor == y.floor &&
+               x.has_floor == y.has_floor && x.label == y.label;
+      });
   ExpectStreamsEqual(a.orientation, b.orientation, "orientation",
                      [&](const OrientationSample& x, const OrientationSample& y) {
                        for (int k = 0; k < 4; ++k)

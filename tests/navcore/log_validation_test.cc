@@ -1,11 +1,11 @@
 // ValidateLog() and the readers' shared policy on crafted logs: time order,
 // duplicates, NaN, gaps, saturation, wrong units, strict mode; plus the
 // problem sink's merging and the statistics helpers.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "magmap/navcore/errors.h"
 #include "magmap/navcore/log_io.h"
@@ -52,11 +52,11 @@ TEST(LogValidationTest, CleanLogHasNoProblems) {
 
 TEST(LogValidationTest, NonMonotonicSamplesAreKeptSortedAndReportedWithTheLine) {
   const SensorLog log = ReadCsvText("nonmono.csv",
-                                 "# magmap-log v1\n"
-                                 "acc,0.00,0,0,9.8\n"
-                                 "acc,0.02,0,0,9.8\n"
-                                 "acc,0.01,1,0,9.8\n"  // line 4
-                                 "acc,0.03,0,0,9.8\n");
+                                    "# magmap-log v1\n"
+                                    "acc,0.00,0,0,9.8\n"
+                                    "acc,0.02,0,0,9.8\n"
+                                    "acc,0.01,1,0,9.8\n"  // line 4
+                                    "acc,0.03,0,0,9.8\n");
   ASSERT_EQ(log.acc_mps2.size(), 4u);
   EXPECT_EQ(log.acc_mps2[1].t_s, 0.01);
   EXPECT_EQ(log.acc_mps2[1].v.x(), 1.0);
@@ -69,11 +69,11 @@ TEST(LogValidationTest, NonMonotonicSamplesAreKeptSortedAndReportedWithTheLine) 
 
 TEST(LogValidationTest, IdenticalDuplicateIsDroppedDifferentOneKept) {
   const SensorLog log = ReadCsvText("dup.csv",
-                                 "# magmap-log v1\n"
-                                 "gyro,0.00,0.1,0.2,0.3\n"
-                                 "gyro,0.00,0.1,0.2,0.3\n"  // line 3: the same reading again
-                                 "gyro,0.01,0.1,0.2,0.3\n"
-                                 "gyro,0.01,0.5,0.2,0.3\n");  // line 5: same time, other values
+                                    "# magmap-log v1\n"
+                                    "gyro,0.00,0.1,0.2,0.3\n"
+                                    "gyro,0.00,0.1,0.2,0.3\n"  // line 3: the same reading again
+                                    "gyro,0.01,0.1,0.2,0.3\n"
+                                    "gyro,0.01,0.5,0.2,0.3\n");  // line 5: same time, other values
   ASSERT_EQ(log.gyro_radps.size(), 3u);
   const LogProblem* dup = FindProblem(log, "duplicate");
   ASSERT_NE(dup, nullptr);
@@ -171,8 +171,8 @@ TEST(LogValidationTest, AccelerometerInGIsRecognised) {
 TEST(LogValidationTest, GyroscopeInDegreesPerSecondIsRecognised) {
   std::string text = "# magmap-log v1\n";
   for (int i = 0; i < 100; ++i)
-    text += "gyro," + std::to_string(0.02 * i) + "," + std::to_string(90.0 * std::sin(i)) +
-            ",0,0\n";
+    text +=
+        "gyro," + std::to_string(0.02 * i) + "," + std::to_string(90.0 * std::sin(i)) + ",0,0\n";
   const SensorLog log = ReadCsvText("dps.csv", text);
   ASSERT_TRUE(HasProblem(log, "unit", "gyro")) << ProblemList(log);
 }

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cmath>
+#include <functional>
 #include <random>
 #include <vector>
 
@@ -45,10 +46,14 @@ struct WalkConfig {
   // walker is between these distances along the path.
   double disturb_deg = 0.0;
   double disturb_from_m = 0.0, disturb_to_m = 0.0;
+  // A position-dependent world field (ENU uT at east, north), overriding
+  // field_enu_uT and the disturbance when set.
+  std::function<Eigen::Vector3d(double, double)> field_at;
   double gnss_rate_hz = 1.0;
   double gnss_sigma_m = 0.0;       // 0: no GNSS
   double gnss_until_s = 1e9;
   double lat0_deg = 46.5191, lon0_deg = 6.5668;
+  double start_east_m = 0.0, start_north_m = 0.0;  // where the walk starts (ENU at lat0/lon0)
   unsigned seed = 1;
 };
 
@@ -72,7 +77,7 @@ inline SensorLog SimulateWalk(const std::vector<WalkSegment>& segments, const Wa
   log.start_unix_s = 1780000000.0;  // 2026-05-28
   const double dt = 1.0 / c.rate_hz;
   const double T_step = 1.0 / c.step_hz;
-  double t = 0.0, e = 0.0, n = 0.0, dist = 0.0;
+  double t = 0.0, e = c.start_east_m, n = c.start_north_m, dist = 0.0;
   double facing = DegToRad(segments.front().azimuth_deg);
   const double g = kStandardGravity_mps2;
   double next_gnss = 0.0;
@@ -98,8 +103,8 @@ inline SensorLog SimulateWalk(const std::vector<WalkSegment>& segments, const Wa
     Eigen::Vector3d gyro(0, 0, -(yaw_rate + swing_rate));  // body z up; azimuth is clockwise
     gyro.z() += -DegToRad(c.gyro_bias_dps);
     for (int k = 0; k < 3; ++k) gyro(k) += DegToRad(c.gyro_noise_dps) * n01(rng);
-    Eigen::Vector3d field = c.field_enu_uT;
-    if (c.disturb_deg != 0.0 && dist >= c.disturb_from_m && dist <= c.disturb_to_m) {
+    Eigen::Vector3d field = c.field_at ? c.field_at(e, n) : c.field_enu_uT;
+    if (!c.field_at && c.disturb_deg != 0.0 && dist >= c.disturb_from_m && dist <= c.disturb_to_m) {
       // Rotating the horizontal field clockwise by +d raises the magnetic
       // north azimuth, so a compass that ignores it reads azimuth - d.
       field = Eigen::AngleAxisd(-DegToRad(c.disturb_deg), Eigen::Vector3d::UnitZ()) * field;

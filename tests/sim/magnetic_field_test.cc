@@ -147,6 +147,7 @@ TEST(MagneticSceneTest, FieldsAdd) {
   MagneticScene::Options opt;
   opt.dipole_cutoff_m = 1000.0;  // no cut-off inside this test's few metres
   opt.dipole_taper_m = 0.0;
+  opt.cluster_m = 0.0;  // every dipole exactly
   const MagneticScene scene(earth, {d1, d2}, {l}, opt);
   Rng rng(7, "fields-add");
   for (int i = 0; i < 50; ++i) {
@@ -169,6 +170,7 @@ TEST(MagneticSceneTest, SpatialIndexEqualsTheTaperedBruteForceSum) {
   MagneticScene::Options opt;
   opt.dipole_cutoff_m = 12.0;
   opt.dipole_taper_m = 3.0;
+  opt.cluster_m = 0.0;
   const MagneticScene scene(UniformEarthField(Eigen::Vector3d::Zero()), dipoles, {}, opt);
   for (int k = 0; k < 40; ++k) {
     const Eigen::Vector3d p(rng.Uniform(-70, 70), rng.Uniform(-50, 50), 1.0);
@@ -176,11 +178,51 @@ TEST(MagneticSceneTest, SpatialIndexEqualsTheTaperedBruteForceSum) {
     for (const Dipole& d : dipoles) {
       const double r = (p - d.p_enu_m).norm();
       if (r >= 12.0) continue;
-      const double w = r <= 9.0 ? 1.0 : 0.5 * (1.0 + std::cos(M_PI * (r - 9.0) / 3.0));
+      const double u = (r - 9.0) / 3.0;  // taper: 1 - smootherstep over the last 3 m
+      const double w = r <= 9.0 ? 1.0 : 1.0 - u * u * u * (u * (6.0 * u - 15.0) + 10.0);
       brute += w * DipoleField_uT(d, p);
     }
     EXPECT_LT((scene.FieldAt_uT(p, 0.0) - brute).norm(), 1e-10) << k;
   }
+}
+
+TEST(MagneticSceneTest, FarClustersApproximateTheExactSumAndStaySmooth) {
+  // A rebar-like mesh: 1 m cells over 60 x 40 m in two slabs, induced
+  // (uniform) plus remanent (random) moments.
+  std::vector<Dipole> dipoles;
+  Rng rng(13, "clusters");
+  for (double z : {-0.1, 3.4})
+    for (int j = 0; j < 40; ++j)
+      for (int i = 0; i < 60; ++i)
+        dipoles.push_back(Dipole{Eigen::Vector3d(i + 0.5, j + 0.5, z),
+                                 Eigen::Vector3d(0.0, 5.8, -0.6) + rng.Normal3(15.0), 1.0});
+  MagneticScene::Options exact_opt;
+  exact_opt.cluster_m = 0.0;
+  const MagneticScene exact(UniformEarthField(Eigen::Vector3d::Zero()), dipoles, {}, exact_opt);
+  const MagneticScene fast(UniformEarthField(Eigen::Vector3d::Zero()), dipoles, {});
+  // Tolerance 0.05 uT: the quadrupole terms of the lumped 3 m cells beyond
+  // 9 m (see magnetic_field.h; measured ~0.03 uT with 15 A m^2 of random
+  // remanence per cell), a sixth of magnetometer noise, against fields of
+  // several uT.
+  constexpr double kClusterTol_uT = 0.05;
+  double max_err = 0.0, max_field = 0.0;
+  for (int k = 0; k < 200; ++k) {
+    const Eigen::Vector3d p(rng.Uniform(-5, 65), rng.Uniform(-5, 45), 1.3);
+    max_err = std::max(max_err, (fast.FieldAt_uT(p, 0) - exact.FieldAt_uT(p, 0)).norm());
+    max_field = std::max(max_field, exact.FieldAt_uT(p, 0).norm());
+  }
+  EXPECT_LT(max_err, kClusterTol_uT);
+  EXPECT_GT(max_field, 1.0);
+  // Smooth along a line through the blend zones: no step between 1 cm samples
+  // beyond what the field's own gradient gives.
+  double max_step = 0.0;
+  Eigen::Vector3d prev = fast.FieldAt_uT(Eigen::Vector3d(0, 20.2, 1.3), 0);
+  for (double x = 0.01; x < 60.0; x += 0.01) {
+    const Eigen::Vector3d b = fast.FieldAt_uT(Eigen::Vector3d(x, 20.2, 1.3), 0);
+    max_step = std::max(max_step, (b - prev).norm());
+    prev = b;
+  }
+  EXPECT_LT(max_step, 0.05);  // uT per cm: a 5 uT/m gradient at most
 }
 
 TEST(MagneticSceneTest, AcCurrentVariesAndStaticFieldUsesDc) {

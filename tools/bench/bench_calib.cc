@@ -2,10 +2,10 @@
 // accuracy on simulated calibration dances (three devices and seeds), the
 // magnitude spread on the real captures in ../shared/data, and speed.
 //
-// The simulated dances come from a small generator in this file (uniformly
-// random orientations of a device with a known hard and soft iron, WMM field
-// at Lausanne, 0.3 uT noise); the scenario simulator's calibration-dance
-// scenario replaces it once it exists.
+// The simulated dances are the simulator's calibration-dance scenario
+// (maps/calibration-dance.yaml, its own device and two more devices set
+// here, three run seeds); the speed case uses a small generator of random
+// orientations in this file.
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -19,6 +19,8 @@
 #include "magmap/navcore/frames.h"
 #include "magmap/navcore/geomag.h"
 #include "magmap/navcore/log_io.h"
+#include "magmap/sim/scenario_yaml.h"
+#include "magmap/sim/simulator.h"
 
 namespace magmap::bench {
 namespace {
@@ -73,7 +75,8 @@ std::vector<Eigen::Vector3d> Dance(const MagCalibration& truth, int n, double no
 // RMS heading error (deg) of the calibrated compass for a device tilted up
 // to 30 degrees in the undisturbed field, on noise-free samples so that the
 // figure is the calibration's error alone. Gravity is taken as known.
-double HeadingErrorRmsDeg(const MagCalibration& truth, const MagCalibration& fit, unsigned seed) {
+double HeadingErrorRmsDeg(const MagCalibration& truth, const MagCalibration& fit,
+                          const Eigen::Vector3d& field_enu_uT, unsigned seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> yaw(-kPi, kPi), tilt(-DegToRad(30.0), DegToRad(30.0));
   double ss = 0.0;
@@ -87,31 +90,47 @@ double HeadingErrorRmsDeg(const MagCalibration& truth, const MagCalibration& fit
     const Eigen::Matrix3d r_body_enu = r_enu_body.transpose();
     const Eigen::Vector3d up_body = r_body_enu * Eigen::Vector3d::UnitZ();
     const Eigen::Vector3d fwd = Eigen::Vector3d::UnitX();
-    const double ideal = TiltCompensatedHeading(r_body_enu * FieldEnu_uT(), up_body, fwd);
+    const double ideal = TiltCompensatedHeading(r_body_enu * field_enu_uT, up_body, fwd);
     const double got =
-        TiltCompensatedHeading(fit.Correct(truth.Distort(r_body_enu * FieldEnu_uT())), up_body, fwd);
+        TiltCompensatedHeading(fit.Correct(truth.Distort(r_body_enu * field_enu_uT)), up_body, fwd);
     ss += std::pow(WrapPi(got - ideal), 2);
   }
   return RadToDeg(std::sqrt(ss / n));
 }
 
 std::vector<Measurement> BenchSimulatedDances(const BenchContext& ctx) {
-  const int n = ctx.quick ? 600 : 3000;  // a 60-s dance at 50 Hz
+  static const GeomagneticModel model = GeomagneticModel::LoadDefault();
+  sim::Scenario sc = sim::LoadScenario(FindDataFile("calibration-dance.yaml"));
+  const sim::MagneticScene scene = sim::BuildScene(sc, model);
+  const sim::RouteSpec route = sc.routes.front();
+  std::vector<Device> devices = Devices();
+  // Device 0 is the scenario's own (h, S in the YAML).
+  devices[0].truth.hard_iron_uT = sc.device.mag.bias;
+  devices[0].truth.soft_iron = sc.device.mag.matrix;
   double worst_h = 0.0, worst_s = 0.0, worst_heading = 0.0;
-  for (const Device& d : Devices()) {
-    const auto mag = Dance(d.truth, n, 0.3, d.seed);
+  for (const Device& d : devices) {
+    sc.device.mag.bias = d.truth.hard_iron_uT;
+    sc.device.mag.matrix = d.truth.soft_iron;
+    const sim::RouteSimulation out =
+        sim::SimulateScenarioRoute(sc, scene, route, d.seed, ctx.quick ? 60.0 : 0.0);
+    MagCalibration truth;
+    truth.hard_iron_uT = out.device.mag_hard_iron_uT + out.device.mag_bias0_uT;
+    truth.soft_iron = out.device.mag_soft_iron;
+    const Eigen::Vector3d field_enu_uT = out.field.front().field_enu_uT;
+    std::vector<Eigen::Vector3d> mag;
+    for (const auto& m : CalibrationMagStream(out.log)) mag.push_back(m.v);
     MagCalibrationOptions options;
-    options.field_uT = FieldEnu_uT().norm();
+    options.field_uT = field_enu_uT.norm();
     const MagCalibrationSummary s = CalibrateMagnetometer(mag, options);
-    worst_h = std::max(worst_h, (s.calibration.hard_iron_uT - d.truth.hard_iron_uT).norm());
-    worst_s = std::max(worst_s, 100.0 * (s.calibration.soft_iron - d.truth.soft_iron).norm() /
-                                    d.truth.soft_iron.norm());
-    worst_heading =
-        std::max(worst_heading, HeadingErrorRmsDeg(d.truth, s.calibration, d.seed + 100));
+    worst_h = std::max(worst_h, (s.calibration.hard_iron_uT - truth.hard_iron_uT).norm());
+    worst_s = std::max(worst_s, 100.0 * (s.calibration.soft_iron - truth.soft_iron).norm() /
+                                    truth.soft_iron.norm());
+    worst_heading = std::max(
+        worst_heading, HeadingErrorRmsDeg(truth, s.calibration, field_enu_uT, d.seed + 100));
   }
   return {{"hard iron error (worst of 3)", worst_h, "uT", "< 0.3 uT",
            [](double v) { return v < 0.3; }},
-          {"|S - S_true| / |S_true| (worst of 3)", worst_s, "%", "< 0.5 %",
+          {"S relative error, Frobenius (worst of 3)", worst_s, "%", "< 0.5 %",
            [](double v) { return v < 0.5; }},
           {"heading error, tilted <= 30 deg (worst of 3)", worst_heading, "deg RMS", "< 0.5 deg",
            [](double v) { return v < 0.5; }}};
@@ -135,9 +154,9 @@ std::vector<Measurement> BenchNexus5(const BenchContext&) {
   // outside WMM2025's validity; the field is estimated instead.
   const MagCalibrationSummary s = CalibrateMagnetometer(mag, options);
   const Eigen::Vector3d android(58.98, -56.18, 409.82);  // README: Android's final bias
-  return {{"|mag| spread before", s.raw_magnitude_spread_pct, "%", "", {}},
-          {"|mag| spread after (per sample)", s.calibrated_magnitude_spread_pct, "%", "", {}},
-          {"|mag| spread after (means of 10 samples)", s.calibrated_magnitude_spread_block_pct,
+  return {{"field magnitude spread before", s.raw_magnitude_spread_pct, "%", "", {}},
+          {"field magnitude spread after, per sample", s.calibrated_magnitude_spread_pct, "%", "", {}},
+          {"field magnitude spread after, means of 10 samples", s.calibrated_magnitude_spread_block_pct,
            "%", "< 1 %", [](double v) { return v < 1.0; }},
           {"distance to Android's bias", (s.calibration.hard_iron_uT - android).norm(), "uT", "",
            {}}};
@@ -146,8 +165,8 @@ std::vector<Measurement> BenchNexus5(const BenchContext&) {
 std::vector<Measurement> BenchPlanar(const BenchContext&) {
   const auto mag = RealMag("real/nliaudat_magcal/mag_out_sample.txt", "nliaudat_magcal.yaml");
   const MagCalibrationSummary s = CalibrateMagnetometer(mag);
-  return {{"|mag| spread before", s.raw_magnitude_spread_pct, "%", "", {}},
-          {"|mag| spread after", s.calibrated_magnitude_spread_pct, "%", "", {}},
+  return {{"field magnitude spread before", s.raw_magnitude_spread_pct, "%", "", {}},
+          {"field magnitude spread after", s.calibrated_magnitude_spread_pct, "%", "", {}},
           {"model chosen (0 offset, 1 diagonal, 2 full)",
            static_cast<double>(static_cast<int>(s.calibration.model)), "", "offset (coverage)",
            [](double v) { return v == 0.0; }}};
@@ -165,9 +184,10 @@ std::vector<Measurement> BenchSpeed(const BenchContext& ctx) {
           {"solver iterations", static_cast<double>(s.iterations), "", "", {}}};
 }
 
-MAGMAP_BENCH_CASE({"Calibration", "Simulated dances, 3 devices",
-                   "full model, WMM field given; 3000 random orientations, 0.3 uT noise; "
-                   "heading error on noise-free tilted samples",
+MAGMAP_BENCH_CASE({"Calibration", "Simulated calibration dance, 3 devices",
+                   "maps/calibration-dance.yaml (160 s, 100 Hz, 0.4 uT noise, drift) with its "
+                   "own device and two more, seeds 1-3; full model, WMM field given; heading "
+                   "error on noise-free tilted samples",
                    BenchSimulatedDances});
 MAGMAP_BENCH_CASE({"Calibration", "Nexus 5 capture (tyrex_attitude)",
                    "1362 raw samples, field estimated; README reference bias",

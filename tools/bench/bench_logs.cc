@@ -3,13 +3,14 @@
 // a 1-hour 100 Hz 9-axis log, and the memory a log costs against its binary
 // sample size. The inputs are synthetic logs written by the writers into
 // /tmp once per run (the same generator for every repeat).
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <random>
 #include <string>
-#include <sys/stat.h>
 
 #include "bench_registry.h"
 #include "magmap/navcore/log_io.h"
@@ -107,8 +108,8 @@ const Inputs& GetInputs(bool quick) {
   static Inputs cache[2];
   Inputs& in = cache[quick ? 1 : 0];
   if (!in.csv_path.empty()) return in;
-  const std::string stem = "/tmp/magmap_bench_logs_" + std::to_string(getpid()) +
-                           (quick ? "_quick" : "_full");
+  const std::string stem =
+      "/tmp/magmap_bench_logs_" + std::to_string(getpid()) + (quick ? "_quick" : "_full");
   in.duration_s = quick ? kQuickDuration_s : kFullDuration_s;
   in.csv_path = stem + ".csv";
   in.ipin_path = stem + "_ipin.txt";
@@ -120,19 +121,32 @@ const Inputs& GetInputs(bool quick) {
   return in;
 }
 
+double ThreadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
 // Reading twice keeps the page cache warm for the timed read: the figure is
-// the parser's, not the disk's.
-double TimedRead(const std::string& path, SensorLog* out) {
+// the parser's, not the disk's. *cpu_s gets the thread's CPU time of the
+// read: on the shared 2-core machine the wall time also counts the other
+// processes' time slices, the CPU time does not.
+double TimedRead(const std::string& path, SensorLog* out, double* cpu_s) {
   *out = ReadLog(path);
-  return TimeSeconds([&] { *out = ReadLog(path); });
+  const double cpu0 = ThreadCpuSeconds();
+  const double wall = TimeSeconds([&] { *out = ReadLog(path); });
+  *cpu_s = ThreadCpuSeconds() - cpu0;
+  return wall;
 }
 
 std::vector<Measurement> BenchCsv(const BenchContext& ctx) {
   const Inputs& in = GetInputs(ctx.quick);
   SensorLog log;
-  const double s = TimedRead(in.csv_path, &log);
+  double cpu_s = 0.0;
+  const double s = TimedRead(in.csv_path, &log, &cpu_s);
   const double mbps = in.csv_mb / s;
   return {{"parse throughput", mbps, "MB/s", ">= 100 MB/s", [](double v) { return v >= 100.0; }},
+          {"parse throughput per CPU second", in.csv_mb / cpu_s, "MB/s", "", {}},
           {"write throughput", in.csv_mb / in.csv_write_s, "MB/s", "", {}},
           {"file size", in.csv_mb, "MB", "", {}}};
 }
@@ -140,36 +154,38 @@ std::vector<Measurement> BenchCsv(const BenchContext& ctx) {
 std::vector<Measurement> BenchOneHour(const BenchContext& ctx) {
   const Inputs& in = GetInputs(ctx.quick);
   SensorLog log;
-  const double s = TimedRead(in.csv_path, &log);
+  double cpu_s = 0.0;
+  const double s = TimedRead(in.csv_path, &log, &cpu_s);
   // The quick run reads a 1-minute log; scale to the hour it stands for.
   const double hour_s = s * kFullDuration_s / in.duration_s;
-  return {{"read time, 1 h at 100 Hz (9 axes)", hour_s, "s", "< 1 s",
-           [](double v) { return v < 1.0; }},
-           {"samples per second", static_cast<double>(log.acc_mps2.size() * 3) / s, "1/s", "", {}}};
+  return {
+      {"read time, 1 h at 100 Hz (9 axes)", hour_s, "s", "< 1 s", [](double v) { return v < 1.0; }},
+      {"CPU time of that read", cpu_s * kFullDuration_s / in.duration_s, "s", "", {}},
+      {"samples per second", static_cast<double>(log.acc_mps2.size() * 3) / s, "1/s", "", {}}};
 }
 
 std::vector<Measurement> BenchIpin(const BenchContext& ctx) {
   const Inputs& in = GetInputs(ctx.quick);
   SensorLog log;
-  const double s = TimedRead(in.ipin_path, &log);
+  double cpu_s = 0.0;
+  const double s = TimedRead(in.ipin_path, &log, &cpu_s);
   return {{"parse throughput", in.ipin_mb / s, "MB/s", ">= 50 MB/s",
            [](double v) { return v >= 50.0; }},
+          {"parse throughput per CPU second", in.ipin_mb / cpu_s, "MB/s", "", {}},
           {"file size", in.ipin_mb, "MB", "", {}}};
 }
 
 // Binary size of one sample: its fields packed, without padding.
-constexpr double kVec3Binary = 4 * 8;                        // t, x, y, z
-constexpr double kPressureBinary = 3 * 8;                    // t, p, temperature
-constexpr double kGnssBinary = 8 * 8 + 4;                    // t + 7 doubles, satellites
-constexpr double kOrientationBinary = 5 * 8;                 // t, w, x, y, z
-constexpr double kReferenceBinary = 7 * 8 + 4 + 3;           // t + 6 doubles, floor, 3 flags
+constexpr double kVec3Binary = 4 * 8;               // t, x, y, z
+constexpr double kPressureBinary = 3 * 8;           // t, p, temperature
+constexpr double kGnssBinary = 8 * 8 + 4;           // t + 7 doubles, satellites
+constexpr double kOrientationBinary = 5 * 8;        // t, w, x, y, z
+constexpr double kReferenceBinary = 7 * 8 + 4 + 3;  // t + 6 doubles, floor, 3 flags
 
 std::vector<Measurement> BenchMemory(const BenchContext& ctx) {
   const Inputs& in = GetInputs(ctx.quick);
   const SensorLog log = ReadLog(in.csv_path);
-  auto cap = [](const auto& v) {
-    return static_cast<double>(v.capacity() * sizeof(v[0]));
-  };
+  auto cap = [](const auto& v) { return static_cast<double>(v.capacity() * sizeof(v[0])); };
   const double held = cap(log.acc_mps2) + cap(log.gyro_radps) + cap(log.mag_uT) +
                       cap(log.mag_raw_uT) + cap(log.mag_bias_uT) + cap(log.pressure) +
                       cap(log.gnss) + cap(log.reference) + cap(log.orientation);
@@ -177,17 +193,20 @@ std::vector<Measurement> BenchMemory(const BenchContext& ctx) {
   for (const ReferencePoint& r : log.reference)
     if (r.label.capacity() > 15) labels += static_cast<double>(r.label.capacity() + 1);
   const double binary =
-      kVec3Binary * static_cast<double>(log.acc_mps2.size() + log.gyro_radps.size() +
-                                        log.mag_uT.size() + log.mag_raw_uT.size() +
-                                        log.mag_bias_uT.size()) +
+      kVec3Binary *
+          static_cast<double>(log.acc_mps2.size() + log.gyro_radps.size() + log.mag_uT.size() +
+                              log.mag_raw_uT.size() + log.mag_bias_uT.size()) +
       kPressureBinary * static_cast<double>(log.pressure.size()) +
       kGnssBinary * static_cast<double>(log.gnss.size()) +
       kReferenceBinary * static_cast<double>(log.reference.size()) +
       kOrientationBinary * static_cast<double>(log.orientation.size());
   return {{"memory / binary sample size", (held + labels) / binary, "x", "<= 1.5x",
            [](double v) { return v <= 1.5; }},
-          {"SampleBytes / binary sample size", static_cast<double>(log.SampleBytes()) / binary,
-           "x", "", {}},
+          {"SampleBytes / binary sample size",
+           static_cast<double>(log.SampleBytes()) / binary,
+           "x",
+           "",
+           {}},
           {"sample memory", (held + labels) / 1e6, "MB", "", {}}};
 }
 
@@ -210,8 +229,8 @@ MAGMAP_BENCH_CASE({"Sensor logs", "log memory",
 struct Cleanup {
   ~Cleanup() {
     for (bool quick : {false, true}) {
-      const std::string stem = "/tmp/magmap_bench_logs_" + std::to_string(getpid()) +
-                               (quick ? "_quick" : "_full");
+      const std::string stem =
+          "/tmp/magmap_bench_logs_" + std::to_string(getpid()) + (quick ? "_quick" : "_full");
       std::remove((stem + ".csv").c_str());
       std::remove((stem + "_ipin.txt").c_str());
     }

@@ -5,13 +5,13 @@
 // lines are skipped and summarised on stderr (exit 0), or with --strict the
 // first problem ends the command with one error line naming file:line and
 // field (exit 2).
+#include <fmt/core.h>
+
 #include <cmath>
 #include <cstdio>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <fmt/core.h>
 
 #include "cli_common.h"
 #include "commands.h"
@@ -134,9 +134,8 @@ void RunInfo(const LogArgs& a) {
     nlohmann::json sensors = nlohmann::json::object();
     for (const Row& r : rows) sensors[r.name] = TimingJson(r.timing);
     sensors["mag"]["calibrated"] = log.mag_calibrated;
-    sensors["mag"]["field_uT"] = {{"min", Number(field.min)},
-                                  {"median", Number(field.median)},
-                                  {"max", Number(field.max)}};
+    sensors["mag"]["field_uT"] = {
+        {"min", Number(field.min)}, {"median", Number(field.median)}, {"max", Number(field.max)}};
     sensors["mag_raw"]["field_uT"] = {{"min", Number(raw_field.min)},
                                       {"median", Number(raw_field.median)},
                                       {"max", Number(raw_field.max)}};
@@ -172,8 +171,8 @@ void RunInfo(const LogArgs& a) {
              log.device.empty() ? std::string() : ", " + log.device);
   fmt::print("  axes {}, start {}, duration {:.3f} s\n", AxisConventionName(log.axes),
              FormatUtc(log.start_unix_s), log.Duration_s());
-  fmt::print("  {:<12}{:>9}{:>10}{:>12}{:>7}{:>12}\n", "sensor", "count", "rate_Hz",
-             "duration_s", "gaps", "longest_s");
+  fmt::print("  {:<12}{:>9}{:>10}{:>12}{:>7}{:>12}\n", "sensor", "count", "rate_Hz", "duration_s",
+             "gaps", "longest_s");
   for (const Row& r : rows) {
     if (r.timing.count == 0) continue;
     fmt::print("  {:<12}{:>9}{:>10.2f}{:>12.3f}{:>7}{:>12.3f}\n", r.name, r.timing.count,
@@ -184,8 +183,8 @@ void RunInfo(const LogArgs& a) {
                log.mag_calibrated ? "calibrated" : "raw", field.min, field.median, field.max);
   }
   if (!log.mag_raw_uT.empty()) {
-    fmt::print("  raw field magnitude: min {:.2f}, median {:.2f}, max {:.2f} uT\n",
-               raw_field.min, raw_field.median, raw_field.max);
+    fmt::print("  raw field magnitude: min {:.2f}, median {:.2f}, max {:.2f} uT\n", raw_field.min,
+               raw_field.median, raw_field.max);
   }
   if (!log.gnss.empty())
     fmt::print("  GNSS: {} fixes, coverage {:.1f} % of the log\n", log.gnss.size(),
@@ -198,10 +197,13 @@ void RunInfo(const LogArgs& a) {
   }
   if (!log.skipped_tags.empty()) {
     std::string s;
-    for (const auto& [tag, n] : log.skipped_tags) s += fmt::format("{}{} {}", s.empty() ? "" : ", ", tag, n);
+    for (const auto& [tag, n] : log.skipped_tags)
+      s += fmt::format("{}{} {}", s.empty() ? "" : ", ", tag, n);
     fmt::print("  skipped: {}\n", s);
   }
-  fmt::print("  problems: {}\n", log.problems.empty() ? "none" : std::to_string(log.problems.size()) + " entries (on stderr)");
+  fmt::print(
+      "  problems: {}\n",
+      log.problems.empty() ? "none" : std::to_string(log.problems.size()) + " entries (on stderr)");
   PrintProblemSummary(log);
 }
 
@@ -230,8 +232,7 @@ void AddLogCommand(CLI::App& app) {
   CLI::App* i = log->add_subcommand(
       "info", "Per-sensor counts, rates, gaps, GNSS coverage, field magnitude, problems");
   i->add_option("FILE", info->input, "Log file")->required();
-  i->add_option("--format", info->format,
-                "auto (detect), csv, ipin, ilc2020, nmea, gpx, columns")
+  i->add_option("--format", info->format, "auto (detect), csv, ipin, ilc2020, nmea, gpx, columns")
       ->capture_default_str();
   i->add_option("--columns", info->columns, "Column map (YAML) for --format columns");
   i->add_flag("--strict", info->strict, "Fail (exit 2) at the first problem");

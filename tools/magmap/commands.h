@@ -16,5 +16,8 @@ void AddSiteCommand(CLI::App& app);    // site create/show/check
 void AddDeviceCommand(CLI::App& app);  // device list/add
 void AddMapCommand(CLI::App& app);     // map list/show/export/delete
 void AddCalibrateCommand(CLI::App& app);
+void AddRenderCommand(CLI::App& app);  // heatmap PNG of a map layer
+void AddSurveyCommand(CLI::App& app);    // survey import
+void AddMapSolveCommand(CLI::App& app);  // map solve (after AddMapCommand)
 
 }  // namespace magmap::cli

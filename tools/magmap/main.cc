@@ -38,6 +38,9 @@ int main(int argc, char** argv) {
   magmap::cli::AddDeviceCommand(app);
   magmap::cli::AddMapCommand(app);
   magmap::cli::AddCalibrateCommand(app);
+  magmap::cli::AddRenderCommand(app);
+  magmap::cli::AddSurveyCommand(app);
+  magmap::cli::AddMapSolveCommand(app);
 
   // CLI11 reports an unknown command only as "a subcommand is required";
   // name it instead.

@@ -279,8 +279,8 @@ void ParseSources(const Ctx& c, const YAML::Node& n, SourcesSpec* s) {
       const std::string q = Idx("sources.columns", i);
       const YAML::Node e = l[i];
       c.Keys(e, q, {"name", "positions_m", "grid", "line", "base_m", "height_m", "volume_m3",
-                    "chi_axial", "chi_transverse", "remanent_std_Am2", "dipole_spacing_m",
-                    "core_radius_m"});
+                    "chi_axial", "chi_transverse", "remanent_std_Am2", "piece_remanent_std_Am2",
+                    "dipole_spacing_m", "core_radius_m"});
       ColumnSpec col;
       col.name = c.Str(e, "name", q, "columns" + std::to_string(i));
       if (e["positions_m"]) {
@@ -315,7 +315,9 @@ void ParseSources(const Ctx& c, const YAML::Node& n, SourcesSpec* s) {
       col.volume_m3 = c.NonNegative(e, "volume_m3", q, 0.05);
       col.chi_axial = c.NonNegative(e, "chi_axial", q, 60.0);
       col.chi_transverse = c.NonNegative(e, "chi_transverse", q, 2.0);
-      col.remanent_std_Am2 = c.NonNegative(e, "remanent_std_Am2", q, 1.0);
+      col.remanent_std_Am2 = c.NonNegative(e, "remanent_std_Am2", q, col.remanent_std_Am2);
+      col.piece_remanent_std_Am2 =
+          c.NonNegative(e, "piece_remanent_std_Am2", q, col.piece_remanent_std_Am2);
       col.dipole_spacing_m = c.Positive(e, "dipole_spacing_m", q, 0.25);
       col.core_radius_m = c.Positive(e, "core_radius_m", q, 0.15);
       s->columns.push_back(col);
@@ -341,7 +343,7 @@ void ParseSources(const Ctx& c, const YAML::Node& n, SourcesSpec* s) {
       r.steel_m3_per_m2 = c.NonNegative(e, "steel_m3_per_m2", q, 0.0113);
       r.chi_in_plane = c.NonNegative(e, "chi_in_plane", q, 30.0);
       r.chi_normal = c.NonNegative(e, "chi_normal", q, 2.0);
-      r.remanent_std_Am2 = c.NonNegative(e, "remanent_std_Am2", q, 0.2);
+      r.remanent_std_Am2 = c.NonNegative(e, "remanent_std_Am2", q, r.remanent_std_Am2);
       r.core_radius_m = c.NonNegative(e, "core_radius_m", q, 0.0);
       s->rebar.push_back(r);
     }

@@ -217,6 +217,7 @@ RouteSimulation SimulateRoute(const Trajectory& trajectory, const MagneticScene&
   log.gyro_radps.reserve(n_gyro);
   log.mag_uT.reserve(n_mag);
   out.field.reserve(n_mag);
+  out.truth.reserve(SampleCount(options.truth_rate_hz, duration));
 
   // Sensors sharing one rate share the kinematic evaluation.
   const bool gyro_with_acc = device.gyro_rate_hz == device.acc_rate_hz;

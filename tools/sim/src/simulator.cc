@@ -37,14 +37,15 @@ MagneticScene BuildScene(const Scenario& sc, const GeomagneticModel& model) {
     Rng rng(sc.site.seed, "columns/" + c.name);
     const int n = std::max(1, static_cast<int>(std::ceil(c.height_m / c.dipole_spacing_m)));
     for (const Eigen::Vector2d& xy : c.positions_m) {
-      // Remanence: mostly coherent along the column, 30 % per piece.
+      // Remanence: a part shared by the column plus one per piece (welds,
+      // bolted joints, handling marks make it patchy along the column).
       const Eigen::Vector3d rem = rng.Normal3(c.remanent_std_Am2);
       for (int i = 0; i < n; ++i) {
         const Eigen::Vector3d p(xy.x(), xy.y(), c.base_m + (i + 0.5) * c.height_m / n);
         Eigen::Vector3d m = InducedMoment_Am2(earth.At_uT(p), c.volume_m3 / n,
                                               Eigen::Vector3d::UnitZ(), c.chi_axial,
                                               c.chi_transverse);
-        m += rem / n + rng.Normal3(0.3 * c.remanent_std_Am2 / std::sqrt(1.0 * n));
+        m += rem / n + rng.Normal3(c.piece_remanent_std_Am2);
         dipoles.push_back(Dipole{p, m, c.core_radius_m});
       }
     }

@@ -325,8 +325,11 @@ Pose Trajectory::LegPose(const Leg& leg, double tau) const {
   leg.EvalPath(sv, &p2, &psi_t);
   const double fh = leg.FloorHeight(sv);
   const double psi_f = psi_t + ModeOffset(leg.mode);
-  const double c1 = std::cos(2.0 * kPi * phi), c2 = std::cos(4.0 * kPi * phi);
-  const double s1 = std::sin(2.0 * kPi * phi), sh = std::sin(kPi * phi), ch = std::cos(kPi * phi);
+  // One sine/cosine pair of pi phi gives the step-rate harmonics by the
+  // double-angle identities.
+  const double sh = std::sin(kPi * phi), ch = std::cos(kPi * phi);
+  const double s1 = 2.0 * sh * ch, c1 = 1.0 - 2.0 * sh * sh;  // sin, cos of 2 pi phi
+  const double c2 = 2.0 * c1 * c1 - 1.0;                       // cos 4 pi phi
   const double bf = mount_.bounce_factor, yf = mount_.yaw_factor;
   const double along = e * bf * leg.a_ap * s1;
   const double lat = -e * bf * leg.a_lat * sh;
@@ -477,6 +480,8 @@ Trajectory Trajectory::Build(const RouteSpec& route, const std::vector<FloorLeve
     }
     still(std::max(route.end_still_s, 1e-3));
     tr.duration_s_ = t;
+    // The one checkpoint: the place, known from the start.
+    tr.checkpoints_.push_back(Checkpoint{0.0, tr.PoseAt(0.0).p_enu_m, route.floor, "spot"});
     return tr;
   }
 

@@ -16,7 +16,8 @@
 // theta = 2 pi n + (psi_2 - psi_1), with psi the tilt-compensated compass
 // heading in the two intervals (or n given: known turns). n is the integer
 // that brings theta closest to theta_g; with |theta| >= 1.5 pi (a full turn,
-// give or take) the segment measures k_up = theta_g / theta. Segments are
+// give or take) and at least 95 % of the segment's rotation about the
+// vertical, the segment measures k_up = theta_g / theta. Segments are
 // combined by least squares, k = sum(theta_g theta) / sum(theta^2). The
 // axis whose scale is measured is the body axis closest to the vertical.
 #pragma once
@@ -73,6 +74,7 @@ struct TurnSegment {
   int axis = 2;                // body axis closest to the vertical
   double gyro_angle_rad = 0.0; // theta_g (about the vertical, counter-clockwise positive)
   double true_angle_rad = NAN; // theta (NaN: no reference)
+  bool about_vertical = false; // >= 95 % of the rotation was about the vertical
   bool used = false;
 };
 

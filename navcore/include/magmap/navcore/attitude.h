@@ -38,6 +38,10 @@ struct AttitudeOptions {
   double gate_acc_mps2 = 1.0;         // skip the correction when | |g_body| - g | exceeds this
   double gravity_mps2 = 9.80665;
   double init_window_s = 0.5;         // accelerometer averaging for the initial tilt
+  // Initial alignment: a larger gain for the first seconds, so a start
+  // while walking (the first sample is not gravity) converges quickly.
+  double initial_gain_per_s = 4.0;
+  double initial_period_s = 2.0;
 };
 
 class AttitudeEstimator {
@@ -49,6 +53,10 @@ class AttitudeEstimator {
   // y axis when x is vertical).
   void InitializeFromAccel(const Eigen::Vector3d& acc_body_mps2);
   bool initialized() const { return initialized_; }
+  // Seconds integrated since the initialisation.
+  double time_since_init_s() const { return time_since_init_s_; }
+  // Whether the initial alignment is over (tilt trustworthy for a compass).
+  bool aligned() const { return initialized_ && time_since_init_s_ >= options_.initial_period_s; }
 
   // Propagates with the body angular rate over dt, applying the tilt
   // correction from the latest accelerometer sample.
@@ -68,6 +76,7 @@ class AttitudeEstimator {
   Eigen::Quaterniond q_lvl_body_ = Eigen::Quaterniond::Identity();
   Eigen::Vector3d g_body_ = Eigen::Vector3d::Zero();  // low-passed specific force
   bool initialized_ = false;
+  double time_since_init_s_ = 0.0;
 };
 
 // Azimuth (rad, clockwise from the frame's y/north axis) of a body axis

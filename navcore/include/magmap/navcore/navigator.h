@@ -67,7 +67,7 @@ struct NavigatorOptions {
   double no_gnss_after_s = std::numeric_limits<double>::infinity();
   bool use_reference_points = false;  // after the first one
   bool smooth = false;                // RTS smoother over the recorded epochs
-  double output_interval_s = 0.2;     // an epoch at least this often (turns in place)
+  double output_interval_s = 0.1;     // an epoch at least this often (turns in place)
 
   // Start: NaN -> from GNSS, else the first reference point.
   double start_lat_deg = NAN;

@@ -53,11 +53,24 @@
 //    aliases, as it does in real magnetometers without an anti-alias filter.
 //
 // Dipole cut-off: a dipole's field falls as |r|^-3; dipoles farther than
-// `dipole_cutoff_m` are left out, with a cosine taper over the last
-// `dipole_taper_m` so the field stays continuous. The error this makes is at
+// `dipole_cutoff_m` are left out, with a taper w = 1 - S(u) (S the quintic
+// smootherstep, u from 0 to 1 over the last `dipole_taper_m`) so the field
+// stays smooth (C2). The error this makes is at
 // most sum_far 0.2 |m| / r_cut^3 uT (0.2 * 100 A m^2 / 20^3 m^3 = 2.5 nT for
 // a car at 20 m), far below magnetometer noise. Conductors are never cut
 // (their field falls only as 1/d).
+//
+// Far dipoles in clusters: the dipoles are grouped into cubic cells of
+// `cluster_m`; a cell whose centre is farther than `exact_radius_m` from
+// the observer acts as one dipole with the cell's total moment at the
+// centroid of its members (the leading term of its multipole expansion;
+// the neglected quadrupole term is at most ~ (cell half-diagonal / r) of
+// the cell's members' own fields: ~0.3 x 4 nT x 3 for a rebar cell at 9 m).
+// Between exact_radius_m and exact_radius_m + `blend_m` the exact and the
+// lumped sums are blended with a smootherstep, so the field stays smooth.
+// Uniform arrays (a rebar mesh magnetised by the earth field, whose
+// infinite-sheet field is zero) keep their cancellation: the total moment
+// of a cell is exact. cluster_m = 0 sums every dipole exactly.
 //
 // Earth field: the WMM at the site origin plus its gradient, evaluated once
 // (central differences over +-500 m east/north and +-50 m up, each local
@@ -139,6 +152,9 @@ class MagneticScene {
   struct Options {
     double dipole_cutoff_m = 20.0;  // dipoles beyond are left out (see above)
     double dipole_taper_m = 4.0;    // cosine taper width inside the cut-off
+    double cluster_m = 3.0;         // far-field cells; 0: every dipole exactly
+    double exact_radius_m = 9.0;    // cells nearer than this: member by member
+    double blend_m = 2.0;           // exact -> lumped blend width
   };
 
   MagneticScene(EarthField earth, std::vector<Dipole> dipoles, std::vector<LineCurrent> lines,
@@ -165,13 +181,17 @@ class MagneticScene {
   EarthField earth_;
   std::vector<LineCurrent> lines_;
   Options options_;
-  // Dipoles, structure of arrays, sorted by grid cell.
+  // Dipoles, structure of arrays, sorted by cluster.
   std::vector<double> dx_, dy_, dz_, mx_, my_, mz_, core2_;
-  // Uniform 2D grid (cell = cut-off) over the dipoles' bounding box; cell c
-  // holds dipoles [cell_start_[c], cell_start_[c + 1]).
+  // Clusters (cells of cluster_m; one dipole each when clustering is off):
+  // members [member_start_[c], member_start_[c + 1]), centroid, total moment.
+  std::vector<std::size_t> member_start_;
+  std::vector<double> cx_, cy_, cz_, cmx_, cmy_, cmz_, ccore2_;  // ccore2_: mean member core^2
+  // Uniform 2D grid (cell = cut-off) over the clusters' bounding box; grid
+  // cell g holds clusters [grid_start_[g], grid_start_[g + 1]).
   double grid_x0_ = 0.0, grid_y0_ = 0.0, cell_m_ = 1.0;
   int nx_ = 0, ny_ = 0;
-  std::vector<std::size_t> cell_start_;
+  std::vector<std::size_t> grid_start_;
 };
 
 }  // namespace magmap::sim

@@ -78,7 +78,8 @@ struct ColumnSpec {
   double volume_m3 = 0.05; // steel volume of one column
   double chi_axial = 60.0;
   double chi_transverse = 2.0;
-  double remanent_std_Am2 = 1.0;  // per column, per axis
+  double remanent_std_Am2 = 10.0;       // the whole column, per axis
+  double piece_remanent_std_Am2 = 2.0;  // each dipole piece on top, per axis
   double dipole_spacing_m = 0.25;
   double core_radius_m = 0.15;
 };
@@ -93,7 +94,7 @@ struct RebarSpec {
   double steel_m3_per_m2 = 0.0113;  // 12 mm bars every 0.2 m both ways
   double chi_in_plane = 30.0;
   double chi_normal = 2.0;
-  double remanent_std_Am2 = 0.2;    // per cell, per axis
+  double remanent_std_Am2 = 2.0;    // per cell, per axis (bar joints, welds, handling)
   double core_radius_m = 0.0;       // 0: the cell size
 };
 

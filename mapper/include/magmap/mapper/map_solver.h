@@ -1,0 +1,174 @@
+// The survey map solve: one joint least-squares problem (Ceres) that turns
+// survey tracks into the site's world-fixed magnetic field per floor, the
+// heading correction of every track, and optionally the device's iron.
+//
+// Unknowns (DESIGN.md, "Survey mode"; equations in docs/ARCHITECTURE.md):
+//   F_ij      per floor, the field (ENU, uT) at each grid node; bilinear
+//             between nodes (site_map.h);
+//   theta_k   per body track, heading-correction knots every
+//             ~knot_interval_s, linear between them: R_enu_body(t) =
+//             Rz(theta(t)) R_lvl_body(t). theta(t_0) is the heading offset;
+//             -dtheta/dt is the gyro's vertical bias;
+//   h, S      per body track, the device hard and soft iron (optional);
+//   mu        the mounting offset (optional, shared).
+// Residuals: each magnetometer window against S M^T Rz^T F(p) + h (or F(p)
+// for world-frame tracks) under a robust loss; thin-plate and membrane
+// smoothness between neighbouring nodes; a weak per-node prior toward the
+// WMM field; a random walk on the gyro bias and a weak prior on its size;
+// the direction of travel. Sparse normal Cholesky (SuiteSparse) for the
+// normal equations, CGNR with a Jacobi preconditioner for very large grids.
+//
+// The result is a SiteMap with the field layers and every derived layer
+// (map_layers.h) and a summary. No I/O: the caller stores it.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "magmap/mapper/map_layers.h"
+#include "magmap/mapper/survey_track.h"
+#include "magmap/navcore/site_map.h"
+
+namespace magmap {
+
+// A floor to solve: its index, height and grid (at least 2 x 2 nodes).
+struct FloorGridSpec {
+  int floor_index = 0;
+  double height_m = 0.0;
+  GridSpec grid;
+};
+
+enum class RobustLoss { kNone, kHuber, kCauchy };
+const char* RobustLossName(RobustLoss l);  // "none", "huber", "cauchy"
+bool ParseRobustLoss(const std::string& text, RobustLoss* out);
+
+enum class LinearSolver { kAuto, kSparseCholesky, kCgnr };
+const char* LinearSolverName(LinearSolver s);  // "auto", "sparse_cholesky", "cgnr"
+bool ParseLinearSolver(const std::string& text, LinearSolver* out);
+
+enum class IronEstimation {
+  kAuto,      // hard iron when the track's iron is not known, nothing otherwise
+  kNone,      // hold the track's S and h
+  kHard,      // estimate h (S held)
+  kHardSoft,  // estimate h and S
+};
+const char* IronEstimationName(IronEstimation e);  // "auto", "none", "hard", "hard_soft"
+bool ParseIronEstimation(const std::string& text, IronEstimation* out);
+
+// Progress of one solver iteration (for the stderr report).
+struct SolveIteration {
+  int stage = 1;        // 1: least squares start, 2: robust loss
+  int iteration = 0;
+  double cost = 0.0;
+  double gradient_max_norm = 0.0;
+  double step_norm = 0.0;
+  double elapsed_s = 0.0;
+};
+
+struct MapSolverOptions {
+  // Map prior. Smoothness discretises the energies
+  //   int |d2F|^2 dA / rho^2   (thin plate; rho: curvature roughness, uT/m)
+  //   int |dF|^2 dA / gamma^2  (membrane; gamma: gradient roughness, uT)
+  // on the grid, so their weight does not depend on the spacing.
+  double curvature_roughness_uT_per_m = 6.0;
+  double gradient_roughness_uT = 30.0;
+  double wmm_prior_sigma_uT = 25.0;  // per node: only where data are thin does it matter
+  // Noise of a window beyond the sensor's: what a bilinear grid cannot
+  // represent, and the field change across the position uncertainty.
+  double model_sigma_uT = 0.3;
+  double position_gradient_uT_per_m = 3.0;
+
+  // Heading correction of body tracks.
+  double knot_interval_s = 20.0;
+  double gyro_bias_rw_radps_per_sqrt_s = 2e-4;  // random walk of the vertical bias
+  double gyro_bias_sigma_radps = 0.02;          // prior on its size (~1 deg/s)
+  bool estimate_mounting_offset = false;
+  double mounting_offset_sigma_rad = 0.2;       // prior around the tracks' value
+
+  // Device iron.
+  IronEstimation iron = IronEstimation::kAuto;
+  double hard_iron_sigma_uT = 200.0;          // prior when the iron is unknown (free)
+  double known_hard_iron_sigma_uT = 2.0;      // prior around a profile's h
+  double soft_iron_sigma = 0.02;              // prior around S (identity or the profile's)
+
+  // Robust loss on the magnetometer windows, scale in sigmas (whitened).
+  RobustLoss loss = RobustLoss::kCauchy;
+  double loss_scale = 3.0;
+
+  // Solver.
+  int max_iterations = 50;
+  int start_iterations = 10;  // stage 1 (no robust loss) before stage 2
+  double function_tolerance = 1e-7;
+  LinearSolver linear_solver = LinearSolver::kAuto;
+  std::size_t cgnr_above_nodes = 400000;  // auto: CGNR above this many nodes
+  int num_threads = 2;
+
+  UncertaintyOptions uncertainty;
+  // Called after every solver iteration (stderr progress at the edge).
+  std::function<void(const SolveIteration&)> progress;
+};
+
+// What the solve found for one track.
+struct TrackSolution {
+  std::int64_t id = 0;
+  std::string name;
+  MagFrame frame = MagFrame::kBody;
+  std::size_t windows = 0;
+  std::size_t samples = 0;
+  std::size_t heading_observations = 0;
+  double heading_offset_deg = 0.0;     // theta at the track's start, (-180, 180]
+  double mean_gyro_bias_deg_s = 0.0;   // -(theta_end - theta_start) / duration
+  std::vector<double> knot_t_s;        // heading knots
+  std::vector<double> knot_heading_deg;
+  std::vector<double> gyro_bias_deg_s;  // per knot interval
+  double heading_residual_rms_deg = NAN;
+  Eigen::Vector3d hard_iron_uT = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d soft_iron = Eigen::Matrix3d::Identity();
+  bool iron_estimated = false;
+  double rms_before_uT = NAN;  // magnetometer residual RMS, per axis
+  double rms_after_uT = NAN;
+  double outlier_share = 0.0;
+};
+
+struct MapSolveSummary {
+  bool success = false;
+  std::string message;       // Ceres' termination text or the failure
+  std::string linear_solver;
+  int iterations = 0;        // both stages
+  double initial_cost = NAN;
+  double final_cost = NAN;
+  double rms_before_uT = NAN;  // magnetometer residuals, all tracks, per axis
+  double rms_after_uT = NAN;
+  double outlier_share = 0.0;  // windows beyond 3 loss scales (weight < 0.1)
+  std::size_t nodes = 0;
+  std::size_t windows = 0;
+  std::size_t samples = 0;
+  std::size_t residual_blocks = 0;
+  double mounting_offset_deg = 0.0;
+  double setup_time_s = 0.0;
+  double solve_time_s = 0.0;
+  double layers_time_s = 0.0;
+  double total_time_s = 0.0;
+  std::vector<TrackSolution> tracks;
+};
+
+struct MapSolution {
+  SiteMap map;  // floors with layers (origin left default: the caller's)
+  MapSolveSummary summary;
+};
+
+// Solves the map. `wmm_field_enu_uT` is the main field at the site (the
+// prior, and the reference of the deviation, anomaly and inclination
+// layers). Throws InputError when a floor grid is smaller than 2 x 2 or no
+// track has a window on any of the floors; RuntimeError when the solver
+// fails (non-finite cost, no usable step).
+MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
+                           const std::vector<FloorGridSpec>& floors,
+                           const Eigen::Vector3d& wmm_field_enu_uT,
+                           const MapSolverOptions& options = {});
+
+}  // namespace magmap

@@ -1,0 +1,144 @@
+// The residuals of the survey map solve (docs/ARCHITECTURE.md, "Survey
+// mode"), one cost functor per kind. Private to the mapper (Ceres stays out
+// of the public headers); tests include it from mapper/src.
+//
+// Parameter blocks: a node of the field grid F_ij (3: ENU, uT); a heading
+// knot theta_k (1: rad, counter-clockwise about up, the correction from the
+// gyro-yaw level frame to ENU: R_enu_body = Rz(theta) R_lvl_body); the
+// device hard iron h (3: body, uT) and soft iron S (6: the upper triangle
+// s00 s01 s02 s11 s12 s22 of the symmetric S); the mounting offset mu (1:
+// rad, walking direction minus forward-axis azimuth).
+#pragma once
+
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Core>
+#include <ceres/ceres.h>
+
+#include "magmap/navcore/frames.h"
+
+namespace magmap::mapper_internal {
+
+// Body-frame magnetometer window (survey_track.h):
+//   m_pred = S M^T Rz(theta)^T F(p) + h,   F(p) = sum_k w_k F_k,
+//   theta  = (1 - u) theta_a + u theta_b   (heading knots around t),
+//   r      = (m_pred - m) / sigma          (3 residuals, whitened)
+// M: the window's mean R_lvl_body, w_k: the bilinear weights of p
+// (site_map.h), Rz(theta)^T v = (c v_E + s v_N, -s v_E + c v_N, v_U).
+// Source: DESIGN.md, "The physics the map models": m_B = S R_BW F_W(p) + h.
+struct BodyFieldSampleCost {
+  BodyFieldSampleCost(const double w[4], double u, const Eigen::Matrix3d& M_lvl_body,
+                      const Eigen::Vector3d& mag_body_uT, double sigma_uT)
+      : u_(u), M_(M_lvl_body), m_(mag_body_uT), inv_sigma_(1.0 / sigma_uT) {
+    for (int k = 0; k < 4; ++k) w_[k] = w[k];
+  }
+
+  template <typename T>
+  bool operator()(const T* f0, const T* f1, const T* f2, const T* f3, const T* theta_a,
+                  const T* theta_b, const T* h, const T* s, T* residual) const {
+    T f[3];
+    for (int a = 0; a < 3; ++a) f[a] = w_[0] * f0[a] + w_[1] * f1[a] + w_[2] * f2[a] + w_[3] * f3[a];
+    const T theta = (1.0 - u_) * theta_a[0] + u_ * theta_b[0];
+    const T c = cos(theta), sn = sin(theta);
+    const T lvl[3] = {c * f[0] + sn * f[1], -sn * f[0] + c * f[1], f[2]};
+    T body[3];
+    for (int r = 0; r < 3; ++r)
+      body[r] = M_(0, r) * lvl[0] + M_(1, r) * lvl[1] + M_(2, r) * lvl[2];  // M^T lvl
+    const T sm[3][3] = {{s[0], s[1], s[2]}, {s[1], s[3], s[4]}, {s[2], s[4], s[5]}};
+    for (int r = 0; r < 3; ++r) {
+      const T pred = sm[r][0] * body[0] + sm[r][1] * body[1] + sm[r][2] * body[2] + h[r];
+      residual[r] = (pred - m_[r]) * inv_sigma_;
+    }
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const double w[4], double u, const Eigen::Matrix3d& M,
+                                     const Eigen::Vector3d& m, double sigma_uT) {
+    return new ceres::AutoDiffCostFunction<BodyFieldSampleCost, 3, 3, 3, 3, 3, 1, 1, 3, 6>(
+        new BodyFieldSampleCost(w, u, M, m, sigma_uT));
+  }
+
+  double w_[4];
+  double u_;
+  Eigen::Matrix3d M_;
+  Eigen::Vector3d m_;
+  double inv_sigma_;
+};
+
+// A linear combination of equally sized blocks against an offset:
+//   r = (sum_b c_b x_b - offset) / sigma
+// It serves every linear residual of the problem:
+//   world-frame sample    c = bilinear weights w_k, offset = m   (F(p) = m)
+//   second difference     c = (1, -2, 1)          thin-plate energy, see below
+//   mixed difference      c = (1, -1, -1, 1)      (the cross term of it)
+//   first difference      c = (-1, 1)             membrane energy
+//   prior                 c = (1), offset = F_WMM
+//   heading random walk   c = (1, -2, 1) on knots (bias change)
+//   heading rate          c = (-1, 1) on knots (bias magnitude)
+//   hard/soft iron prior  c = (1), offset = the profile's value
+// Analytic Jacobians: J_r_xb = c_b / sigma I.
+class LinearCombinationCost : public ceres::CostFunction {
+ public:
+  LinearCombinationCost(std::vector<double> coefficients, int block_size,
+                        std::vector<double> offset, double sigma)
+      : c_(std::move(coefficients)), offset_(std::move(offset)), d_(block_size),
+        inv_sigma_(1.0 / sigma) {
+    set_num_residuals(d_);
+    for (std::size_t b = 0; b < c_.size(); ++b) mutable_parameter_block_sizes()->push_back(d_);
+    if (offset_.empty()) offset_.assign(static_cast<std::size_t>(d_), 0.0);
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    for (int a = 0; a < d_; ++a) {
+      double v = -offset_[static_cast<std::size_t>(a)];
+      for (std::size_t b = 0; b < c_.size(); ++b) v += c_[b] * parameters[b][a];
+      residuals[a] = v * inv_sigma_;
+    }
+    if (jacobians != nullptr) {
+      for (std::size_t b = 0; b < c_.size(); ++b) {
+        if (jacobians[b] == nullptr) continue;
+        for (int r = 0; r < d_; ++r)
+          for (int col = 0; col < d_; ++col)
+            jacobians[b][r * d_ + col] = r == col ? c_[b] * inv_sigma_ : 0.0;
+      }
+    }
+    return true;
+  }
+
+ private:
+  std::vector<double> c_;
+  std::vector<double> offset_;
+  int d_;
+  double inv_sigma_;
+};
+
+// Absolute heading from the direction of travel (survey_track.h):
+//   r = wrap(psi_travel - psi_lvl + theta(t) - mu) / sigma,
+//   theta(t) = (1 - u) theta_a + u theta_b,
+// wrap to (-pi, pi]: the residual is an angle. Analytic Jacobians
+// (1 - u, u, -1) / sigma; the wrap is locally the identity.
+class TravelHeadingCost : public ceres::SizedCostFunction<1, 1, 1, 1> {
+ public:
+  TravelHeadingCost(double travel_azimuth_rad, double level_azimuth_rad, double u,
+                    double sigma_rad)
+      : travel_(travel_azimuth_rad), level_(level_azimuth_rad), u_(u),
+        inv_sigma_(1.0 / sigma_rad) {}
+
+  bool Evaluate(double const* const* p, double* residuals, double** jacobians) const override {
+    const double theta = (1.0 - u_) * p[0][0] + u_ * p[1][0];
+    residuals[0] = WrapPi(travel_ - level_ + theta - p[2][0]) * inv_sigma_;
+    if (jacobians != nullptr) {
+      if (jacobians[0] != nullptr) jacobians[0][0] = (1.0 - u_) * inv_sigma_;
+      if (jacobians[1] != nullptr) jacobians[1][0] = u_ * inv_sigma_;
+      if (jacobians[2] != nullptr) jacobians[2][0] = -inv_sigma_;
+    }
+    return true;
+  }
+
+ private:
+  double travel_, level_, u_, inv_sigma_;
+};
+
+}  // namespace magmap::mapper_internal

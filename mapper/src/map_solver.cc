@@ -1,0 +1,707 @@
+// The survey map solve (see map_solver.h and docs/ARCHITECTURE.md, "Survey
+// mode"). Order of work: assign windows to floors and cells, initialise
+// (field = WMM, heading knots from the direction of travel, hard iron from
+// the mean residual), build the Ceres problem, solve in two stages (plain
+// least squares from the start, then the robust loss), and derive the
+// layers and the uncertainty from the solution.
+#include "magmap/mapper/map_solver.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <numeric>
+
+#include <ceres/ceres.h>
+
+#include "magmap/navcore/errors.h"
+#include "magmap/navcore/frames.h"
+#include "map_costs.h"
+
+namespace magmap {
+namespace {
+
+using mapper_internal::BodyFieldSampleCost;
+using mapper_internal::LinearCombinationCost;
+using mapper_internal::TravelHeadingCost;
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+struct FloorState {
+  FloorGridSpec spec;
+  std::vector<double> F;  // 3 per node, ENU uT
+  double* Node(std::size_t k) { return &F[3 * k]; }
+};
+
+struct Window {
+  int track = 0;
+  std::size_t sample = 0;
+  int floor = 0;  // slot in floors
+  BilinearWeights w;
+  int knot = 0;   // theta between knots knot, knot + 1
+  double u = 0.0;
+  double sigma_uT = 1.0;
+};
+
+struct TrackState {
+  const SurveyTrack* track = nullptr;
+  bool body = true;
+  double t0 = 0.0, dt = 1.0;  // knot k at t0 + k dt
+  std::vector<double> theta;
+  double h[3] = {0.0, 0.0, 0.0};
+  double s[6] = {1.0, 0.0, 0.0, 1.0, 0.0, 1.0};
+  bool est_h = false, est_s = false;
+  std::vector<std::size_t> windows;
+
+  void Knot(double t, int* k, double* u) const {
+    const int last = static_cast<int>(theta.size()) - 2;
+    const double x = (t - t0) / dt;
+    *k = std::clamp(static_cast<int>(std::floor(x)), 0, last);
+    *u = std::clamp(x - *k, 0.0, 1.0);
+  }
+};
+
+Eigen::Matrix3d SymFromSix(const double* s) {
+  Eigen::Matrix3d m;
+  m << s[0], s[1], s[2], s[1], s[3], s[4], s[2], s[4], s[5];
+  return m;
+}
+
+class ProgressCallback : public ceres::IterationCallback {
+ public:
+  ProgressCallback(const std::function<void(const SolveIteration&)>* fn, int stage,
+                   Clock::time_point start)
+      : fn_(fn), stage_(stage), start_(start) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    if (*fn_) {
+      SolveIteration it;
+      it.stage = stage_;
+      it.iteration = s.iteration;
+      it.cost = s.cost;
+      it.gradient_max_norm = s.gradient_max_norm;
+      it.step_norm = s.step_norm;
+      it.elapsed_s = Seconds(start_, Clock::now());
+      (*fn_)(it);
+    }
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const std::function<void(const SolveIteration&)>* fn_;
+  int stage_;
+  Clock::time_point start_;
+};
+
+// The robust weight rho'(s) of a squared whitened residual s (the factor by
+// which the loss scales the sample's information).
+double RobustWeight(RobustLoss loss, double scale, double s) {
+  switch (loss) {
+    case RobustLoss::kNone: return 1.0;
+    case RobustLoss::kHuber: return s <= scale * scale ? 1.0 : scale / std::sqrt(s);
+    case RobustLoss::kCauchy: return 1.0 / (1.0 + s / (scale * scale));
+  }
+  return 1.0;
+}
+
+ceres::LossFunction* MakeLoss(RobustLoss loss, double scale) {
+  switch (loss) {
+    case RobustLoss::kNone: return nullptr;
+    case RobustLoss::kHuber: return new ceres::HuberLoss(scale);
+    case RobustLoss::kCauchy: return new ceres::CauchyLoss(scale);
+  }
+  return nullptr;
+}
+
+}  // namespace
+
+const char* RobustLossName(RobustLoss l) {
+  switch (l) {
+    case RobustLoss::kNone: return "none";
+    case RobustLoss::kHuber: return "huber";
+    case RobustLoss::kCauchy: return "cauchy";
+  }
+  return "none";
+}
+bool ParseRobustLoss(const std::string& text, RobustLoss* out) {
+  for (RobustLoss l : {RobustLoss::kNone, RobustLoss::kHuber, RobustLoss::kCauchy})
+    if (text == RobustLossName(l)) {
+      *out = l;
+      return true;
+    }
+  return false;
+}
+const char* LinearSolverName(LinearSolver s) {
+  switch (s) {
+    case LinearSolver::kAuto: return "auto";
+    case LinearSolver::kSparseCholesky: return "sparse_cholesky";
+    case LinearSolver::kCgnr: return "cgnr";
+  }
+  return "auto";
+}
+bool ParseLinearSolver(const std::string& text, LinearSolver* out) {
+  for (LinearSolver s : {LinearSolver::kAuto, LinearSolver::kSparseCholesky, LinearSolver::kCgnr})
+    if (text == LinearSolverName(s)) {
+      *out = s;
+      return true;
+    }
+  return false;
+}
+const char* IronEstimationName(IronEstimation e) {
+  switch (e) {
+    case IronEstimation::kAuto: return "auto";
+    case IronEstimation::kNone: return "none";
+    case IronEstimation::kHard: return "hard";
+    case IronEstimation::kHardSoft: return "hard_soft";
+  }
+  return "auto";
+}
+bool ParseIronEstimation(const std::string& text, IronEstimation* out) {
+  for (IronEstimation e : {IronEstimation::kAuto, IronEstimation::kNone, IronEstimation::kHard,
+                           IronEstimation::kHardSoft})
+    if (text == IronEstimationName(e)) {
+      *out = e;
+      return true;
+    }
+  return false;
+}
+
+MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
+                           const std::vector<FloorGridSpec>& floor_specs,
+                           const Eigen::Vector3d& wmm_field_enu_uT,
+                           const MapSolverOptions& options) {
+  const Clock::time_point t_start = Clock::now();
+  MapSolution out;
+  MapSolveSummary& sum = out.summary;
+
+  // ---- Floors and windows ---------------------------------------------------
+  std::vector<FloorState> floors;
+  for (const FloorGridSpec& f : floor_specs) {
+    if (!f.grid.IsValid() || f.grid.nx < 2 || f.grid.ny < 2)
+      throw InputError("", 0, "grid",
+                       "floor " + std::to_string(f.floor_index) +
+                           ": the grid must have at least 2 x 2 nodes");
+    FloorState s;
+    s.spec = f;
+    s.F.resize(3 * f.grid.NodeCount());
+    for (std::size_t k = 0; k < f.grid.NodeCount(); ++k)
+      for (int a = 0; a < 3; ++a) s.F[3 * k + static_cast<std::size_t>(a)] = wmm_field_enu_uT[a];
+    floors.push_back(std::move(s));
+    sum.nodes += f.grid.NodeCount();
+  }
+  const auto floor_slot = [&](int index) {
+    for (std::size_t k = 0; k < floors.size(); ++k)
+      if (floors[k].spec.floor_index == index) return static_cast<int>(k);
+    return -1;
+  };
+
+  std::vector<TrackState> states(tracks.size());
+  std::vector<Window> windows;
+  for (std::size_t ti = 0; ti < tracks.size(); ++ti) {
+    const SurveyTrack& t = tracks[ti];
+    TrackState& st = states[ti];
+    st.track = &t;
+    st.body = t.frame == MagFrame::kBody;
+    if (st.body) {
+      const double span = std::max(t.t_end_s - t.t_begin_s, 1e-3);
+      const int intervals = std::max(1, static_cast<int>(std::ceil(span / options.knot_interval_s)));
+      st.t0 = t.t_begin_s;
+      st.dt = span / intervals;
+      st.theta.assign(static_cast<std::size_t>(intervals + 1), 0.0);
+    }
+    for (std::size_t si = 0; si < t.samples.size(); ++si) {
+      const TrackSample& s = t.samples[si];
+      const int slot = floor_slot(s.floor);
+      if (slot < 0) continue;
+      Window w;
+      w.track = static_cast<int>(ti);
+      w.sample = si;
+      w.floor = slot;
+      w.w = ComputeBilinearWeights(floors[static_cast<std::size_t>(slot)].spec.grid, s.p_en_m);
+      if (!w.w.inside) continue;
+      if (st.body) st.Knot(s.t_s, &w.knot, &w.u);
+      const double noise2 = t.mag_noise_uT * t.mag_noise_uT / std::max(1, s.count);
+      const double pos = options.position_gradient_uT_per_m * s.sigma_pos_m;
+      w.sigma_uT = std::sqrt(noise2 + options.model_sigma_uT * options.model_sigma_uT + pos * pos);
+      st.windows.push_back(windows.size());
+      windows.push_back(w);
+      sum.samples += static_cast<std::size_t>(s.count);
+    }
+  }
+  sum.windows = windows.size();
+  if (windows.empty())
+    throw InputError("", 0, "surveys",
+                     "no survey sample falls inside the grid of any floor being solved");
+
+  // ---- Initial values -------------------------------------------------------
+  for (TrackState& st : states) {
+    if (!st.body) continue;
+    const SurveyTrack& t = *st.track;
+    // Heading knots from the direction of travel: theta = psi_lvl + mu -
+    // psi_travel, the circular mean of the observations within one knot
+    // interval, unwrapped along the track; knots without observations are
+    // interpolated (or held at the ends).
+    std::vector<double> est(st.theta.size(), NAN);
+    for (std::size_t k = 0; k < st.theta.size(); ++k) {
+      const double tk = st.t0 + static_cast<double>(k) * st.dt;
+      double c = 0.0, s = 0.0;
+      for (const HeadingObservation& h : t.headings) {
+        if (std::abs(h.t_s - tk) > st.dt) continue;
+        const double th = h.level_azimuth_rad + t.mounting_offset_rad - h.travel_azimuth_rad;
+        c += std::cos(th);
+        s += std::sin(th);
+      }
+      if (c != 0.0 || s != 0.0) est[k] = std::atan2(s, c);
+    }
+    double prev = NAN;
+    for (double& e : est) {
+      if (std::isnan(e)) continue;
+      if (!std::isnan(prev)) e = prev + WrapPi(e - prev);
+      prev = e;
+    }
+    for (std::size_t k = 0; k < est.size(); ++k) {
+      if (!std::isnan(est[k])) {
+        st.theta[k] = est[k];
+        continue;
+      }
+      std::size_t a = k, b = k;
+      while (a > 0 && std::isnan(est[a])) --a;
+      while (b + 1 < est.size() && std::isnan(est[b])) ++b;
+      const bool ha = !std::isnan(est[a]), hb = !std::isnan(est[b]);
+      if (ha && hb)
+        st.theta[k] = est[a] + (est[b] - est[a]) * static_cast<double>(k - a) /
+                                   static_cast<double>(b - a);
+      else
+        st.theta[k] = ha ? est[a] : (hb ? est[b] : 0.0);
+    }
+    // Iron: the track's (profile) values; the hard iron, when unknown and
+    // estimated, from the mean of m - S M^T Rz^T F_WMM (the disturbance
+    // averages down over the survey).
+    const bool known = t.iron_known;
+    IronEstimation mode = options.iron;
+    if (mode == IronEstimation::kAuto) mode = known ? IronEstimation::kNone : IronEstimation::kHard;
+    st.est_h = mode == IronEstimation::kHard || mode == IronEstimation::kHardSoft;
+    st.est_s = mode == IronEstimation::kHardSoft;
+    const Eigen::Matrix3d S = t.soft_iron;
+    st.s[0] = S(0, 0); st.s[1] = S(0, 1); st.s[2] = S(0, 2);
+    st.s[3] = S(1, 1); st.s[4] = S(1, 2); st.s[5] = S(2, 2);
+    Eigen::Vector3d h0 = t.hard_iron_uT;
+    if (st.est_h && !known && !st.windows.empty()) {
+      Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+      for (std::size_t wi : st.windows) {
+        const Window& w = windows[wi];
+        const TrackSample& s = t.samples[w.sample];
+        const double th = (1.0 - w.u) * st.theta[static_cast<std::size_t>(w.knot)] +
+                          w.u * st.theta[static_cast<std::size_t>(w.knot) + 1];
+        const double c = std::cos(th), sn = std::sin(th);
+        const Eigen::Vector3d& f = wmm_field_enu_uT;
+        const Eigen::Vector3d lvl(c * f.x() + sn * f.y(), -sn * f.x() + c * f.y(), f.z());
+        acc += s.mag_uT - S * (s.R_lvl_body.transpose() * lvl);
+      }
+      h0 = acc / static_cast<double>(st.windows.size());
+    }
+    for (int a = 0; a < 3; ++a) st.h[a] = h0[a];
+  }
+
+  // ---- The problem ----------------------------------------------------------
+  ceres::Problem::Options popt;
+  popt.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  popt.enable_fast_removal = false;
+  ceres::Problem problem(popt);
+  auto loss = std::make_unique<ceres::LossFunctionWrapper>(nullptr, ceres::TAKE_OWNERSHIP);
+  double mount_delta = 0.0;
+
+  std::vector<ceres::ResidualBlockId> window_blocks(windows.size());
+  for (std::size_t wi = 0; wi < windows.size(); ++wi) {
+    const Window& w = windows[wi];
+    TrackState& st = states[static_cast<std::size_t>(w.track)];
+    const TrackSample& s = st.track->samples[w.sample];
+    FloorState& fl = floors[static_cast<std::size_t>(w.floor)];
+    double* n0 = fl.Node(w.w.node[0]);
+    double* n1 = fl.Node(w.w.node[1]);
+    double* n2 = fl.Node(w.w.node[2]);
+    double* n3 = fl.Node(w.w.node[3]);
+    if (st.body) {
+      window_blocks[wi] = problem.AddResidualBlock(
+          BodyFieldSampleCost::Create(w.w.w.data(), w.u, s.R_lvl_body, s.mag_uT, w.sigma_uT),
+          loss.get(), {n0, n1, n2, n3, &st.theta[static_cast<std::size_t>(w.knot)],
+                       &st.theta[static_cast<std::size_t>(w.knot) + 1], st.h, st.s});
+    } else {
+      window_blocks[wi] = problem.AddResidualBlock(
+          new LinearCombinationCost({w.w.w[0], w.w.w[1], w.w.w[2], w.w.w[3]}, 3,
+                                    {s.mag_uT.x(), s.mag_uT.y(), s.mag_uT.z()}, w.sigma_uT),
+          loss.get(), {n0, n1, n2, n3});
+    }
+  }
+
+  // Smoothness and the prior, per floor.
+  const double sqrt2 = std::sqrt(2.0);
+  for (FloorState& fl : floors) {
+    const GridSpec& g = fl.spec.grid;
+    const double s = g.spacing_m;
+    const double rho = options.curvature_roughness_uT_per_m;
+    const double gamma = options.gradient_roughness_uT;
+    const std::vector<double> f0 = {wmm_field_enu_uT.x(), wmm_field_enu_uT.y(),
+                                    wmm_field_enu_uT.z()};
+    for (int j = 0; j < g.ny; ++j)
+      for (int i = 0; i < g.nx; ++i) {
+        double* c = fl.Node(g.Index(i, j));
+        problem.AddResidualBlock(new LinearCombinationCost({1.0}, 3, f0, options.wmm_prior_sigma_uT),
+                                 nullptr, {c});
+        if (i + 1 < g.nx)
+          problem.AddResidualBlock(new LinearCombinationCost({-1.0, 1.0}, 3, {}, gamma), nullptr,
+                                   {c, fl.Node(g.Index(i + 1, j))});
+        if (j + 1 < g.ny)
+          problem.AddResidualBlock(new LinearCombinationCost({-1.0, 1.0}, 3, {}, gamma), nullptr,
+                                   {c, fl.Node(g.Index(i, j + 1))});
+        if (i > 0 && i + 1 < g.nx)
+          problem.AddResidualBlock(new LinearCombinationCost({1.0, -2.0, 1.0}, 3, {}, s * rho),
+                                   nullptr,
+                                   {fl.Node(g.Index(i - 1, j)), c, fl.Node(g.Index(i + 1, j))});
+        if (j > 0 && j + 1 < g.ny)
+          problem.AddResidualBlock(new LinearCombinationCost({1.0, -2.0, 1.0}, 3, {}, s * rho),
+                                   nullptr,
+                                   {fl.Node(g.Index(i, j - 1)), c, fl.Node(g.Index(i, j + 1))});
+        if (i + 1 < g.nx && j + 1 < g.ny)
+          problem.AddResidualBlock(
+              new LinearCombinationCost({1.0, -1.0, -1.0, 1.0}, 3, {}, s * rho / sqrt2), nullptr,
+              {c, fl.Node(g.Index(i + 1, j)), fl.Node(g.Index(i, j + 1)),
+               fl.Node(g.Index(i + 1, j + 1))});
+      }
+  }
+
+  // Heading: direction of travel, bias random walk and size; iron priors.
+  bool any_heading = false;
+  for (TrackState& st : states) {
+    if (!st.body) continue;
+    const SurveyTrack& t = *st.track;
+    for (const HeadingObservation& h : t.headings) {
+      int k = 0;
+      double u = 0.0;
+      st.Knot(h.t_s, &k, &u);
+      problem.AddResidualBlock(
+          new TravelHeadingCost(h.travel_azimuth_rad - t.mounting_offset_rad, h.level_azimuth_rad,
+                                u, h.sigma_rad),
+          nullptr,
+          {&st.theta[static_cast<std::size_t>(k)], &st.theta[static_cast<std::size_t>(k) + 1],
+           &mount_delta});
+      any_heading = true;
+    }
+    const double dt = st.dt;
+    const double rw_sigma = dt * options.gyro_bias_rw_radps_per_sqrt_s * std::sqrt(dt);
+    for (std::size_t k = 0; k + 2 < st.theta.size(); ++k)
+      problem.AddResidualBlock(new LinearCombinationCost({1.0, -2.0, 1.0}, 1, {}, rw_sigma),
+                               nullptr, {&st.theta[k], &st.theta[k + 1], &st.theta[k + 2]});
+    for (std::size_t k = 0; k + 1 < st.theta.size(); ++k)
+      problem.AddResidualBlock(
+          new LinearCombinationCost({-1.0, 1.0}, 1, {}, dt * options.gyro_bias_sigma_radps),
+          nullptr, {&st.theta[k], &st.theta[k + 1]});
+    if (st.windows.empty()) {
+      // A body track with no window on these floors: its blocks may be in
+      // the problem only through heading terms; hold the iron.
+      continue;
+    }
+    if (st.est_h) {
+      const double sig = t.iron_known ? options.known_hard_iron_sigma_uT : options.hard_iron_sigma_uT;
+      problem.AddResidualBlock(
+          new LinearCombinationCost(
+              {1.0}, 3, {t.hard_iron_uT.x(), t.hard_iron_uT.y(), t.hard_iron_uT.z()}, sig),
+          nullptr, {st.h});
+    } else {
+      problem.SetParameterBlockConstant(st.h);
+    }
+    if (st.est_s) {
+      const Eigen::Matrix3d& S = t.soft_iron;
+      problem.AddResidualBlock(
+          new LinearCombinationCost({1.0}, 6,
+                                    {S(0, 0), S(0, 1), S(0, 2), S(1, 1), S(1, 2), S(2, 2)},
+                                    options.soft_iron_sigma),
+          nullptr, {st.s});
+    } else {
+      problem.SetParameterBlockConstant(st.s);
+    }
+  }
+  if (any_heading) {
+    if (options.estimate_mounting_offset)
+      problem.AddResidualBlock(
+          new LinearCombinationCost({1.0}, 1, {}, options.mounting_offset_sigma_rad), nullptr,
+          {&mount_delta});
+    else
+      problem.SetParameterBlockConstant(&mount_delta);
+  }
+  sum.residual_blocks = static_cast<std::size_t>(problem.NumResidualBlocks());
+
+  // Per-window residuals (uT, unwhitened, and whitened) at the current values.
+  const auto window_residuals = [&](std::vector<double>* whitened_sq) {
+    double sq_uT = 0.0;
+    whitened_sq->assign(windows.size(), 0.0);
+    for (std::size_t wi = 0; wi < windows.size(); ++wi) {
+      double r[3];
+      const ceres::CostFunction* cf = problem.GetCostFunctionForResidualBlock(window_blocks[wi]);
+      std::vector<double*> params;
+      problem.GetParameterBlocksForResidualBlock(window_blocks[wi], &params);
+      cf->Evaluate(params.data(), r, nullptr);
+      const double s2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+      (*whitened_sq)[wi] = s2;
+      sq_uT += s2 * windows[wi].sigma_uT * windows[wi].sigma_uT;
+    }
+    return std::sqrt(sq_uT / (3.0 * static_cast<double>(windows.size())));
+  };
+  std::vector<double> wsq_before;
+  sum.rms_before_uT = window_residuals(&wsq_before);
+  std::vector<double> track_rms_before(states.size(), 0.0);
+  for (std::size_t ti = 0; ti < states.size(); ++ti) {
+    double sq = 0.0;
+    for (std::size_t wi : states[ti].windows)
+      sq += wsq_before[wi] * windows[wi].sigma_uT * windows[wi].sigma_uT;
+    track_rms_before[ti] =
+        states[ti].windows.empty()
+            ? NAN
+            : std::sqrt(sq / (3.0 * static_cast<double>(states[ti].windows.size())));
+  }
+
+  // ---- Solve ----------------------------------------------------------------
+  const Clock::time_point t_solve = Clock::now();
+  sum.setup_time_s = Seconds(t_start, t_solve);
+  ceres::Solver::Options sopt;
+  LinearSolver ls = options.linear_solver;
+  if (ls == LinearSolver::kAuto)
+    ls = sum.nodes > options.cgnr_above_nodes ? LinearSolver::kCgnr : LinearSolver::kSparseCholesky;
+  if (ls == LinearSolver::kSparseCholesky) {
+    sopt.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+    if (ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE)) {
+      sopt.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+      sum.linear_solver = "sparse_normal_cholesky (SuiteSparse)";
+    } else {
+      sopt.sparse_linear_algebra_library_type = ceres::EIGEN_SPARSE;
+      sum.linear_solver = "sparse_normal_cholesky (Eigen)";
+    }
+  } else {
+    sopt.linear_solver_type = ceres::CGNR;
+    sopt.preconditioner_type = ceres::JACOBI;
+    sopt.max_linear_solver_iterations = 200;
+    sum.linear_solver = "cgnr (Jacobi)";
+  }
+  sopt.num_threads = std::max(1, options.num_threads);
+  sopt.function_tolerance = options.function_tolerance;
+  sopt.logging_type = ceres::SILENT;
+  sopt.minimizer_progress_to_stdout = false;
+  sopt.update_state_every_iteration = false;
+
+  ceres::Solver::Summary s1, s2;
+  ProgressCallback cb1(&options.progress, 1, t_solve), cb2(&options.progress, 2, t_solve);
+  // Stage 1: plain least squares from the start, where a robust loss would
+  // take the still-unexplained field (an unknown hard iron, the heading
+  // drift) for outliers and never let them in.
+  sopt.max_num_iterations = std::max(1, std::min(options.start_iterations, options.max_iterations));
+  sopt.callbacks = {&cb1};
+  ceres::Solve(sopt, &problem, &s1);
+  sum.iterations = static_cast<int>(s1.iterations.size()) - 1;
+  sum.initial_cost = s1.initial_cost;
+  ceres::Solver::Summary* last = &s1;
+  if (s1.IsSolutionUsable() && options.loss != RobustLoss::kNone &&
+      options.max_iterations > sopt.max_num_iterations) {
+    loss->Reset(MakeLoss(options.loss, options.loss_scale), ceres::TAKE_OWNERSHIP);
+    sopt.max_num_iterations = options.max_iterations - sopt.max_num_iterations;
+    sopt.callbacks = {&cb2};
+    ceres::Solve(sopt, &problem, &s2);
+    sum.iterations += static_cast<int>(s2.iterations.size()) - 1;
+    last = &s2;
+  }
+  sum.final_cost = last->final_cost;
+  sum.message = last->message;
+  sum.solve_time_s = Seconds(t_solve, Clock::now());
+  if (!last->IsSolutionUsable() || !std::isfinite(last->final_cost))
+    throw RuntimeError("the map solve failed: " + last->message);
+  sum.success = true;
+
+  // ---- Results --------------------------------------------------------------
+  const Clock::time_point t_layers = Clock::now();
+  std::vector<double> wsq;
+  sum.rms_after_uT = window_residuals(&wsq);
+  const double outlier_s = 9.0 * options.loss_scale * options.loss_scale;  // |r| > 3 scales
+  std::size_t outliers = 0;
+  for (double s : wsq) outliers += s > outlier_s ? 1 : 0;
+  sum.outlier_share = static_cast<double>(outliers) / static_cast<double>(windows.size());
+  sum.mounting_offset_deg = RadToDeg(mount_delta);
+
+  double heading_var_sum = 0.0;
+  std::size_t heading_var_n = 0;
+  for (std::size_t ti = 0; ti < states.size(); ++ti) {
+    const TrackState& st = states[ti];
+    const SurveyTrack& t = *st.track;
+    TrackSolution ts;
+    ts.id = t.id;
+    ts.name = t.name;
+    ts.frame = t.frame;
+    ts.windows = st.windows.size();
+    for (std::size_t wi : st.windows) ts.samples += static_cast<std::size_t>(t.samples[windows[wi].sample].count);
+    ts.rms_before_uT = track_rms_before[ti];
+    double sq = 0.0;
+    std::size_t out_n = 0;
+    for (std::size_t wi : st.windows) {
+      sq += wsq[wi] * windows[wi].sigma_uT * windows[wi].sigma_uT;
+      out_n += wsq[wi] > outlier_s ? 1 : 0;
+    }
+    if (!st.windows.empty()) {
+      ts.rms_after_uT = std::sqrt(sq / (3.0 * static_cast<double>(st.windows.size())));
+      ts.outlier_share = static_cast<double>(out_n) / static_cast<double>(st.windows.size());
+    }
+    if (st.body) {
+      ts.heading_observations = t.headings.size();
+      ts.heading_offset_deg = RadToDeg(WrapPi(st.theta.front()));
+      const double span = st.dt * static_cast<double>(st.theta.size() - 1);
+      ts.mean_gyro_bias_deg_s = RadToDeg(-(st.theta.back() - st.theta.front()) / span);
+      for (std::size_t k = 0; k < st.theta.size(); ++k) {
+        ts.knot_t_s.push_back(st.t0 + static_cast<double>(k) * st.dt);
+        ts.knot_heading_deg.push_back(RadToDeg(st.theta[k]));
+        if (k + 1 < st.theta.size())
+          ts.gyro_bias_deg_s.push_back(RadToDeg(-(st.theta[k + 1] - st.theta[k]) / st.dt));
+      }
+      double hsq = 0.0, info = 0.0;
+      for (const HeadingObservation& h : t.headings) {
+        int k = 0;
+        double u = 0.0;
+        st.Knot(h.t_s, &k, &u);
+        const double th = (1.0 - u) * st.theta[static_cast<std::size_t>(k)] +
+                          u * st.theta[static_cast<std::size_t>(k) + 1];
+        const double r = WrapPi(h.travel_azimuth_rad - t.mounting_offset_rad -
+                                h.level_azimuth_rad + th - mount_delta);
+        hsq += r * r;
+        info += 1.0 / (h.sigma_rad * h.sigma_rad);
+      }
+      if (!t.headings.empty()) {
+        ts.heading_residual_rms_deg =
+            RadToDeg(std::sqrt(hsq / static_cast<double>(t.headings.size())));
+        // The heading of the map's frame is fixed by the direction of
+        // travel: its uncertainty is that of the mean of the observations.
+        heading_var_sum += static_cast<double>(st.windows.size()) / info;
+        heading_var_n += st.windows.size();
+      }
+      ts.hard_iron_uT = Eigen::Vector3d(st.h[0], st.h[1], st.h[2]);
+      ts.soft_iron = SymFromSix(st.s);
+      ts.iron_estimated = st.est_h || st.est_s;
+    }
+    sum.tracks.push_back(ts);
+  }
+  const double heading_sigma_rad =
+      heading_var_n > 0 ? std::sqrt(heading_var_sum / static_cast<double>(heading_var_n)) : 0.0;
+
+  // ---- Layers ---------------------------------------------------------------
+  for (std::size_t fi = 0; fi < floors.size(); ++fi) {
+    FloorState& fl = floors[fi];
+    const GridSpec& g = fl.spec.grid;
+    const std::size_t n = g.NodeCount();
+    FloorMap fm;
+    fm.floor_index = fl.spec.floor_index;
+    fm.height_m = fl.spec.height_m;
+    fm.grid = g;
+    // Copies of the field: SetLayer may move the layers it holds.
+    std::vector<double> fe(n), fn(n), fu(n);
+    for (std::size_t k = 0; k < n; ++k) {
+      fe[k] = fl.F[3 * k];
+      fn[k] = fl.F[3 * k + 1];
+      fu[k] = fl.F[3 * k + 2];
+    }
+    fm.SetLayer(layer::kFieldEast, "uT").values = fe;
+    fm.SetLayer(layer::kFieldNorth, "uT").values = fn;
+    fm.SetLayer(layer::kFieldUp, "uT").values = fu;
+    ComputeFieldLayers(&fm, wmm_field_enu_uT);
+
+    // Information (node scalar), data density and position sigma per node.
+    GridInformation info(g);
+    std::vector<double> count(n, 0.0), pos_w(n, 0.0), pos_sum(n, 0.0);
+    std::vector<char> has_data(n, 0);
+    std::vector<Eigen::Vector2d> points;
+    for (std::size_t wi = 0; wi < windows.size(); ++wi) {
+      const Window& w = windows[wi];
+      if (w.floor != static_cast<int>(fi)) continue;
+      const TrackSample& s = states[static_cast<std::size_t>(w.track)].track->samples[w.sample];
+      points.push_back(s.p_en_m);
+      const double rw = RobustWeight(options.loss, options.loss_scale, wsq[wi]);
+      info.AddOuter(w.w.node.data(), w.w.w.data(), 4, rw / (w.sigma_uT * w.sigma_uT));
+      for (int c = 0; c < 4; ++c) {
+        const std::size_t k = w.w.node[static_cast<std::size_t>(c)];
+        const double wc = w.w.w[static_cast<std::size_t>(c)];
+        if (wc <= 0.0) continue;
+        count[k] += s.count;
+        has_data[k] = 1;
+        pos_w[k] += wc;
+        pos_sum[k] += wc * s.sigma_pos_m;
+      }
+    }
+    const double s = g.spacing_m;
+    const double rho2 = std::pow(s * options.curvature_roughness_uT_per_m, 2);
+    const double gamma2 = std::pow(options.gradient_roughness_uT, 2);
+    for (int j = 0; j < g.ny; ++j)
+      for (int i = 0; i < g.nx; ++i) {
+        const std::size_t c = g.Index(i, j);
+        info.Add(c, c, 1.0 / (options.wmm_prior_sigma_uT * options.wmm_prior_sigma_uT));
+        const double first[2] = {-1.0, 1.0};
+        const double second[3] = {1.0, -2.0, 1.0};
+        const double mixed[4] = {1.0, -1.0, -1.0, 1.0};
+        if (i + 1 < g.nx) {
+          const std::size_t nd[2] = {c, g.Index(i + 1, j)};
+          info.AddOuter(nd, first, 2, 1.0 / gamma2);
+        }
+        if (j + 1 < g.ny) {
+          const std::size_t nd[2] = {c, g.Index(i, j + 1)};
+          info.AddOuter(nd, first, 2, 1.0 / gamma2);
+        }
+        if (i > 0 && i + 1 < g.nx) {
+          const std::size_t nd[3] = {g.Index(i - 1, j), c, g.Index(i + 1, j)};
+          info.AddOuter(nd, second, 3, 1.0 / rho2);
+        }
+        if (j > 0 && j + 1 < g.ny) {
+          const std::size_t nd[3] = {g.Index(i, j - 1), c, g.Index(i, j + 1)};
+          info.AddOuter(nd, second, 3, 1.0 / rho2);
+        }
+        if (i + 1 < g.nx && j + 1 < g.ny) {
+          const std::size_t nd[4] = {c, g.Index(i + 1, j), g.Index(i, j + 1),
+                                     g.Index(i + 1, j + 1)};
+          info.AddOuter(nd, mixed, 4, 2.0 / rho2);
+        }
+      }
+    const std::vector<double> var = PatchVariance(info, has_data, options.uncertainty.patch_radius);
+    const std::vector<double> coverage = DistanceToNearest(g, points);
+
+    // Position term: |grad F_h| times the position sigma of the windows on
+    // the node (the mean over all windows where the node has none).
+    double mean_pos = 0.0;
+    std::size_t npos = 0;
+    for (std::size_t k = 0; k < n; ++k)
+      if (pos_w[k] > 0.0) {
+        mean_pos += pos_sum[k] / pos_w[k];
+        ++npos;
+      }
+    mean_pos = npos > 0 ? mean_pos / static_cast<double>(npos) : 0.0;
+    std::vector<double> grad_sigma(n, 0.0);
+    for (int j = 0; j < g.ny; ++j)
+      for (int i = 0; i < g.nx; ++i) {
+        const std::size_t k = g.Index(i, j);
+        const int i0 = std::max(0, i - 1), i1 = std::min(g.nx - 1, i + 1);
+        const int j0 = std::max(0, j - 1), j1 = std::min(g.ny - 1, j + 1);
+        double g2 = 0.0;
+        for (const std::vector<double>* l : {&fe, &fn}) {
+          const double dx = ((*l)[g.Index(i1, j)] - (*l)[g.Index(i0, j)]) / ((i1 - i0) * s);
+          const double dy = ((*l)[g.Index(i, j1)] - (*l)[g.Index(i, j0)]) / ((j1 - j0) * s);
+          g2 += dx * dx + dy * dy;
+        }
+        const double sp = pos_w[k] > 0.0 ? pos_sum[k] / pos_w[k] : mean_pos;
+        grad_sigma[k] = std::sqrt(g2) * sp;
+      }
+    ComputeUncertaintyLayers(&fm, var, coverage, grad_sigma, heading_sigma_rad,
+                             options.uncertainty);
+    std::vector<double>& cov = fm.SetLayer(layer::kCoverage, "m").values;
+    for (std::size_t k = 0; k < n; ++k) cov[k] = std::isfinite(coverage[k]) ? coverage[k] : NAN;
+    fm.SetLayer(layer::kSampleCount, "").values = count;
+    out.map.floors.push_back(std::move(fm));
+  }
+  sum.layers_time_s = Seconds(t_layers, Clock::now());
+  sum.total_time_s = Seconds(t_start, Clock::now());
+  return out;
+}
+
+}  // namespace magmap

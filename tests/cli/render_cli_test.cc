@@ -1,0 +1,176 @@
+// `magmap render` through the built binary: a site made with `magmap site
+// create`, a map written through the store's C++ API (a known deviation
+// ramp and a uniform field), then the PNG, its world files and the track
+// overlay checked from the outside, and the bad-input cases (exit codes,
+// one-line messages, no PNG left behind).
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "cli/cli_harness.h"
+#include "magmap/store/site_database.h"
+#include "store/store_test_util.h"
+#include "test_paths.h"
+
+namespace magmap::test {
+namespace {
+
+bool Exists(const std::string& path) { return std::ifstream(path).good(); }
+
+std::vector<double> ReadWorldFile(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<double> v;
+  double x = 0.0;
+  while (in >> x) v.push_back(x);
+  return v;
+}
+
+class RenderCliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    db_ = dir_.File("site.db");
+    const RunResult r = RunMagmap({"site", "create", db_, "--name", "render test", "--lat",
+                                   "46.5191", "--lon", "6.5668", "--height-m", "400", "--date",
+                                   "2026-03-01", "--extent", "0,0,40,20", "--spacing-m", "0.5"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    store::SiteDatabase db = store::SiteDatabase::Open(db_);
+    grid_ = db.GetFloor(0).grid;
+    store::MapWrite w;
+    FloorMap fm;
+    fm.floor_index = 0;
+    fm.grid = grid_;
+    MapLayer& dev = fm.SetLayer(layer::kDeviation, "deg");
+    for (std::size_t k = 0; k < dev.values.size(); ++k)
+      dev.values[k] = 0.5 * (grid_.NodePosition(k).x() - 20.0);  // -10 .. +10 deg
+    fm.SetLayer(layer::kFieldEast, "uT", 1.0);
+    fm.SetLayer(layer::kFieldNorth, "uT", 21.0);
+    fm.SetLayer(layer::kIntensity, "uT", 47.0);
+    w.map.floors.push_back(fm);
+    w.label = "ramp";
+    ASSERT_EQ(db.WriteMap(w), 1);
+  }
+
+  ScratchDir dir_;
+  std::string db_;
+  GridSpec grid_;
+};
+
+TEST_F(RenderCliTest, RendersThePngWithItsWorldFiles) {
+  const std::string out = dir_.File("dev.png");
+  const RunResult r = RunMagmap({"render", db_, "--layer", "deviation", "--size", "1000x700",
+                                 "--arrows", "--out", out, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["version"], 1);
+  EXPECT_EQ(j["floor"], 0);
+  EXPECT_EQ(j["colormap"], "diverging");
+  EXPECT_EQ(j["lo"].get<double>(), -j["hi"].get<double>());
+  const cv::Mat png = cv::imread(out, cv::IMREAD_COLOR);
+  ASSERT_FALSE(png.empty());
+  EXPECT_EQ(png.cols, 1000);
+  EXPECT_EQ(png.rows, 700);
+  EXPECT_FALSE(Exists(out + ".tmp"));
+
+  // The world file: the cell extent [-0.25, 40.25] x [-0.25, 20.25] m over
+  // the frame the command reports.
+  const std::vector<double> w = ReadWorldFile(dir_.File("dev.pgw"));
+  ASSERT_EQ(w.size(), 6u);
+  const int map_x = j["map_px"][0], map_y = j["map_px"][1];
+  const int map_w = j["map_px"][2], map_h = j["map_px"][3];
+  const double px_e = grid_.nx * grid_.spacing_m / map_w;
+  const double px_n = grid_.ny * grid_.spacing_m / map_h;
+  EXPECT_EQ(w[0], px_e);
+  EXPECT_EQ(w[1], 0.0);
+  EXPECT_EQ(w[2], 0.0);
+  EXPECT_EQ(w[3], -px_n);
+  EXPECT_EQ(w[4], -0.25 + (0.5 - map_x) * px_e);
+  EXPECT_EQ(w[5], 20.25 - (0.5 - map_y) * px_n);
+  const std::vector<double> wd = ReadWorldFile(dir_.File("dev.wgs84.pgw"));
+  ASSERT_EQ(wd.size(), 6u);
+  EXPECT_NEAR(wd[5], 46.5191, 0.001);  // the upper-left is within ~100 m of the origin
+  EXPECT_NEAR(wd[4], 6.5668, 0.002);
+
+  // The zero of the ramp (east 20 m) is the diverging map's white.
+  const int x_zero = static_cast<int>(std::lround(map_x + (20.0 + 0.25) / px_e - 0.5));
+  const cv::Vec3b c = png.at<cv::Vec3b>(map_y + map_h / 2 + 7, x_zero);
+  for (int ch = 0; ch < 3; ++ch) EXPECT_NEAR(c[ch], 247, 3) << "channel " << ch;
+}
+
+TEST_F(RenderCliTest, DrawsTracksFromCsv) {
+  // A track in ENU metres and one in lat/lon (converted with the origin).
+  const std::string enu_track = dir_.File("walk.csv");
+  {
+    std::ofstream f(enu_track);
+    f << "t_s,east_m,north_m\n0,2,5\n10,38,5\n";
+  }
+  const std::string out = dir_.File("tracks.png");
+  const RunResult r = RunMagmap({"render", db_, "--layer", "intensity", "--size", "1000x700",
+                                 "--tracks", enu_track, "--out", out, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["tracks"], 1);
+  const cv::Mat png = cv::imread(out, cv::IMREAD_COLOR);
+  ASSERT_FALSE(png.empty());
+  const int map_x = j["map_px"][0], map_y = j["map_px"][1];
+  const double px_e = j["px_east_m"], px_n = j["px_north_m"];
+  auto pixel = [&](double e, double n) {
+    const int x = static_cast<int>(std::lround(map_x + (e + 0.25) / px_e - 0.5));
+    const int y = static_cast<int>(std::lround(map_y + (20.25 - n) / px_n - 0.5));
+    return png.at<cv::Vec3b>(y, x);
+  };
+  // The first track's colour is black; off the track the layer's colour.
+  EXPECT_EQ(pixel(20.0, 5.0), cv::Vec3b(0, 0, 0));
+  EXPECT_EQ(pixel(30.0, 5.0), cv::Vec3b(0, 0, 0));
+  EXPECT_NE(pixel(20.0, 12.0), cv::Vec3b(0, 0, 0));
+}
+
+TEST_F(RenderCliTest, BadInputGivesOneLineAndNoPng) {
+  const std::string out = dir_.File("bad.png");
+  struct Case {
+    std::vector<std::string> args;
+    int exit_code;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {{"render", db_, "--layer", "magnitude", "--out", out}, 2, "unknown layer 'magnitude'"},
+      {{"render", db_, "--layer", "deviation", "--version", "7", "--out", out}, 2, "no map version 7"},
+      {{"render", db_, "--layer", "deviation", "--floor", "3", "--out", out}, 2, "has no floor 3"},
+      {{"render", db_, "--layer", "coverage", "--out", out}, 2, "no layer 'coverage_m'"},
+      {{"render", db_, "--layer", "deviation", "--size", "big", "--out", out}, 2, "WIDTHxHEIGHT"},
+      {{"render", db_, "--layer", "deviation", "--size", "50x50", "--out", out}, 2, "image size"},
+      {{"render", db_, "--layer", "deviation", "--range=3,1", "--out", out}, 2, "LO < HI"},
+      {{"render", db_, "--layer", "deviation", "--out", dir_.File("bad.jpg")}, 2, "must end in .png"},
+      {{"render", dir_.File("none.db"), "--layer", "deviation", "--out", out}, 2, "none.db"},
+      {{"render", db_, "--layer", "deviation", "--tracks", dir_.File("none.csv"), "--out", out},
+       2, "none.csv"},
+      {{"render", db_, "--layer", "deviation", "--out", dir_.File("no/such/dir/x.png")}, 1,
+       "cannot write"},
+  };
+  for (const Case& c : cases) {
+    const RunResult r = RunMagmap(c.args);
+    EXPECT_EQ(r.exit_code, c.exit_code) << c.args[3] << ": " << r.err;
+    EXPECT_EQ(CountLines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find(c.message), std::string::npos) << r.err;
+  }
+  EXPECT_FALSE(Exists(out));
+  EXPECT_FALSE(Exists(out + ".tmp"));
+  EXPECT_FALSE(Exists(dir_.File("bad.pgw")));
+}
+
+TEST_F(RenderCliTest, SiteWithoutMapIsRefused) {
+  const std::string db2 = dir_.File("empty.db");
+  ASSERT_EQ(RunMagmap({"site", "create", db2, "--name", "empty", "--lat", "46.5", "--lon", "6.5",
+                       "--extent", "0,0,10,10", "--spacing-m", "1"})
+                .exit_code,
+            0);
+  const RunResult r = RunMagmap({"render", db2, "--layer", "deviation", "--out", dir_.File("e.png")});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("no map yet"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace magmap::test

@@ -1,0 +1,615 @@
+// `magmap survey import` stores a survey track in the site database;
+// `magmap map solve` solves the site's magnetic map from the stored surveys
+// and writes it as a new map version (mapper/map_solver.h).
+//
+// What an import records beside the log (in the survey's notes, one JSON
+// object with "magmap_survey": 1): the magnetometer frame (body / world),
+// the reference kind (trajectory / checkpoints / gnss), the mounting offset
+// and the reference file. A --reference CSV (t_s plus east_m,north_m or
+// lat_deg,lon_deg, optional floor) replaces the log's reference points:
+// the simulator's truth_trajectory.csv is of this kind.
+//
+// The solve writes the map in one transaction (store/): a solve that fails
+// (bad input, no convergence) writes nothing and the previous versions stay
+// as they were. The map's statistics JSON is the solve report; its solver
+// settings JSON the options used.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <sys/stat.h>
+
+#include <fmt/core.h>
+#include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include "cli_common.h"
+#include "commands.h"
+#include "magmap/calib/device_profile.h"
+#include "magmap/mapper/map_solver.h"
+#include "magmap/mapper/survey_track.h"
+#include "magmap/navcore/errors.h"
+#include "magmap/navcore/frames.h"
+#include "magmap/navcore/geomag.h"
+#include "magmap/navcore/log_io.h"
+#include "magmap/store/site_database.h"
+
+namespace magmap::cli {
+namespace {
+
+constexpr const char* kNotesKey = "magmap_survey";
+
+nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
+bool IsRegularFile(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+}
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, 0, "", "cannot open the file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// ---- --reference CSV ---------------------------------------------------------
+
+std::vector<std::string> SplitCsv(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : line) {
+    if (c == ',') {
+      out.push_back(cur);
+      cur.clear();
+    } else if (c != '\r') {
+      cur.push_back(c);
+    }
+  }
+  out.push_back(cur);
+  return out;
+}
+
+// Reads t_s with east_m,north_m and/or lat_deg,lon_deg (optional up_m,
+// floor). Other columns are ignored.
+std::vector<ReferencePoint> ReadReferenceCsv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, 0, "", "cannot open the reference file");
+  std::string line;
+  if (!std::getline(in, line)) throw InputError(path, 1, "", "the reference file is empty");
+  const std::vector<std::string> header = SplitCsv(line);
+  const auto col = [&](const char* name) {
+    const auto it = std::find(header.begin(), header.end(), name);
+    return it == header.end() ? -1 : static_cast<int>(it - header.begin());
+  };
+  const int ct = col("t_s"), ce = col("east_m"), cn = col("north_m"), cla = col("lat_deg"),
+            clo = col("lon_deg"), cu = col("up_m"), cf = col("floor");
+  if (ct < 0) throw InputError(path, 1, "t_s", "the reference CSV needs a t_s column");
+  const bool local = ce >= 0 && cn >= 0, geo = cla >= 0 && clo >= 0;
+  if (!local && !geo)
+    throw InputError(path, 1, "east_m",
+                     "the reference CSV needs east_m,north_m or lat_deg,lon_deg columns");
+  std::vector<ReferencePoint> out;
+  std::size_t line_no = 1;
+  const auto number = [&](const std::vector<std::string>& f, int c) {
+    if (c >= static_cast<int>(f.size()))
+      throw InputError(path, line_no, header[static_cast<std::size_t>(c)], "missing value");
+    const std::string& s = f[static_cast<std::size_t>(c)];
+    char* end = nullptr;
+    const double v = std::strtod(s.c_str(), &end);
+    if (s.empty() || end != s.c_str() + s.size() || !std::isfinite(v))
+      throw InputError(path, line_no, header[static_cast<std::size_t>(c)],
+                       "not a number: '" + s + "'");
+    return v;
+  };
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty() || line == "\r") continue;
+    const std::vector<std::string> f = SplitCsv(line);
+    ReferencePoint r;
+    r.t_s = number(f, ct);
+    if (!out.empty() && r.t_s <= out.back().t_s)
+      throw InputError(path, line_no, "t_s", "times must increase");
+    if (local) {
+      r.has_local = true;
+      r.east_m = number(f, ce);
+      r.north_m = number(f, cn);
+      if (cu >= 0) r.up_m = number(f, cu);
+    }
+    if (geo) {
+      r.has_latlon = true;
+      r.lat_deg = number(f, cla);
+      r.lon_deg = number(f, clo);
+    }
+    if (cf >= 0) {
+      r.has_floor = true;
+      r.floor = static_cast<int>(std::lround(number(f, cf)));
+    }
+    out.push_back(r);
+  }
+  if (out.size() < 2) throw InputError(path, line_no, "", "fewer than two reference points");
+  return out;
+}
+
+// ---- Options: YAML config, JSON settings ------------------------------------
+
+struct SolveConfig {
+  MapSolverOptions solver;
+  TrackOptions track;
+};
+
+// Applies the keys of a flat YAML mapping; InputError (with the line) for
+// an unknown key or a bad value.
+void ApplyConfig(const std::string& path, SolveConfig* c) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw InputError(path, 0, "", "cannot open the config file");
+  } catch (const YAML::Exception& e) {
+    throw InputError(path, static_cast<std::size_t>(e.mark.line + 1), "", e.msg);
+  }
+  if (root.IsNull()) return;
+  if (!root.IsMap()) throw InputError(path, 1, "", "the config must be a mapping of options");
+  MapSolverOptions& s = c->solver;
+  TrackOptions& t = c->track;
+  std::map<std::string, double*> num = {
+      {"curvature_roughness_uT_per_m", &s.curvature_roughness_uT_per_m},
+      {"gradient_roughness_uT", &s.gradient_roughness_uT},
+      {"wmm_prior_sigma_uT", &s.wmm_prior_sigma_uT},
+      {"model_sigma_uT", &s.model_sigma_uT},
+      {"position_gradient_uT_per_m", &s.position_gradient_uT_per_m},
+      {"knot_interval_s", &s.knot_interval_s},
+      {"gyro_bias_rw_radps_per_sqrt_s", &s.gyro_bias_rw_radps_per_sqrt_s},
+      {"gyro_bias_sigma_radps", &s.gyro_bias_sigma_radps},
+      {"mounting_offset_sigma_rad", &s.mounting_offset_sigma_rad},
+      {"hard_iron_sigma_uT", &s.hard_iron_sigma_uT},
+      {"known_hard_iron_sigma_uT", &s.known_hard_iron_sigma_uT},
+      {"soft_iron_sigma", &s.soft_iron_sigma},
+      {"loss_scale", &s.loss_scale},
+      {"function_tolerance", &s.function_tolerance},
+      {"resolution_gain", &s.uncertainty.resolution_gain},
+      {"window_max_s", &t.window_max_s},
+      {"window_max_move_m", &t.window_max_move_m},
+      {"spike_threshold_uT", &t.spike_threshold_uT},
+      {"mag_noise_uT", &t.mag_noise_uT},
+      {"heading_window_s", &t.heading_window_s},
+      {"heading_sigma_rad", &t.heading_sigma_rad},
+      {"trajectory_sigma_m", &t.reference_options.trajectory_sigma_m},
+      {"checkpoint_sigma_m", &t.reference_options.checkpoint_sigma_m},
+      {"checkpoint_drift_frac", &t.reference_options.checkpoint_drift_frac},
+  };
+  std::map<std::string, int*> ints = {{"max_iterations", &s.max_iterations},
+                                      {"start_iterations", &s.start_iterations},
+                                      {"num_threads", &s.num_threads},
+                                      {"patch_radius", &s.uncertainty.patch_radius}};
+  for (const auto& kv : root) {
+    const std::string key = kv.first.as<std::string>();
+    const std::size_t line = static_cast<std::size_t>(kv.first.Mark().line + 1);
+    const YAML::Node& v = kv.second;
+    try {
+      if (num.count(key) != 0) {
+        const double x = v.as<double>();
+        if (!std::isfinite(x) || x < 0.0) throw InputError(path, line, key, "must be >= 0");
+        *num[key] = x;
+      } else if (ints.count(key) != 0) {
+        const int x = v.as<int>();
+        if (x < 0) throw InputError(path, line, key, "must be >= 0");
+        *ints[key] = x;
+      } else if (key == "estimate_mounting_offset") {
+        s.estimate_mounting_offset = v.as<bool>();
+      } else if (key == "loss") {
+        if (!ParseRobustLoss(v.as<std::string>(), &s.loss))
+          throw InputError(path, line, key, "expected none, huber or cauchy");
+      } else if (key == "linear_solver") {
+        if (!ParseLinearSolver(v.as<std::string>(), &s.linear_solver))
+          throw InputError(path, line, key, "expected auto, sparse_cholesky or cgnr");
+      } else if (key == "iron") {
+        if (!ParseIronEstimation(v.as<std::string>(), &s.iron))
+          throw InputError(path, line, key, "expected auto, none, hard or hard_soft");
+      } else if (key == "cgnr_above_nodes") {
+        s.cgnr_above_nodes = v.as<std::size_t>();
+      } else {
+        throw InputError(path, line, key, "unknown option");
+      }
+    } catch (const YAML::Exception&) {
+      throw InputError(path, line, key, "bad value");
+    }
+  }
+  if (s.loss_scale <= 0.0 || s.knot_interval_s <= 0.0 || s.curvature_roughness_uT_per_m <= 0.0 ||
+      s.gradient_roughness_uT <= 0.0 || s.wmm_prior_sigma_uT <= 0.0 ||
+      s.gyro_bias_rw_radps_per_sqrt_s <= 0.0 || s.gyro_bias_sigma_radps <= 0.0)
+    throw InputError(path, 0, "",
+                     "loss_scale, knot_interval_s, the roughness, prior and gyro sigmas must be > 0");
+}
+
+nlohmann::json SettingsJson(const SolveConfig& c) {
+  const MapSolverOptions& s = c.solver;
+  const TrackOptions& t = c.track;
+  return {{"curvature_roughness_uT_per_m", s.curvature_roughness_uT_per_m},
+          {"gradient_roughness_uT", s.gradient_roughness_uT},
+          {"wmm_prior_sigma_uT", s.wmm_prior_sigma_uT},
+          {"model_sigma_uT", s.model_sigma_uT},
+          {"position_gradient_uT_per_m", s.position_gradient_uT_per_m},
+          {"knot_interval_s", s.knot_interval_s},
+          {"gyro_bias_rw_radps_per_sqrt_s", s.gyro_bias_rw_radps_per_sqrt_s},
+          {"gyro_bias_sigma_radps", s.gyro_bias_sigma_radps},
+          {"estimate_mounting_offset", s.estimate_mounting_offset},
+          {"iron", IronEstimationName(s.iron)},
+          {"loss", RobustLossName(s.loss)},
+          {"loss_scale", s.loss_scale},
+          {"max_iterations", s.max_iterations},
+          {"start_iterations", s.start_iterations},
+          {"linear_solver", LinearSolverName(s.linear_solver)},
+          {"patch_radius", s.uncertainty.patch_radius},
+          {"resolution_gain", s.uncertainty.resolution_gain},
+          {"window_max_s", t.window_max_s},
+          {"window_max_move_m", t.window_max_move_m},
+          {"spike_threshold_uT", t.spike_threshold_uT},
+          {"heading_window_s", t.heading_window_s},
+          {"heading_sigma_rad", t.heading_sigma_rad}};
+}
+
+nlohmann::json ReportJson(const MapSolveSummary& s) {
+  nlohmann::json tracks = nlohmann::json::array();
+  for (const TrackSolution& t : s.tracks) {
+    nlohmann::json j = {{"survey_id", t.id},
+                        {"name", t.name},
+                        {"frame", MagFrameName(t.frame)},
+                        {"windows", t.windows},
+                        {"samples", t.samples},
+                        {"rms_before_uT", Num(t.rms_before_uT)},
+                        {"rms_after_uT", Num(t.rms_after_uT)},
+                        {"outlier_share", t.outlier_share}};
+    if (t.frame == MagFrame::kBody) {
+      j["heading_observations"] = t.heading_observations;
+      j["heading_offset_deg"] = t.heading_offset_deg;
+      j["heading_residual_rms_deg"] = Num(t.heading_residual_rms_deg);
+      j["mean_gyro_bias_deg_s"] = t.mean_gyro_bias_deg_s;
+      j["gyro_bias_deg_s"] = t.gyro_bias_deg_s;
+      j["knot_t_s"] = t.knot_t_s;
+      j["iron_estimated"] = t.iron_estimated;
+      j["hard_iron_uT"] = {t.hard_iron_uT.x(), t.hard_iron_uT.y(), t.hard_iron_uT.z()};
+      nlohmann::json S = nlohmann::json::array();
+      for (int r = 0; r < 3; ++r) S.push_back({t.soft_iron(r, 0), t.soft_iron(r, 1), t.soft_iron(r, 2)});
+      j["soft_iron"] = S;
+    }
+    tracks.push_back(j);
+  }
+  return {{"success", s.success},
+          {"message", s.message},
+          {"linear_solver", s.linear_solver},
+          {"iterations", s.iterations},
+          {"initial_cost", Num(s.initial_cost)},
+          {"final_cost", Num(s.final_cost)},
+          {"rms_before_uT", Num(s.rms_before_uT)},
+          {"rms_after_uT", Num(s.rms_after_uT)},
+          {"outlier_share", s.outlier_share},
+          {"nodes", s.nodes},
+          {"windows", s.windows},
+          {"samples", s.samples},
+          {"residual_blocks", s.residual_blocks},
+          {"mounting_offset_deg", s.mounting_offset_deg},
+          {"time_s",
+           {{"setup", s.setup_time_s},
+            {"solve", s.solve_time_s},
+            {"layers", s.layers_time_s},
+            {"total", s.total_time_s}}},
+          {"tracks", tracks}};
+}
+
+// The site floors as the track options need them.
+void SetFloorHeights(const std::vector<store::FloorInfo>& floors, TrackOptions* t) {
+  t->floor_heights_m.clear();
+  for (const store::FloorInfo& f : floors) t->floor_heights_m.emplace_back(f.index, f.height_m);
+}
+
+// Prepares one stored survey for the solve: the import settings from its
+// notes, the device profile, the magnetometer stream that matches it.
+SurveyTrack LoadTrack(const store::SiteDatabase& db, const store::SurveyRecord& rec,
+                      const LocalEnu& enu, TrackOptions topt) {
+  SensorLog log = db.LoadSurvey(rec.id);
+  const nlohmann::json notes = nlohmann::json::parse(rec.notes, nullptr, false);
+  if (notes.is_object() && notes.contains(kNotesKey)) {
+    topt.frame = ParseMagFrame(notes.value("frame", "auto"), "frame");
+    topt.reference = ParseReferenceKind(notes.value("reference", "auto"), "reference");
+    topt.mounting_offset_rad = DegToRad(notes.value("mounting_offset_deg", 0.0));
+  }
+  if (rec.floor_index) {
+    topt.has_floor = true;
+    topt.floor = *rec.floor_index;
+  }
+  bool iron_known = log.mag_calibrated;
+  Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d h = Eigen::Vector3d::Zero();
+  if (rec.device_id) {
+    const store::DeviceRecord dev = db.GetDevice(*rec.device_id);
+    const DeviceProfile p = DeviceProfileFromJson(dev.profile_json, "device '" + dev.name + "'");
+    if (p.has_mag) {
+      // The profile describes the raw magnetometer: use the raw stream when
+      // the log has one; a log that holds only calibrated values needs none.
+      if (!log.mag_raw_uT.empty()) {
+        log.mag_uT.swap(log.mag_raw_uT);
+        log.mag_calibrated = false;
+      }
+      if (!log.mag_calibrated) {
+        S = p.mag.soft_iron;
+        h = p.mag.hard_iron_uT;
+        iron_known = true;
+      }
+    }
+  }
+  SurveyTrack t = BuildSurveyTrack(log, topt, &enu);
+  t.id = rec.id;
+  t.name = rec.name;
+  t.soft_iron = S;
+  t.hard_iron_uT = h;
+  t.iron_known = iron_known;
+  return t;
+}
+
+// ---- survey import -----------------------------------------------------------
+
+struct ImportArgs {
+  std::string db;
+  std::string log;
+  int floor = std::numeric_limits<int>::min();
+  std::string device;
+  std::string reference;
+  std::string reference_kind = "auto";
+  std::string format = "auto";
+  std::string column_map;
+  std::string frame = "auto";
+  std::string name;
+  double mounting_offset_deg = 0.0;
+  bool json = false;
+};
+
+void RunImport(const ImportArgs& a) {
+  store::SiteDatabase db = store::SiteDatabase::Open(a.db);
+  const store::SiteInfo site = db.GetSite();
+  const std::vector<store::FloorInfo> floors = db.ListFloors();
+  if (a.floor != std::numeric_limits<int>::min()) db.GetFloor(a.floor);  // InputError if absent
+
+  ReadOptions ro;
+  ro.format = ParseLogFormat(a.format, "--format");
+  ro.column_map_path = a.column_map;
+  if (ro.format == LogFormat::kColumns && a.column_map.empty())
+    throw InputError("", 0, "--column-map", "--format columns needs --column-map");
+  SensorLog log = ReadLog(a.log, ro);
+  ReferenceKind kind = ParseReferenceKind(a.reference_kind, "--reference-kind");
+  if (!a.reference.empty()) {
+    log.reference = ReadReferenceCsv(a.reference);
+    if (kind == ReferenceKind::kAuto) kind = ReferenceKind::kTrajectory;
+  }
+  if (kind == ReferenceKind::kAuto) kind = DetectReferenceKind(log);
+  const MagFrame frame_opt = ParseMagFrame(a.frame, "--frame");
+
+  // Check now that the survey can be used (a reference, the sensors the
+  // frame needs), so a bad import is refused rather than failing a solve.
+  const LocalEnu enu(site.origin);
+  TrackOptions topt;
+  topt.frame = frame_opt;
+  topt.reference = kind;
+  topt.mounting_offset_rad = DegToRad(a.mounting_offset_deg);
+  SetFloorHeights(floors, &topt);
+  if (a.floor != std::numeric_limits<int>::min()) {
+    topt.has_floor = true;
+    topt.floor = a.floor;
+  }
+  const SurveyTrack track = BuildSurveyTrack(log, topt, &enu);
+
+  store::SurveyImportOptions io;
+  io.name = a.name;
+  if (a.floor != std::numeric_limits<int>::min()) io.floor_index = a.floor;
+  if (!a.device.empty()) {
+    if (IsRegularFile(a.device)) {
+      const DeviceProfile p = LoadDeviceProfile(a.device);  // validates
+      const std::string text = ReadText(a.device);
+      std::string name = p.device;
+      if (name.empty()) {
+        const std::size_t slash = a.device.find_last_of('/');
+        name = slash == std::string::npos ? a.device : a.device.substr(slash + 1);
+      }
+      for (const store::DeviceRecord& d : db.ListDevices())
+        if (d.name == name) {
+          io.device_id = d.id;
+          if (d.profile_json != text) {
+            db.UpdateDeviceProfile(d.id, text);
+            std::fprintf(stderr, "magmap: device '%s': profile replaced by %s\n", name.c_str(),
+                         a.device.c_str());
+          }
+        }
+      if (!io.device_id) io.device_id = db.AddDevice({name, "", text});
+    } else {
+      for (const store::DeviceRecord& d : db.ListDevices())
+        if (d.name == a.device) io.device_id = d.id;
+      if (!io.device_id)
+        throw InputError("", 0, "--device",
+                         "'" + a.device + "' is neither a profile file nor a device of the site");
+    }
+  }
+  nlohmann::json notes = {{kNotesKey, 1},
+                          {"frame", MagFrameName(track.frame)},
+                          {"reference", ReferenceKindName(kind)},
+                          {"mounting_offset_deg", a.mounting_offset_deg}};
+  if (!a.reference.empty()) notes["reference_file"] = a.reference;
+  io.notes = notes.dump();
+  const std::int64_t id = db.ImportSurvey(log, io);
+
+  if (a.json) {
+    PrintJson({{"survey_id", id},
+               {"frame", MagFrameName(track.frame)},
+               {"reference", ReferenceKindName(kind)},
+               {"mag_samples", track.stats.mag_samples},
+               {"samples_with_position", track.stats.used_samples},
+               {"samples_without_position", track.stats.no_position},
+               {"windows", track.samples.size()},
+               {"heading_observations", track.headings.size()},
+               {"mag_noise_uT", Num(track.mag_noise_uT)},
+               {"duration_s", log.Duration_s()}});
+    return;
+  }
+  fmt::print("survey {} imported: {} frame, {} reference, {} of {} magnetometer samples "
+             "with a position, {} windows, {} heading observations, noise {:.2f} uT\n",
+             id, MagFrameName(track.frame), ReferenceKindName(kind), track.stats.used_samples,
+             track.stats.mag_samples, track.samples.size(), track.headings.size(),
+             track.mag_noise_uT);
+}
+
+// ---- map solve ---------------------------------------------------------------
+
+struct SolveArgs {
+  std::string db;
+  std::vector<int> floors;
+  std::vector<std::int64_t> surveys;
+  std::string config;
+  std::string label;
+  std::string model;
+  bool json = false;
+  bool quiet = false;
+};
+
+void PrintReport(const MapSolveSummary& s, std::int64_t version) {
+  fmt::print("map version {}: {} nodes, {} windows ({} samples), {} iterations, {:.2f} s\n",
+             version, s.nodes, s.windows, s.samples, s.iterations, s.total_time_s);
+  fmt::print("  residual RMS {:.3f} -> {:.3f} uT per axis; robust-loss outliers {:.1f} %\n",
+             s.rms_before_uT, s.rms_after_uT, 100.0 * s.outlier_share);
+  fmt::print("  solver {}: {}\n", s.linear_solver, s.message);
+  for (const TrackSolution& t : s.tracks) {
+    fmt::print("  survey {} '{}' ({}): {} windows, RMS {:.3f} -> {:.3f} uT, outliers {:.1f} %",
+               t.id, t.name, MagFrameName(t.frame), t.windows, t.rms_before_uT, t.rms_after_uT,
+               100.0 * t.outlier_share);
+    if (t.frame == MagFrame::kBody)
+      fmt::print(", heading offset {:.2f} deg, gyro bias {:.4f} deg/s (mean), hard iron "
+                 "({:.2f}, {:.2f}, {:.2f}) uT{}",
+                 t.heading_offset_deg, t.mean_gyro_bias_deg_s, t.hard_iron_uT.x(),
+                 t.hard_iron_uT.y(), t.hard_iron_uT.z(), t.iron_estimated ? " estimated" : "");
+    fmt::print("\n");
+  }
+}
+
+void RunSolve(const SolveArgs& a) {
+  store::SiteDatabase db = store::SiteDatabase::Open(a.db);
+  const store::SiteInfo site = db.GetSite();
+  const std::vector<store::FloorInfo> all_floors = db.ListFloors();
+  std::vector<FloorGridSpec> floors;
+  for (const store::FloorInfo& f : all_floors)
+    if (a.floors.empty() || std::find(a.floors.begin(), a.floors.end(), f.index) != a.floors.end())
+      floors.push_back({f.index, f.height_m, f.grid});
+  for (int f : a.floors) db.GetFloor(f);  // InputError when the site has no such floor
+
+  SolveConfig cfg;
+  if (!a.config.empty()) ApplyConfig(a.config, &cfg);
+  SetFloorHeights(all_floors, &cfg.track);
+  for (const FloorGridSpec& f : floors) cfg.track.floors.push_back(f.floor_index);
+  // Windows at most a quarter of the finest grid spacing long.
+  double spacing = std::numeric_limits<double>::infinity();
+  for (const FloorGridSpec& f : floors) spacing = std::min(spacing, f.grid.spacing_m);
+  if (a.config.empty() || cfg.track.window_max_move_m == TrackOptions{}.window_max_move_m)
+    cfg.track.window_max_move_m = std::min(cfg.track.window_max_move_m, 0.25 * spacing);
+
+  const LocalEnu enu(site.origin);
+  std::vector<SurveyTrack> tracks;
+  std::vector<std::int64_t> used;
+  for (const store::SurveyRecord& rec : db.ListSurveys()) {
+    if (!a.surveys.empty()) {
+      if (std::find(a.surveys.begin(), a.surveys.end(), rec.id) == a.surveys.end()) continue;
+    } else if (rec.floor_index && !a.floors.empty() &&
+               std::find(a.floors.begin(), a.floors.end(), *rec.floor_index) == a.floors.end()) {
+      continue;
+    }
+    if (!a.quiet) std::fprintf(stderr, "magmap: preparing survey %lld '%s'\n",
+                               static_cast<long long>(rec.id), rec.name.c_str());
+    tracks.push_back(LoadTrack(db, rec, enu, cfg.track));
+    used.push_back(rec.id);
+  }
+  for (std::int64_t id : a.surveys) db.GetSurvey(id);  // InputError for an unknown id
+  if (tracks.empty()) throw InputError(a.db, 0, "surveys", "the site has no survey to solve from");
+
+  const GeomagneticModel model = LoadModel(a.model);
+  const double year = DecimalYear(site.date);
+  WarnIfOutsideValidity(model, year);
+  const Eigen::Vector3d wmm =
+      model.Evaluate(site.origin.lat_deg, site.origin.lon_deg, site.origin.height_m, year)
+          .FieldEnu_uT();
+
+  if (!a.quiet)
+    cfg.solver.progress = [](const SolveIteration& it) {
+      std::fprintf(stderr, "magmap: solve stage %d iteration %3d  cost %.6e  |gradient| %.3e  %.2f s\n",
+                   it.stage, it.iteration, it.cost, it.gradient_max_norm, it.elapsed_s);
+    };
+  const MapSolution sol = SolveSurveyMap(tracks, floors, wmm, cfg.solver);
+
+  store::MapWrite w;
+  w.map = sol.map;
+  w.map.origin = site.origin;
+  w.label = a.label;
+  w.solver_settings_json = SettingsJson(cfg).dump();
+  nlohmann::json report = ReportJson(sol.summary);
+  report["wmm_field_enu_uT"] = {wmm.x(), wmm.y(), wmm.z()};
+  w.statistics_json = report.dump();
+  w.survey_ids = used;
+  const std::int64_t version = db.WriteMap(w);
+  if (a.json) {
+    report["version"] = version;
+    PrintJson(report);
+    return;
+  }
+  PrintReport(sol.summary, version);
+}
+
+}  // namespace
+
+void AddSurveyCommand(CLI::App& app) {
+  CLI::App* survey = app.add_subcommand("survey", "Import survey tracks into a site database");
+  survey->require_subcommand(1);
+  auto a = std::make_shared<ImportArgs>();
+  CLI::App* imp = survey->add_subcommand(
+      "import", "Store a survey log (with its reference positions) in the site database");
+  imp->add_option("DB", a->db, "Site database file")->required();
+  imp->add_option("LOG", a->log, "Sensor log (any format magmap reads)")->required();
+  imp->add_option("--floor", a->floor, "Floor the survey walked (default: from the reference or "
+                                       "the barometer)");
+  imp->add_option("--device", a->device,
+                  "Device profile JSON (magmap calibrate --out) or the name of a site device");
+  imp->add_option("--reference", a->reference,
+                  "Ground-truth trajectory CSV: t_s with east_m,north_m or lat_deg,lon_deg "
+                  "[,floor] (replaces the log's reference points)");
+  imp->add_option("--reference-kind", a->reference_kind,
+                  "auto, trajectory, checkpoints or gnss (default: auto)");
+  imp->add_option("--format", a->format, "Log format (default: auto)");
+  imp->add_option("--column-map", a->column_map, "YAML column map for --format columns");
+  imp->add_option("--frame", a->frame,
+                  "Magnetometer frame: body (device axes), world (already in ENU), auto "
+                  "(world when the log has no gyro)");
+  imp->add_option("--name", a->name, "Survey name (default: the log's file name)");
+  imp->add_option("--mounting-offset-deg", a->mounting_offset_deg,
+                  "Walking direction minus the device's forward-axis azimuth (deg)");
+  imp->add_flag("--json", a->json, "Print one JSON object");
+  imp->callback([a] { RunImport(*a); });
+}
+
+void AddMapSolveCommand(CLI::App& app) {
+  CLI::App* map = app.get_subcommand("map");
+  auto a = std::make_shared<SolveArgs>();
+  CLI::App* solve = map->add_subcommand(
+      "solve", "Solve the magnetic map from the site's surveys and store it as a new version");
+  solve->add_option("DB", a->db, "Site database file")->required();
+  solve->add_option("--floor", a->floors, "Only these floors (default: all)");
+  solve->add_option("--survey", a->surveys, "Only these survey ids (default: all on the floors)");
+  solve->add_option("--config", a->config, "Solver options (YAML mapping; docs/ARCHITECTURE.md)");
+  solve->add_option("--label", a->label, "Label of the new map version");
+  solve->add_option("--model", a->model,
+                    "Geomagnetic model COF file (default: the shipped WMM2025)");
+  solve->add_flag("--json", a->json, "Print the solve report as one JSON object");
+  solve->add_flag("--quiet", a->quiet, "No progress on stderr");
+  solve->callback([a] { RunSolve(*a); });
+}
+
+}  // namespace magmap::cli
