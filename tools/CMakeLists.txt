@@ -35,6 +35,7 @@ add_executable(magmap_bench
   bench/bench_sim.cc
   bench/bench_logs.cc
   bench/bench_logs_columns.cc
+  bench/bench_nav.cc
   bench/bench_store.cc
   bench/bench_calib.cc
   bench/bench_render.cc

@@ -8,6 +8,7 @@
 #include "magmap/mapper/heatmap.h"
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <chrono>
 #include <cmath>

@@ -141,4 +141,39 @@ class TravelHeadingCost : public ceres::SizedCostFunction<1, 1, 1, 1> {
   double travel_, level_, u_, inv_sigma_;
 };
 
+// The horizontal field is curl-free in the air above and below the
+// walking plane (Ampere's law without currents: curl F = 0, so its
+// vertical component dF_N/dE - dF_E/dN = 0). Over the cell (i, j) ..
+// (i+1, j+1) with nodes 00, 10, 01, 11, its mean is
+//   c = [(N_10 - N_00) + (N_11 - N_01) - (E_01 - E_00) - (E_11 - E_10)] / (2 s)
+// and the residual r = c s / sigma = [...] / (2 sigma), sigma in uT: the
+// discretised energy int c^2 dA / sigma^2. Exact physics, so a strong
+// weight: it carries the across-lane derivative of F_E, which no lane
+// samples, from the along-lane derivative of F_N, which they do.
+class CurlFreeCost : public ceres::SizedCostFunction<1, 3, 3, 3, 3> {
+ public:
+  explicit CurlFreeCost(double sigma_uT) : k_(0.5 / sigma_uT) {}
+
+  bool Evaluate(double const* const* p, double* residuals, double** jacobians) const override {
+    // Blocks: 00, 10, 01, 11; components 0 = E, 1 = N.
+    residuals[0] = k_ * ((p[1][1] - p[0][1]) + (p[3][1] - p[2][1]) - (p[2][0] - p[0][0]) -
+                         (p[3][0] - p[1][0]));
+    if (jacobians != nullptr) {
+      // dr/dE and dr/dN per block.
+      static constexpr double kE[4] = {1.0, 1.0, -1.0, -1.0};
+      static constexpr double kN[4] = {-1.0, 1.0, -1.0, 1.0};
+      for (int b = 0; b < 4; ++b) {
+        if (jacobians[b] == nullptr) continue;
+        jacobians[b][0] = k_ * kE[b];
+        jacobians[b][1] = k_ * kN[b];
+        jacobians[b][2] = 0.0;
+      }
+    }
+    return true;
+  }
+
+ private:
+  double k_;
+};
+
 }  // namespace magmap::mapper_internal

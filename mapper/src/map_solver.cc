@@ -22,6 +22,7 @@ namespace magmap {
 namespace {
 
 using mapper_internal::BodyFieldSampleCost;
+using mapper_internal::CurlFreeCost;
 using mapper_internal::LinearCombinationCost;
 using mapper_internal::TravelHeadingCost;
 using Clock = std::chrono::steady_clock;
@@ -364,11 +365,16 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
           problem.AddResidualBlock(new LinearCombinationCost({1.0, -2.0, 1.0}, 3, {}, s * rho),
                                    nullptr,
                                    {fl.Node(g.Index(i, j - 1)), c, fl.Node(g.Index(i, j + 1))});
-        if (i + 1 < g.nx && j + 1 < g.ny)
+        if (i + 1 < g.nx && j + 1 < g.ny) {
           problem.AddResidualBlock(
               new LinearCombinationCost({1.0, -1.0, -1.0, 1.0}, 3, {}, s * rho / sqrt2), nullptr,
               {c, fl.Node(g.Index(i + 1, j)), fl.Node(g.Index(i, j + 1)),
                fl.Node(g.Index(i + 1, j + 1))});
+          if (options.curl_sigma_uT > 0.0)
+            problem.AddResidualBlock(new CurlFreeCost(options.curl_sigma_uT), nullptr,
+                                     {c, fl.Node(g.Index(i + 1, j)), fl.Node(g.Index(i, j + 1)),
+                                      fl.Node(g.Index(i + 1, j + 1))});
+        }
       }
   }
 
@@ -553,12 +559,23 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
       ts.heading_observations = t.headings.size();
       ts.heading_offset_deg = RadToDeg(WrapPi(st.theta.front()));
       const double span = st.dt * static_cast<double>(st.theta.size() - 1);
-      ts.mean_gyro_bias_deg_s = RadToDeg(-(st.theta.back() - st.theta.front()) / span);
+      // The bias removed before the attitude, about the mean vertical of the
+      // device (body frame), is part of the gyro's vertical bias too.
+      Eigen::Vector3d up_body = Eigen::Vector3d::Zero();
+      for (std::size_t wi : st.windows)
+        up_body += t.samples[windows[wi].sample].R_lvl_body.transpose() * Eigen::Vector3d::UnitZ();
+      const double removed_deg_s =
+          up_body.squaredNorm() > 0.0
+              ? RadToDeg(up_body.normalized().dot(t.gyro_bias_removed_radps))
+              : 0.0;
+      ts.mean_gyro_bias_deg_s = RadToDeg(-(st.theta.back() - st.theta.front()) / span) +
+                                removed_deg_s;
       for (std::size_t k = 0; k < st.theta.size(); ++k) {
         ts.knot_t_s.push_back(st.t0 + static_cast<double>(k) * st.dt);
         ts.knot_heading_deg.push_back(RadToDeg(st.theta[k]));
         if (k + 1 < st.theta.size())
-          ts.gyro_bias_deg_s.push_back(RadToDeg(-(st.theta[k + 1] - st.theta[k]) / st.dt));
+          ts.gyro_bias_deg_s.push_back(RadToDeg(-(st.theta[k + 1] - st.theta[k]) / st.dt) +
+                                       removed_deg_s);
       }
       double hsq = 0.0, info = 0.0;
       for (const HeadingObservation& h : t.headings) {

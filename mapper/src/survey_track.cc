@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 
+#include "magmap/calib/gyro_calibration.h"
 #include "magmap/navcore/errors.h"
 #include "magmap/navcore/frames.h"
 
@@ -233,7 +234,28 @@ SurveyTrack BuildSurveyTrack(const SensorLog& log, const TrackOptions& options,
   track.stats.mag_noise_uT = track.mag_noise_uT;
 
   AttitudeTrack att;
-  if (track.frame == MagFrame::kBody) att = RunAttitude(log, options.attitude);
+  if (track.frame == MagFrame::kBody) {
+    if (options.remove_still_gyro_bias) {
+      const std::vector<StillInterval> still = DetectStillIntervals(log);
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      std::size_t n = 0;
+      for (const StillInterval& s : still) {
+        sum += s.gyro_mean_radps * static_cast<double>(s.gyro_samples);
+        n += s.gyro_samples;
+      }
+      track.still_intervals = still.size();
+      if (n > 0) track.gyro_bias_removed_radps = sum / static_cast<double>(n);
+    }
+    if (track.gyro_bias_removed_radps.squaredNorm() > 0.0) {
+      SensorLog corrected;
+      corrected.acc_mps2 = log.acc_mps2;
+      corrected.gyro_radps = log.gyro_radps;
+      for (Vec3Sample& g : corrected.gyro_radps) g.v -= track.gyro_bias_removed_radps;
+      att = RunAttitude(corrected, options.attitude);
+    } else {
+      att = RunAttitude(log, options.attitude);
+    }
+  }
 
   FloorAssigner floors(log, options);
   std::vector<RawSample> win;

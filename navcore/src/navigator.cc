@@ -433,7 +433,10 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
     pt.east_m = x(Slot::kEast);
     pt.north_m = x(Slot::kNorth);
     pt.up_m = baro.height_m();
-    pt.heading_rad = WrapPi(x(Slot::kAzimuth) + swing_correction(t) + opt.mounting_offset_rad);
+    // No heading until a compass window or a GNSS azimuth has set it.
+    pt.heading_rad = azimuth_known
+                         ? WrapPi(x(Slot::kAzimuth) + swing_correction(t) + opt.mounting_offset_rad)
+                         : NAN;
     pt.sigma_east_m = std::sqrt(std::max(0.0, P(Slot::kEast, Slot::kEast)));
     pt.sigma_north_m = std::sqrt(std::max(0.0, P(Slot::kNorth, Slot::kNorth)));
     pt.cov_en_m2 = P(Slot::kEast, Slot::kNorth);

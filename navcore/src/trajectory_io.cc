@@ -59,11 +59,15 @@ void WriteTrajectory(const std::vector<TrajectoryPoint>& points, TrajectoryForma
              "cov_en_m2,sigma_heading_deg,mode,step,direction,step_length_m,compass,map_used,"
              "floor,gyro_bias_deg_s,step_scale,compass_bias_deg\n";
       for (const auto& p : points) {
+        // An unknown heading (before the first azimuth) is an empty cell.
+        char heading[32] = "";
+        if (std::isfinite(p.heading_rad))
+          std::snprintf(heading, sizeof heading, "%.3f", RadToDeg(Wrap2Pi(p.heading_rad)));
         std::snprintf(buf, sizeof buf,
-                      "%.3f,%.9f,%.9f,%.3f,%.3f,%.2f,%.3f,%.3f,%.3f,%.4f,%.3f,%s,%d,%s,%.3f,%s,%d,"
+                      "%.3f,%.9f,%.9f,%.3f,%.3f,%.2f,%s,%.3f,%.3f,%.4f,%.3f,%s,%d,%s,%.3f,%s,%d,"
                       "%d,%.5f,%.5f,%.3f\n",
                       p.t_s, p.lat_deg, p.lon_deg, p.east_m, p.north_m, p.up_m,
-                      RadToDeg(Wrap2Pi(p.heading_rad)), p.sigma_east_m, p.sigma_north_m,
+                      heading, p.sigma_east_m, p.sigma_north_m,
                       p.cov_en_m2, RadToDeg(p.sigma_heading_rad), p.gnss_mode ? "gnss" : "dr",
                       p.step ? 1 : 0, p.step ? MotionDirectionName(p.direction) : "",
                       p.step_length_m, CompassDecisionName(p.compass), p.map_used ? 1 : 0,

@@ -91,6 +91,7 @@ double HeadingRmsDeg(const NavResult& r, const test::WalkTruth& truth) {
   int n = 0;
   for (const auto& p : r.points) {
     const std::size_t i = std::min(truth.t_s.size() - 1, static_cast<std::size_t>(std::lround(p.t_s * 100.0)));
+    if (!std::isfinite(p.heading_rad)) continue;
     const double d = RadToDeg(WrapPi(p.heading_rad - truth.heading_rad[i]));
     s += d * d;
     ++n;

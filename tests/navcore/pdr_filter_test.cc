@@ -44,20 +44,22 @@ Errors Evaluate(const NavResult& r, const test::WalkTruth& truth, double rate_hz
                 double from_t = 0.0) {
   Errors e;
   double s2 = 0, h2 = 0;
-  int n = 0;
+  int n = 0, nh = 0;
   for (const auto& p : r.points) {
     if (p.t_s < from_t) continue;
     const std::size_t i = std::min(truth.t_s.size() - 1, static_cast<std::size_t>(std::lround(p.t_s * rate_hz)));
     const double err = std::hypot(p.east_m - truth.east_m[i], p.north_m - truth.north_m[i]);
     s2 += err * err;
     e.max_m = std::max(e.max_m, err);
+    ++n;
+    if (!std::isfinite(p.heading_rad)) continue;  // before the first azimuth
     const double dh = RadToDeg(WrapPi(p.heading_rad - truth.heading_rad[i]));
     h2 += dh * dh;
-    ++n;
+    ++nh;
     e.final_m = err;
   }
   e.rms_m = std::sqrt(s2 / std::max(1, n));
-  e.heading_rms_deg = std::sqrt(h2 / std::max(1, n));
+  e.heading_rms_deg = std::sqrt(h2 / std::max(1, nh));
   return e;
 }
 

@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <random>
 
 #include <Eigen/Cholesky>
@@ -151,8 +152,26 @@ DemoResult RunDemo(double duration_s, double corrupt_fraction, const MapSolverOp
   TrackOptions topt;
   topt.window_max_move_m = 0.25 * w.grid.spacing_m;
   SurveyTrack track = BuildSurveyTrack(survey.log, topt, nullptr);
+  if (std::getenv("MAGMAP_TUNE_PROFILE")) {  // TEMP
+    track.soft_iron = survey.device.mag_soft_iron;
+    track.hard_iron_uT = survey.device.mag_hard_iron_uT;
+    track.iron_known = true;
+  }
   track.id = 1;
   track.name = "survey";
+  if (std::getenv("MAGMAP_TUNE_TILT")) {  // TEMP: tilt error of the windows
+    std::vector<double> te;
+    double mean_e = 0, mean_n = 0;
+    for (const TrackSample& ws : track.samples) {
+      const std::size_t k = std::min(survey.truth.size() - 1, static_cast<std::size_t>(std::lround(ws.t_s * 100.0)));
+      const Eigen::Vector3d up_true = survey.truth[k].pose.R_enu_body.transpose() * Eigen::Vector3d::UnitZ();
+      const Eigen::Vector3d up_est = (ws.R_lvl_body.transpose() * Eigen::Vector3d::UnitZ()).normalized();
+      te.push_back(RadToDeg(std::acos(std::min(1.0, up_true.dot(up_est)))));
+      const Eigen::Vector3d d = survey.truth[k].pose.R_enu_body * up_est;  // est up in ENU
+      mean_e += d.x(); mean_n += d.y();
+    }
+    std::fprintf(stderr, "TILT median %.3f p90 %.3f deg; mean tilt vector E %.4f N %.4f\n", Quantile(te, 0.5), Quantile(te, 0.9), mean_e / te.size(), mean_n / te.size());
+  }
   const FloorGridSpec floor{0, 0.0, w.grid};
   const MapSolution sol = SolveSurveyMap({track}, {floor}, w.wmm_enu_uT, opt);
   const FloorMap& fm = sol.map.floors.front();
@@ -205,6 +224,23 @@ DemoResult RunDemo(double duration_s, double corrupt_fraction, const MapSolverOp
     sigmas.push_back(sig[k]);
     ok += e <= 2.0 * sig[k] ? 1 : 0;
   }
+  {  // TEMP diagnostics
+    Eigen::Vector3d bias = Eigen::Vector3d::Zero();
+    std::vector<double> b0, b1, b2;
+    for (std::size_t k = 0; k < fm.grid.NodeCount(); ++k) {
+      if (!(cov[k] <= 1.0)) continue;
+      const Eigen::Vector2d p = fm.grid.NodePosition(k);
+      const Eigen::Vector3d truth = w.scene->StaticFieldAt_uT(Eigen::Vector3d(p.x(), p.y(), h));
+      bias += Eigen::Vector3d(fe[k], fn[k], fu[k]) - truth;
+      const double e = std::abs(RadToDeg(WrapPi(DegToRad(deviation(Eigen::Vector3d(fe[k], fn[k], fu[k])) - deviation(truth)))));
+      (cov[k] < 0.25 ? b0 : cov[k] < 0.6 ? b1 : b2).push_back(e);
+    }
+    bias /= static_cast<double>(derr.size());
+    std::fprintf(stderr, "\nTUNE mean field error %.3f %.3f %.3f; dev median by coverage <0.25 %.2f (%zu) <0.6 %.2f (%zu) <1 %.2f (%zu); h %.2f %.2f %.2f S %.3f %.3f %.3f\n",
+                 bias.x(), bias.y(), bias.z(), Quantile(b0, 0.5), b0.size(), Quantile(b1, 0.5), b1.size(),
+                 Quantile(b2, 0.5), b2.size(), sol.summary.tracks[0].hard_iron_uT.x(), sol.summary.tracks[0].hard_iron_uT.y(),
+                 sol.summary.tracks[0].hard_iron_uT.z(), sol.summary.tracks[0].soft_iron(0,0), sol.summary.tracks[0].soft_iron(1,1), sol.summary.tracks[0].soft_iron(2,2));
+  }
   r.nodes_near = derr.size();
   r.node_median_deg = Quantile(derr, 0.5);
   r.node_p90_deg = Quantile(derr, 0.9);
@@ -242,8 +278,21 @@ DemoResult RunDemo(double duration_s, double corrupt_fraction, const MapSolverOp
   return r;
 }
 
+MapSolverOptions TuneOpts() {  // TEMP tuning hook
+  MapSolverOptions o;
+  if (const char* e = std::getenv("MAGMAP_TUNE")) {
+    std::sscanf(e, "%lf,%lf,%lf,%lf,%lf,%lf", &o.curvature_roughness_uT_per_m,
+                &o.gradient_roughness_uT, &o.curl_sigma_uT, &o.wmm_prior_sigma_uT,
+                &o.model_sigma_uT, &o.uncertainty.resolution_gain);
+  }
+  if (const char* e = std::getenv("MAGMAP_TUNE_IRON")) ParseIronEstimation(e, &o.iron);
+  if (const char* e = std::getenv("MAGMAP_TUNE_RW")) o.gyro_bias_rw_radps_per_sqrt_s = std::atof(e);
+  if (const char* e = std::getenv("MAGMAP_TUNE_SS")) o.soft_iron_sigma = std::atof(e);
+  return o;
+}
+
 std::vector<Measurement> BenchDemo(const BenchContext& ctx) {
-  const MapSolverOptions opt;
+  const MapSolverOptions opt = TuneOpts();
   const double dur = ctx.quick ? 200.0 : 0.0;
   const DemoResult a = RunDemo(dur, 0.0, opt);
   std::vector<Measurement> m;
@@ -264,7 +313,7 @@ std::vector<Measurement> BenchDemo(const BenchContext& ctx) {
   m.push_back(Info("gyro bias per knot interval: RMS error", a.bias_rms_error_deg_s, "deg/s"));
   m.push_back(Info("solve time (whole survey, layers included)", a.solve_s, "s"));
   m.push_back(Info("residual RMS after the solve", a.rms_after_uT, "uT"));
-  if (!ctx.quick) {
+  if (!ctx.quick && !std::getenv("MAGMAP_TUNE_NOCORRUPT")) {
     const DemoResult b = RunDemo(dur, 0.05, opt);
     const auto rel = [](double x, double y) { return 100.0 * std::abs(x - y) / y; };
     m.push_back(AtMost("5 % corrupted: change of the navigation median error",

@@ -7,12 +7,13 @@
 // lat_deg/lon_deg); lat/lon are converted to the site's ENU frame through
 // its origin. A track with a floor column shows only its points on the
 // rendered floor (the others break the line).
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <limits>
 #include <map>
 #include <memory>
-#include <set>
+#include <tuple>
 
 #include <fmt/core.h>
 

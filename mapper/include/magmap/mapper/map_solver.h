@@ -74,9 +74,12 @@ struct MapSolverOptions {
   //   int |d2F|^2 dA / rho^2   (thin plate; rho: curvature roughness, uT/m)
   //   int |dF|^2 dA / gamma^2  (membrane; gamma: gradient roughness, uT)
   // on the grid, so their weight does not depend on the spacing.
-  double curvature_roughness_uT_per_m = 6.0;
+  double curvature_roughness_uT_per_m = 3.0;
   double gradient_roughness_uT = 30.0;
   double wmm_prior_sigma_uT = 25.0;  // per node: only where data are thin does it matter
+  // The curl-free constraint dF_N/dE = dF_E/dN per cell (map_costs.h), its
+  // sigma in uT over a cell; 0 leaves it out.
+  double curl_sigma_uT = 0.05;
   // Noise of a window beyond the sensor's: what a bilinear grid cannot
   // represent, and the field change across the position uncertainty.
   double model_sigma_uT = 0.3;
@@ -84,7 +87,7 @@ struct MapSolverOptions {
 
   // Heading correction of body tracks.
   double knot_interval_s = 20.0;
-  double gyro_bias_rw_radps_per_sqrt_s = 2e-4;  // random walk of the vertical bias
+  double gyro_bias_rw_radps_per_sqrt_s = 5e-5;  // random walk of the vertical bias
   double gyro_bias_sigma_radps = 0.02;          // prior on its size (~1 deg/s)
   bool estimate_mounting_offset = false;
   double mounting_offset_sigma_rad = 0.2;       // prior around the tracks' value

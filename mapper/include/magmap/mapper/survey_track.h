@@ -93,6 +93,11 @@ struct SurveyTrack {
   Eigen::Vector3d hard_iron_uT = Eigen::Vector3d::Zero();
   bool iron_known = false;  // from a device profile (or the log is calibrated)
   double mounting_offset_rad = 0.0;  // walking direction minus forward-axis azimuth
+  // Gyro bias (body, rad/s) taken out before the attitude was computed: the
+  // mean rate over the still intervals of the log (zero when it has none).
+  // The heading knots then hold what remains of the vertical bias.
+  Eigen::Vector3d gyro_bias_removed_radps = Eigen::Vector3d::Zero();
+  std::size_t still_intervals = 0;
   TrackStats stats;
 };
 
@@ -104,6 +109,12 @@ struct TrackOptions {
   Eigen::Vector3d forward_axis_body = Eigen::Vector3d::Constant(NAN);  // NaN: from log.axes
   Eigen::Vector3d fallback_axis_body = Eigen::Vector3d::Constant(NAN);
   double mounting_offset_rad = 0.0;
+  // Remove the gyro bias measured over the log's still intervals (calib/
+  // DetectStillIntervals) before the attitude: a Mahony filter without an
+  // integral term tilts by b / k_p under a horizontal bias b (0.2 deg for
+  // 2 mrad/s at k_p = 0.5/s), and a 1-degree tilt error turns the vertical
+  // field into ~0.7 uT of horizontal error, two degrees of deviation.
+  bool remove_still_gyro_bias = true;
 
   double window_max_s = 0.25;
   double window_max_move_m = 0.125;  // a quarter of a 0.5-m grid
