@@ -149,7 +149,7 @@ Track ReadTrackCsv(const std::string& path) {
       c_n = find({"north_m", "n_m", "y_m"});
       c_lat = find({"lat_deg", "lat"});
       c_lon = find({"lon_deg", "lon"});
-      c_hd = find({"heading_deg", "walk_azimuth_deg", "azimuth_deg"});
+      c_hd = find({"heading_deg", "facing_azimuth_deg", "walk_azimuth_deg", "azimuth_deg"});
       c_hr = find({"heading_rad"});
       c_floor = find({"floor"});
       c_cp = find({"checkpoint"});

@@ -104,8 +104,8 @@ struct MapSolverOptions {
 
   // Solver.
   int max_iterations = 50;
-  int start_iterations = 10;  // stage 1 (no robust loss) before stage 2
-  double function_tolerance = 1e-7;
+  int start_iterations = 5;  // stage 1 (no robust loss) before stage 2
+  double function_tolerance = 1e-6;
   LinearSolver linear_solver = LinearSolver::kAuto;
   std::size_t cgnr_above_nodes = 400000;  // auto: CGNR above this many nodes
   int num_threads = 2;

@@ -40,7 +40,8 @@ struct Track {
 
 // Reads a CSV with a header naming its columns: time (t_s | t | time_s),
 // position (east_m, north_m | lat_deg, lon_deg), optionally heading_deg
-// (or walk_azimuth_deg / heading_rad), floor, checkpoint, step_length_m.
+// (or facing_azimuth_deg, walk_azimuth_deg, heading_rad: the facing azimuth is
+// compared, as the navigator reports it), floor, checkpoint, step_length_m.
 // Throws
 // InputError naming file, line and column on bad content.
 Track ReadTrackCsv(const std::string& path);
