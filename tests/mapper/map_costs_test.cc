@@ -1,0 +1,154 @@
+// The cost functors of the survey map solve (mapper/src/map_costs.h): each
+// one against numerical derivatives (ceres::GradientChecker, central
+// differences), and its value at a known truth.
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <ceres/gradient_checker.h>
+#include <gtest/gtest.h>
+
+#include "magmap/navcore/frames.h"
+#include "map_costs.h"
+
+namespace magmap {
+namespace {
+
+using mapper_internal::BodyFieldSampleCost;
+using mapper_internal::CurlFreeCost;
+using mapper_internal::LinearCombinationCost;
+using mapper_internal::TravelHeadingCost;
+
+// Analytic and automatic Jacobians agree with central differences to this
+// relative precision (the functors are smooth; differences of order h^2).
+constexpr double kJacobianRelTol = 1e-6;
+
+bool CheckGradients(const ceres::CostFunction& cost, std::vector<std::vector<double>>* params,
+                    std::string* report) {
+  ceres::NumericDiffOptions nd;
+  nd.method = ceres::CENTRAL;
+  const ceres::GradientChecker checker(
+      &cost, static_cast<const std::vector<const ceres::Manifold*>*>(nullptr), nd);
+  std::vector<const double*> ptr;
+  for (const std::vector<double>& p : *params) ptr.push_back(p.data());
+  ceres::GradientChecker::ProbeResults results;
+  const bool ok = checker.Probe(ptr.data(), kJacobianRelTol, &results);
+  *report = results.error_log;
+  return ok;
+}
+
+std::vector<double> Random(std::mt19937& rng, int n, double scale, double offset = 0.0) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<double> v(static_cast<std::size_t>(n));
+  for (double& x : v) x = offset + scale * u(rng);
+  return v;
+}
+
+TEST(MapCostsTest, BodyFieldSampleJacobiansMatchNumericalDerivatives) {
+  std::mt19937 rng(3);
+  for (int trial = 0; trial < 5; ++trial) {
+    const double w[4] = {0.1, 0.2, 0.3, 0.4};
+    const Eigen::Matrix3d M =
+        Eigen::AngleAxisd(0.7 * trial + 0.2, Eigen::Vector3d(0.3, -0.5, 1.0).normalized())
+            .toRotationMatrix() * 0.98;  // a window's mean rotation is slightly shorter
+    const BodyFieldSampleCost* functor =
+        new BodyFieldSampleCost(w, 0.35, M, Eigen::Vector3d(5.0, -20.0, 30.0), 0.4);
+    const ceres::AutoDiffCostFunction<BodyFieldSampleCost, 3, 3, 3, 3, 3, 1, 1, 3, 6> cost(
+        const_cast<BodyFieldSampleCost*>(functor));
+    std::vector<std::vector<double>> params = {
+        Random(rng, 3, 30.0), Random(rng, 3, 30.0), Random(rng, 3, 30.0), Random(rng, 3, 30.0),
+        Random(rng, 1, 3.0),  Random(rng, 1, 3.0),  Random(rng, 3, 20.0),
+        {1.02, 0.01, -0.02, 0.97, 0.015, 1.01}};
+    std::string log;
+    EXPECT_TRUE(CheckGradients(cost, &params, &log)) << log;
+  }
+}
+
+TEST(MapCostsTest, BodyFieldSampleIsZeroAtTheTruth) {
+  // Truth: a field F at all four nodes, device at azimuth 30 deg, level
+  // frame yawed by theta from ENU, hard and soft iron.
+  const Eigen::Vector3d F(3.0, 21.0, -43.0);
+  const double theta = 0.4;
+  const Eigen::Matrix3d Rz = Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d R_enu_body =
+      Eigen::AngleAxisd(-DegToRad(30.0), Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+      Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Matrix3d R_lvl_body = Rz.transpose() * R_enu_body;
+  Eigen::Matrix3d S;
+  S << 1.03, 0.02, -0.01, 0.02, 0.97, 0.015, -0.01, 0.015, 1.01;
+  const Eigen::Vector3d h(12.0, -25.0, 40.0);
+  const Eigen::Vector3d m = S * (R_enu_body.transpose() * F) + h;
+  const double w[4] = {0.25, 0.25, 0.25, 0.25};
+  BodyFieldSampleCost cost(w, 0.5, R_lvl_body, m, 0.3);
+  const double s6[6] = {S(0, 0), S(0, 1), S(0, 2), S(1, 1), S(1, 2), S(2, 2)};
+  double r[3];
+  ASSERT_TRUE(cost(F.data(), F.data(), F.data(), F.data(), &theta, &theta, h.data(), s6, r));
+  for (double x : r) EXPECT_NEAR(x, 0.0, 1e-12);
+  // A heading one degree off moves the prediction by ~|F_h| * 1 deg.
+  const double off = theta + DegToRad(1.0);
+  ASSERT_TRUE(cost(F.data(), F.data(), F.data(), F.data(), &off, &off, h.data(), s6, r));
+  EXPECT_NEAR(std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]) * 0.3,
+              std::hypot(F.x(), F.y()) * DegToRad(1.0), 0.02);
+}
+
+TEST(MapCostsTest, LinearCombinationJacobiansAndValue) {
+  std::mt19937 rng(5);
+  const LinearCombinationCost cost({1.0, -2.0, 1.0}, 3, {0.5, -1.0, 2.0}, 0.25);
+  std::vector<std::vector<double>> params = {Random(rng, 3, 10.0), Random(rng, 3, 10.0),
+                                             Random(rng, 3, 10.0)};
+  std::string log;
+  EXPECT_TRUE(CheckGradients(cost, &params, &log)) << log;
+  const double* p[3] = {params[0].data(), params[1].data(), params[2].data()};
+  double r[3];
+  ASSERT_TRUE(cost.Evaluate(p, r, nullptr));
+  const double offset[3] = {0.5, -1.0, 2.0};
+  for (int a = 0; a < 3; ++a)
+    EXPECT_NEAR(r[a], (params[0][a] - 2.0 * params[1][a] + params[2][a] - offset[a]) / 0.25, 1e-12);
+  // A linear field has zero second difference.
+  const std::vector<double> f0 = {1.0, 2.0, 3.0}, f1 = {2.0, 4.0, 6.0}, f2 = {3.0, 6.0, 9.0};
+  const LinearCombinationCost second({1.0, -2.0, 1.0}, 3, {}, 1.0);
+  const double* q[3] = {f0.data(), f1.data(), f2.data()};
+  ASSERT_TRUE(second.Evaluate(q, r, nullptr));
+  for (double x : r) EXPECT_NEAR(x, 0.0, 1e-12);
+}
+
+TEST(MapCostsTest, TravelHeadingJacobiansAndWrap) {
+  const TravelHeadingCost cost(DegToRad(170.0), DegToRad(-175.0), 0.3, DegToRad(4.0));
+  std::vector<std::vector<double>> params = {{0.1}, {0.2}, {0.05}};
+  std::string log;
+  EXPECT_TRUE(CheckGradients(cost, &params, &log)) << log;
+  // 170 - (-175) = 345 deg wraps to -15 deg; theta(t) = 0.7*0.1 + 0.3*0.2, mu = 0.05.
+  const double* p[3] = {params[0].data(), params[1].data(), params[2].data()};
+  double r = 0.0;
+  ASSERT_TRUE(cost.Evaluate(p, &r, nullptr));
+  EXPECT_NEAR(r * DegToRad(4.0), DegToRad(-15.0) + 0.13 - 0.05, 1e-12);
+}
+
+TEST(MapCostsTest, CurlFreeJacobiansAndPhysics) {
+  std::mt19937 rng(9);
+  const CurlFreeCost cost(0.05);
+  std::vector<std::vector<double>> params = {Random(rng, 3, 30.0), Random(rng, 3, 30.0),
+                                             Random(rng, 3, 30.0), Random(rng, 3, 30.0)};
+  std::string log;
+  EXPECT_TRUE(CheckGradients(cost, &params, &log)) << log;
+  // The gradient of a potential (F = grad V, V = a x^2/2 + b x y + c y^2/2)
+  // has no curl; a rotational field (-y, x) has curl 2.
+  const double s = 0.5;
+  const auto node = [&](double x, double y, bool rotational) {
+    return rotational ? std::vector<double>{-y, x, 0.0}
+                      : std::vector<double>{2.0 * x + 3.0 * y, 3.0 * x - 1.0 * y, 7.0};
+  };
+  for (bool rotational : {false, true}) {
+    const std::vector<double> n00 = node(0, 0, rotational), n10 = node(s, 0, rotational),
+                              n01 = node(0, s, rotational), n11 = node(s, s, rotational);
+    const double* p[4] = {n00.data(), n10.data(), n01.data(), n11.data()};
+    double r = 0.0;
+    ASSERT_TRUE(cost.Evaluate(p, &r, nullptr));
+    // r = curl * s / sigma.
+    EXPECT_NEAR(r, rotational ? 2.0 * s / 0.05 : 0.0, 1e-9);
+  }
+}
+
+}  // namespace
+}  // namespace magmap
