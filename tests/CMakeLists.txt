@@ -90,6 +90,17 @@ magmap_add_test(render_cli
   LIBS magmap::store magmap_dep::opencv nlohmann_json::nlohmann_json)
 add_dependencies(render_cli_test magmap)
 
+# Survey mode (issue #8): the cost functors, the solve against known truth,
+# and `magmap survey import` / `map solve` end to end.
+magmap_add_test(mapper_survey
+  SOURCES mapper/map_costs_test.cc mapper/map_solver_test.cc
+  LIBS magmap::mapper magmap_sim Ceres::ceres)
+target_include_directories(mapper_survey_test PRIVATE ${PROJECT_SOURCE_DIR}/mapper/src)
+magmap_add_test(survey_cli
+  SOURCES mapper/survey_cli_test.cc cli/cli_harness.cc
+  LIBS magmap::store nlohmann_json::nlohmann_json)
+add_dependencies(survey_cli_test magmap)
+
 magmap_add_test(sim
   SOURCES sim/magnetic_field_test.cc sim/walker_sensors_test.cc sim/scenario_test.cc
   LIBS magmap_sim)

@@ -8,8 +8,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdio>
-#include <cstdlib>
 #include <cmath>
 #include <memory>
 #include <numeric>
@@ -492,12 +490,6 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
     sopt.max_linear_solver_iterations = 200;
     sum.linear_solver = "cgnr (Jacobi)";
   }
-  if (const char* e = std::getenv("MAGMAP_LS")) {  // TEMP
-    if (std::string(e) == "eigen") sopt.sparse_linear_algebra_library_type = ceres::EIGEN_SPARSE;
-    if (std::string(e) == "cgnr") { sopt.linear_solver_type = ceres::CGNR; sopt.preconditioner_type = ceres::JACOBI; }
-    if (std::string(e) == "cgnr_ss") { sopt.linear_solver_type = ceres::CGNR; sopt.preconditioner_type = ceres::SUBSET; }
-    if (std::string(e) == "pcg") { sopt.linear_solver_type = ceres::DENSE_QR; }
-  }
   sopt.num_threads = std::max(1, options.num_threads);
   sopt.function_tolerance = options.function_tolerance;
   // The problem is nearly linear (only the heading rotation and the robust
@@ -528,7 +520,6 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
     sum.iterations += static_cast<int>(s2.iterations.size()) - 1;
     last = &s2;
   }
-  if (std::getenv("MAGMAP_SOLVER_REPORT")) std::fprintf(stderr, "%s\n%s\n", s1.FullReport().c_str(), s2.FullReport().c_str());  // TEMP
   sum.final_cost = last->final_cost;
   sum.message = last->message;
   sum.solve_time_s = Seconds(t_solve, Clock::now());

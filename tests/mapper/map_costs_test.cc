@@ -27,7 +27,6 @@ constexpr double kJacobianRelTol = 1e-6;
 bool CheckGradients(const ceres::CostFunction& cost, std::vector<std::vector<double>>* params,
                     std::string* report) {
   ceres::NumericDiffOptions nd;
-  nd.method = ceres::CENTRAL;
   const ceres::GradientChecker checker(
       &cost, static_cast<const std::vector<const ceres::Manifold*>*>(nullptr), nd);
   std::vector<const double*> ptr;
@@ -52,10 +51,8 @@ TEST(MapCostsTest, BodyFieldSampleJacobiansMatchNumericalDerivatives) {
     const Eigen::Matrix3d M =
         Eigen::AngleAxisd(0.7 * trial + 0.2, Eigen::Vector3d(0.3, -0.5, 1.0).normalized())
             .toRotationMatrix() * 0.98;  // a window's mean rotation is slightly shorter
-    const BodyFieldSampleCost* functor =
-        new BodyFieldSampleCost(w, 0.35, M, Eigen::Vector3d(5.0, -20.0, 30.0), 0.4);
     const ceres::AutoDiffCostFunction<BodyFieldSampleCost, 3, 3, 3, 3, 3, 1, 1, 3, 6> cost(
-        const_cast<BodyFieldSampleCost*>(functor));
+        new BodyFieldSampleCost(w, 0.35, M, Eigen::Vector3d(5.0, -20.0, 30.0), 0.4));
     std::vector<std::vector<double>> params = {
         Random(rng, 3, 30.0), Random(rng, 3, 30.0), Random(rng, 3, 30.0), Random(rng, 3, 30.0),
         Random(rng, 1, 3.0),  Random(rng, 1, 3.0),  Random(rng, 3, 20.0),

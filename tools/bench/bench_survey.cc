@@ -15,6 +15,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
+#include <numeric>
 #include <cstdlib>
 #include <random>
 
@@ -23,6 +25,7 @@
 
 #include "bench_registry.h"
 #include "magmap/mapper/map_solver.h"
+#include "magmap/mapper/reference_trajectory.h"
 #include "magmap/mapper/survey_track.h"
 #include "magmap/navcore/data_paths.h"
 #include "magmap/navcore/frames.h"
@@ -34,7 +37,7 @@
 namespace magmap::bench {
 namespace {
 
-[[maybe_unused]] double PeakRssMb() {
+double PeakRssMb() {
   struct rusage ru {};
   getrusage(RUSAGE_SELF, &ru);
   return static_cast<double>(ru.ru_maxrss) / 1024.0;  // kB on Linux
@@ -143,7 +146,8 @@ struct DemoResult {
   std::size_t nodes_near = 0;
 };
 
-DemoResult RunDemo(double duration_s, double corrupt_fraction, const MapSolverOptions& opt) {
+DemoResult RunDemo(double duration_s, double corrupt_fraction, bool with_profile,
+                   const MapSolverOptions& opt) {
   const DemoWorld& w = Demo();
   sim::RouteSimulation survey = sim::SimulateScenarioRoute(
       w.scenario, *w.scene, Route(w.scenario, "survey"), 1, duration_s);
@@ -152,26 +156,14 @@ DemoResult RunDemo(double duration_s, double corrupt_fraction, const MapSolverOp
   TrackOptions topt;
   topt.window_max_move_m = 0.25 * w.grid.spacing_m;
   SurveyTrack track = BuildSurveyTrack(survey.log, topt, nullptr);
-  if (std::getenv("MAGMAP_TUNE_PROFILE")) {  // TEMP
+  if (with_profile) {
+    // The device as `magmap calibrate` would have found it (here: the truth).
     track.soft_iron = survey.device.mag_soft_iron;
     track.hard_iron_uT = survey.device.mag_hard_iron_uT;
     track.iron_known = true;
   }
   track.id = 1;
   track.name = "survey";
-  if (std::getenv("MAGMAP_TUNE_TILT")) {  // TEMP: tilt error of the windows
-    std::vector<double> te;
-    double mean_e = 0, mean_n = 0;
-    for (const TrackSample& ws : track.samples) {
-      const std::size_t k = std::min(survey.truth.size() - 1, static_cast<std::size_t>(std::lround(ws.t_s * 100.0)));
-      const Eigen::Vector3d up_true = survey.truth[k].pose.R_enu_body.transpose() * Eigen::Vector3d::UnitZ();
-      const Eigen::Vector3d up_est = (ws.R_lvl_body.transpose() * Eigen::Vector3d::UnitZ()).normalized();
-      te.push_back(RadToDeg(std::acos(std::min(1.0, up_true.dot(up_est)))));
-      const Eigen::Vector3d d = survey.truth[k].pose.R_enu_body * up_est;  // est up in ENU
-      mean_e += d.x(); mean_n += d.y();
-    }
-    std::fprintf(stderr, "TILT median %.3f p90 %.3f deg; mean tilt vector E %.4f N %.4f\n", Quantile(te, 0.5), Quantile(te, 0.9), mean_e / te.size(), mean_n / te.size());
-  }
   const FloorGridSpec floor{0, 0.0, w.grid};
   const MapSolution sol = SolveSurveyMap({track}, {floor}, w.wmm_enu_uT, opt);
   const FloorMap& fm = sol.map.floors.front();
@@ -224,23 +216,6 @@ DemoResult RunDemo(double duration_s, double corrupt_fraction, const MapSolverOp
     sigmas.push_back(sig[k]);
     ok += e <= 2.0 * sig[k] ? 1 : 0;
   }
-  {  // TEMP diagnostics
-    Eigen::Vector3d bias = Eigen::Vector3d::Zero();
-    std::vector<double> b0, b1, b2;
-    for (std::size_t k = 0; k < fm.grid.NodeCount(); ++k) {
-      if (!(cov[k] <= 1.0)) continue;
-      const Eigen::Vector2d p = fm.grid.NodePosition(k);
-      const Eigen::Vector3d truth = w.scene->StaticFieldAt_uT(Eigen::Vector3d(p.x(), p.y(), h));
-      bias += Eigen::Vector3d(fe[k], fn[k], fu[k]) - truth;
-      const double e = std::abs(RadToDeg(WrapPi(DegToRad(deviation(Eigen::Vector3d(fe[k], fn[k], fu[k])) - deviation(truth)))));
-      (cov[k] < 0.25 ? b0 : cov[k] < 0.6 ? b1 : b2).push_back(e);
-    }
-    bias /= static_cast<double>(derr.size());
-    std::fprintf(stderr, "\nTUNE mean field error %.3f %.3f %.3f; dev median by coverage <0.25 %.2f (%zu) <0.6 %.2f (%zu) <1 %.2f (%zu); h %.2f %.2f %.2f S %.3f %.3f %.3f\n",
-                 bias.x(), bias.y(), bias.z(), Quantile(b0, 0.5), b0.size(), Quantile(b1, 0.5), b1.size(),
-                 Quantile(b2, 0.5), b2.size(), sol.summary.tracks[0].hard_iron_uT.x(), sol.summary.tracks[0].hard_iron_uT.y(),
-                 sol.summary.tracks[0].hard_iron_uT.z(), sol.summary.tracks[0].soft_iron(0,0), sol.summary.tracks[0].soft_iron(1,1), sol.summary.tracks[0].soft_iron(2,2));
-  }
   r.nodes_near = derr.size();
   r.node_median_deg = Quantile(derr, 0.5);
   r.node_p90_deg = Quantile(derr, 0.9);
@@ -278,43 +253,34 @@ DemoResult RunDemo(double duration_s, double corrupt_fraction, const MapSolverOp
   return r;
 }
 
-MapSolverOptions TuneOpts() {  // TEMP tuning hook
-  MapSolverOptions o;
-  if (const char* e = std::getenv("MAGMAP_TUNE")) {
-    std::sscanf(e, "%lf,%lf,%lf,%lf,%lf,%lf", &o.curvature_roughness_uT_per_m,
-                &o.gradient_roughness_uT, &o.curl_sigma_uT, &o.wmm_prior_sigma_uT,
-                &o.model_sigma_uT, &o.uncertainty.resolution_gain);
-  }
-  if (const char* e = std::getenv("MAGMAP_TUNE_IRON")) ParseIronEstimation(e, &o.iron);
-  if (const char* e = std::getenv("MAGMAP_TUNE_RW")) o.gyro_bias_rw_radps_per_sqrt_s = std::atof(e);
-  if (const char* e = std::getenv("MAGMAP_TUNE_SS")) o.soft_iron_sigma = std::atof(e);
-  return o;
-}
-
-std::vector<Measurement> BenchDemo(const BenchContext& ctx) {
-  const MapSolverOptions opt = TuneOpts();
+std::vector<Measurement> DemoMeasurements(const BenchContext& ctx, bool with_profile) {
+  const MapSolverOptions opt;
   const double dur = ctx.quick ? 200.0 : 0.0;
-  const DemoResult a = RunDemo(dur, 0.0, opt);
+  const DemoResult a = RunDemo(dur, 0.0, with_profile, opt);
   std::vector<Measurement> m;
   if (!ctx.quick) {
     m.push_back(AtMost("navigation route: deviation error, median", a.nav_median_deg, "deg", 1.0));
-    m.push_back(AtMost("navigation route: deviation error, 90th percentile", a.nav_p90_deg, "deg", 4.0));
+    m.push_back(AtMost("navigation route: deviation error, 90th percentile", a.nav_p90_deg,
+                       "deg", 4.0));
     m.push_back(Info("navigation route: deviation error, RMS", a.nav_rms_deg, "deg"));
   }
-  m.push_back(AtMost("nodes within 1 m of the path: deviation error, median", a.node_median_deg, "deg", 1.0));
+  m.push_back(AtMost("nodes within 1 m of the path: deviation error, median", a.node_median_deg,
+                     "deg", 1.0));
   m.push_back(Info("nodes within 1 m: deviation error, 90th percentile", a.node_p90_deg, "deg"));
   m.push_back(Info("nodes within 1 m: deviation error, RMS", a.node_rms_deg, "deg"));
   m.push_back(AtMost("nodes within 1 m: field vector error, median", a.field_median_uT, "uT", 1.0));
   m.push_back(Info("nodes within 1 m: field vector error, RMS", a.field_rms_uT, "uT"));
-  m.push_back(AtLeast("nodes within 1 m: |delta error| <= 2 sigma", 100.0 * a.calibrated_share, "%", 90.0));
+  m.push_back(AtLeast("nodes within 1 m: |delta error| <= 2 sigma", 100.0 * a.calibrated_share,
+                      "%", 90.0));
   m.push_back(Info("nodes within 1 m: median sigma of delta", a.median_sigma_deg, "deg"));
   m.push_back(Info("nodes within 1 m", static_cast<double>(a.nodes_near), ""));
-  m.push_back(AtMost("gyro bias (vertical), mean over the survey: error", a.bias_error_deg_s, "deg/s", 0.05));
+  m.push_back(AtMost("gyro bias (vertical), mean over the survey: error", a.bias_error_deg_s,
+                     "deg/s", 0.05));
   m.push_back(Info("gyro bias per knot interval: RMS error", a.bias_rms_error_deg_s, "deg/s"));
-  m.push_back(Info("solve time (whole survey, layers included)", a.solve_s, "s"));
+  m.push_back(Info("solve time (layers included; shared machine)", a.solve_s, "s"));
   m.push_back(Info("residual RMS after the solve", a.rms_after_uT, "uT"));
-  if (!ctx.quick && !std::getenv("MAGMAP_TUNE_NOCORRUPT")) {
-    const DemoResult b = RunDemo(dur, 0.05, opt);
+  if (!ctx.quick && !with_profile) {
+    const DemoResult b = RunDemo(dur, 0.05, with_profile, opt);
     const auto rel = [](double x, double y) { return 100.0 * std::abs(x - y) / y; };
     m.push_back(AtMost("5 % corrupted: change of the navigation median error",
                        rel(b.nav_median_deg, a.nav_median_deg), "%", 10.0));
@@ -327,11 +293,415 @@ std::vector<Measurement> BenchDemo(const BenchContext& ctx) {
   return m;
 }
 
-MAGMAP_BENCH_CASE({"Survey map solve", "demo building, survey route",
+MAGMAP_BENCH_CASE({"Survey map solve", "demo building, iron estimated",
                    "maps/demo-building.yaml simulated in memory (lanes 2.5 m apart, 100 Hz, "
-                   "truth trajectory as reference); map at 0.5 m judged against the "
-                   "simulator's static truth field",
-                   BenchDemo});
+                   "truth trajectory as reference, no device profile: hard iron estimated, "
+                   "soft iron taken as identity while the device has 3 %); map at 0.5 m "
+                   "judged against the simulator's static truth field at the survey height",
+                   [](const BenchContext& c) { return DemoMeasurements(c, false); }});
+MAGMAP_BENCH_CASE({"Survey map solve", "demo building, device profile",
+                   "as above with the device's hard and soft iron known (a calibrated device)",
+                   [](const BenchContext& c) { return DemoMeasurements(c, true); }});
+
+// ---- Speed: 60 x 40 m at 0.5 m from a 20-minute 50 Hz survey -----------------
+
+std::vector<Measurement> BenchSpeed(const BenchContext& ctx) {
+  const DemoWorld& w = Demo();
+  sim::Scenario sc = w.scenario;
+  sc.device.acc_rate_hz = sc.device.gyro_rate_hz = sc.device.mag_rate_hz = 50.0;
+  sim::RouteSpec route = Route(sc, "survey");
+  // 22 lanes 1.67 m apart over 54 m at 1 m/s: 20 minutes.
+  route.vertices.clear();
+  const int lanes = ctx.quick ? 3 : 22;
+  for (int k = 0; k < lanes; ++k) {
+    const double y = 2.0 + k * 35.0 / 21.0;
+    for (int e = 0; e < 2; ++e) {
+      sim::RouteVertex v;
+      v.p_m = Eigen::Vector2d((k % 2 == 0) == (e == 0) ? 2.0 : 56.0, y);
+      v.speed_mps = 1.0;
+      v.checkpoint = true;
+      route.vertices.push_back(v);
+    }
+  }
+  sim::RouteSimulation rs = sim::SimulateScenarioRoute(sc, *w.scene, route, 3, 0.0);
+  AttachTruthReference(&rs);
+  const GridSpec grid = GridSpec::FromExtent(0.0, 0.0, 60.0, 40.0, 0.5);
+  SurveyTrack track;
+  const std::clock_t c0 = std::clock();
+  MapSolution sol;
+  const double s = TimeSeconds([&] {
+    TrackOptions topt;
+    track = BuildSurveyTrack(rs.log, topt, nullptr);
+    sol = SolveSurveyMap({track}, {{0, 0.0, grid}}, w.wmm_enu_uT, MapSolverOptions{});
+  });
+  const double cpu = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+  return {AtMost("wall time: track preparation + solve + layers", s, "s", 10.0),
+          Info("CPU time (both threads; the machine is shared)", cpu, "s"),
+          Info("survey duration", rs.duration_s / 60.0, "min"),
+          Info("magnetometer samples", static_cast<double>(rs.log.mag_uT.size()), ""),
+          Info("nodes", static_cast<double>(grid.NodeCount()), ""),
+          Info("solver iterations", sol.summary.iterations, ""),
+          Info("peak RSS of the process so far", PeakRssMb(), "MB")};
+}
+
+MAGMAP_BENCH_CASE({"Survey map solve", "speed: 60 x 40 m at 0.5 m, 20 min at 50 Hz",
+                   "demo building scene, 22 lanes 1.67 m apart walked at 1 m/s, 50 Hz IMU and "
+                   "magnetometer; BuildSurveyTrack + SolveSurveyMap (sparse normal Cholesky)",
+                   BenchSpeed});
+
+// ---- Scaling: world-frame samples on square grids ----------------------------
+
+// A smooth synthetic field on lanes 1 m apart (two node rows), 10 samples per
+// node averaged 8 to a window, solved on an n x n grid at 0.5 m.
+struct ScalePoint {
+  double nodes = 0, samples = 0, seconds = 0, cpu = 0, rss_mb = 0;
+};
+
+ScalePoint SolveScale(int n) {
+  const GridSpec grid = GridSpec::FromExtent(0.0, 0.0, 0.5 * (n - 1), 0.5 * (n - 1), 0.5);
+  SurveyTrack t;
+  t.frame = MagFrame::kWorld;
+  t.mag_noise_uT = 0.5;
+  const double extent = 0.5 * (n - 1);
+  const double samples_per_node = 10.0, per_window = 8.0;
+  const double total_samples = samples_per_node * static_cast<double>(grid.NodeCount());
+  const double lane_len = extent, lanes = std::floor(extent) + 1.0;
+  const double step = lanes * lane_len / (total_samples / per_window);  // metres per window
+  std::mt19937 rng(1);
+  std::normal_distribution<double> g(0.0, 0.5 / std::sqrt(per_window));
+  for (int k = 0; k < static_cast<int>(lanes); ++k)
+    for (double x = 0.0; x <= lane_len; x += step) {
+      TrackSample s;
+      s.p_en_m = Eigen::Vector2d(x, k);
+      s.t_s = t.samples.size() * 0.16;
+      s.count = static_cast<int>(per_window);
+      s.sigma_pos_m = 0.05;
+      s.mag_uT = Eigen::Vector3d(2.0 + 5.0 * std::sin(0.7 * x) * std::cos(0.5 * k),
+                                 22.0 + 4.0 * std::cos(0.4 * x + 0.3 * k),
+                                 -42.0 + 6.0 * std::sin(0.3 * x) * std::sin(0.6 * k)) +
+                 Eigen::Vector3d(g(rng), g(rng), g(rng));
+      t.samples.push_back(s);
+    }
+  t.t_begin_s = 0.0;
+  t.t_end_s = t.samples.back().t_s;
+  ScalePoint p;
+  p.nodes = static_cast<double>(grid.NodeCount());
+  p.samples = static_cast<double>(t.samples.size()) * per_window;
+  const std::clock_t c0 = std::clock();
+  p.seconds = TimeSeconds([&] {
+    SolveSurveyMap({t}, {{0, 0.0, grid}}, Eigen::Vector3d(2.0, 22.0, -42.0), MapSolverOptions{});
+  });
+  p.cpu = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+  p.rss_mb = PeakRssMb();
+  return p;
+}
+
+std::vector<Measurement> BenchScaling(const BenchContext& ctx) {
+  const std::vector<int> sizes = ctx.quick ? std::vector<int>{50, 100}
+                                           : std::vector<int>{100, 200, 400};
+  std::vector<ScalePoint> pts;
+  for (int n : sizes) pts.push_back(SolveScale(n));
+  std::vector<Measurement> m;
+  for (const ScalePoint& p : pts) {
+    char name[96];
+    std::snprintf(name, sizeof name, "%.0fk nodes, %.1fM samples: wall time", p.nodes / 1e3,
+                  p.samples / 1e6);
+    m.push_back(Info(name, p.seconds, "s"));
+    std::snprintf(name, sizeof name, "%.0fk nodes: peak RSS so far", p.nodes / 1e3);
+    m.push_back(Info(name, p.rss_mb, "MB"));
+  }
+  // Power law through the two largest sizes, extrapolated to 1M nodes and
+  // 10M samples (the samples grow with the nodes here, 10 per node).
+  const ScalePoint& a = pts[pts.size() - 2];
+  const ScalePoint& b = pts.back();
+  const double k = std::log(b.seconds / a.seconds) / std::log(b.nodes / a.nodes);
+  const double t1m = b.seconds * std::pow(1e6 / b.nodes, k);
+  const double km = std::log(b.rss_mb / a.rss_mb) / std::log(b.nodes / a.nodes);
+  const double m1m = b.rss_mb * std::pow(1e6 / b.nodes, km);
+  m.push_back(Info("time exponent (time ~ nodes^k)", k, ""));
+  m.push_back(AtMost("1M nodes, 10M samples: extrapolated wall time", t1m, "s", 600.0));
+  m.push_back(AtMost("1M nodes, 10M samples: extrapolated peak RSS", m1m / 1024.0, "GB", 8.0));
+  return m;
+}
+
+MAGMAP_BENCH_CASE({"Survey map solve", "scaling: world-frame samples",
+                   "square grids at 0.5 m, lanes 1 m apart, 10 samples per node averaged 8 "
+                   "per window, sparse normal Cholesky; the 1M-node figures are extrapolated "
+                   "from the two largest sizes by a power law",
+                   BenchScaling});
+
+// ---- Real data: aalto_magnetic_data ------------------------------------------
+
+SensorLog ReadAalto(const std::string& sensor, int seq) {
+  ReadOptions ro;
+  ro.format = LogFormat::kColumns;
+  ro.column_map_path = FindDataFile("columns/aalto_magnetic_data.yaml");
+  return ReadLog(SharedDataDir() + "/real/aalto_magnetic_data/data/" + sensor + "/" +
+                     std::to_string(seq) + "-mag.csv",
+                 ro);
+}
+
+// Gaussian-process regression with a squared-exponential kernel
+//   k(p, q) = sf^2 exp(-|p - q|^2 / (2 l^2)),   y = f + N(0, sn^2),
+// one GP per field component around its mean, the hyperparameters (l, sf,
+// sn) shared and chosen on a grid by the summed log marginal likelihood
+//   log p(y) = -y^T K^-1 y / 2 - log|K| / 2 - n log(2 pi) / 2
+// (Rasmussen and Williams 2006, Eq. 5.8) on a subsample.
+struct Gp {
+  double l = 0.3, sf = 5.0, sn = 1.0;
+  std::vector<Eigen::Vector2d> x;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  Eigen::MatrixXd alpha;  // n x 3
+  double K(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const {
+    return sf * sf * std::exp(-(a - b).squaredNorm() / (2.0 * l * l));
+  }
+  static double LogLik(const std::vector<Eigen::Vector2d>& x, const Eigen::MatrixXd& y, double l,
+                       double sf, double sn) {
+    Gp g{l, sf, sn, {}, {}, {}};
+    const Eigen::Index n = static_cast<Eigen::Index>(x.size());
+    Eigen::MatrixXd K(n, n);
+    for (Eigen::Index i = 0; i < n; ++i)
+      for (Eigen::Index j = 0; j <= i; ++j)
+        K(i, j) = K(j, i) = g.K(x[static_cast<std::size_t>(i)], x[static_cast<std::size_t>(j)]) +
+                            (i == j ? sn * sn : 0.0);
+    const Eigen::LLT<Eigen::MatrixXd> llt(K);
+    if (llt.info() != Eigen::Success) return -1e300;
+    const double logdet = 2.0 * llt.matrixLLT().diagonal().array().log().sum();
+    const Eigen::MatrixXd a = llt.solve(y);
+    return -0.5 * (y.cwiseProduct(a)).sum() - 1.5 * logdet;
+  }
+  void Fit(const std::vector<Eigen::Vector2d>& xs, const std::vector<Eigen::Vector3d>& ys) {
+    x = xs;
+    mean.setZero();
+    for (const Eigen::Vector3d& y : ys) mean += y;
+    mean /= static_cast<double>(ys.size());
+    const Eigen::Index n = static_cast<Eigen::Index>(x.size());
+    Eigen::MatrixXd K(n, n), Y(n, 3);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      Y.row(i) = (ys[static_cast<std::size_t>(i)] - mean).transpose();
+      for (Eigen::Index j = 0; j <= i; ++j)
+        K(i, j) = K(j, i) = this->K(x[static_cast<std::size_t>(i)], x[static_cast<std::size_t>(j)]) +
+                            (i == j ? sn * sn : 0.0);
+    }
+    alpha = K.llt().solve(Y);
+  }
+  Eigen::Vector3d Predict(const Eigen::Vector2d& p) const {
+    Eigen::Vector3d f = mean;
+    for (std::size_t i = 0; i < x.size(); ++i)
+      f += K(p, x[i]) * alpha.row(static_cast<Eigen::Index>(i)).transpose();
+    return f;
+  }
+};
+
+std::vector<Measurement> BenchAalto(const BenchContext& ctx) {
+  const std::string sensor = "nexus";
+  std::vector<SurveyTrack> fit;
+  std::vector<Eigen::Vector2d> xs;
+  std::vector<Eigen::Vector3d> ys;
+  for (int seq : {1, 2}) {
+    const SensorLog log = ReadAalto(sensor, seq);
+    fit.push_back(BuildSurveyTrack(log, TrackOptions{}, nullptr));
+    fit.back().id = seq;
+    for (const ReferencePoint& r : log.reference) xs.push_back({r.east_m, r.north_m});
+    for (const Vec3Sample& m : log.mag_uT) ys.push_back(m.v);
+  }
+  const SensorLog test = ReadAalto(sensor, 3);
+  const GridSpec grid = GridSpec::FromExtent(-1.7, -4.0, 5.2, 1.7, 0.1);
+  // Windows of at most a quarter of the 0.1-m spacing.
+  TrackOptions topt;
+  topt.window_max_move_m = 0.025;
+  for (SurveyTrack& t : fit) {
+    const SensorLog log = ReadAalto(sensor, static_cast<int>(t.id));
+    t = BuildSurveyTrack(log, topt, nullptr);
+    t.id = &t == &fit[0] ? 1 : 2;
+  }
+  // The mean of the data stands in for the WMM (the Vicon frame is not ENU).
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& y : ys) mean += y;
+  mean /= static_cast<double>(ys.size());
+  // The roughness of this field (a robot 10 cm above a steel-reinforced
+  // floor: 4 to 94 uT) is far above a building's at walking height: choose
+  // the curvature roughness by hold-out (fit sequence 1, predict 2), as the
+  // GP chooses its hyperparameters by marginal likelihood.
+  MapSolverOptions opt;
+  opt.wmm_prior_sigma_uT = 50.0;
+  MapSolution sol;
+  double best_rho = 3.0;
+  const double t_map = TimeSeconds([&] {
+    double best = 1e300;
+    for (double rho : {3.0, 10.0, 30.0, 100.0}) {
+      MapSolverOptions o = opt;
+      o.curvature_roughness_uT_per_m = rho;
+      const MapSolution s1 = SolveSurveyMap({fit[0]}, {{0, 0.0, grid}}, mean, o);
+      double sq = 0.0;
+      for (const TrackSample& ws : fit[1].samples)
+        sq += (s1.map.floors.front().LookupField(ws.p_en_m).field_enu_uT - ws.mag_uT).squaredNorm();
+      if (sq < best) {
+        best = sq;
+        best_rho = rho;
+      }
+    }
+    opt.curvature_roughness_uT_per_m = best_rho;
+    sol = SolveSurveyMap(fit, {{0, 0.0, grid}}, mean, opt);
+  });
+  const FloorMap& f = sol.map.floors.front();
+  std::vector<double> e_map, e_mag_map, e_gp, e_mag_gp, e_mean;
+  // GP: hyperparameters on a subsample, fit on a larger one.
+  std::mt19937 rng(5);
+  const auto subsample = [&](std::size_t n, std::vector<Eigen::Vector2d>* sx,
+                             std::vector<Eigen::Vector3d>* sy) {
+    std::vector<std::size_t> idx(xs.size());
+    std::iota(idx.begin(), idx.end(), 0);
+    std::shuffle(idx.begin(), idx.end(), rng);
+    for (std::size_t i = 0; i < std::min(n, idx.size()); ++i) {
+      sx->push_back(xs[idx[i]]);
+      sy->push_back(ys[idx[i]]);
+    }
+  };
+  Gp gp;
+  const std::size_t n_hyp = ctx.quick ? 300 : 800, n_fit = ctx.quick ? 600 : 3000;
+  const double t_gp = TimeSeconds([&] {
+    std::vector<Eigen::Vector2d> hx;
+    std::vector<Eigen::Vector3d> hy;
+    subsample(n_hyp, &hx, &hy);
+    Eigen::Vector3d m = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& y : hy) m += y;
+    m /= static_cast<double>(hy.size());
+    Eigen::MatrixXd Y(static_cast<Eigen::Index>(hy.size()), 3);
+    for (std::size_t i = 0; i < hy.size(); ++i)
+      Y.row(static_cast<Eigen::Index>(i)) = (hy[i] - m).transpose();
+    double best = -1e300;
+    for (double l : {0.1, 0.15, 0.2, 0.3, 0.45, 0.7})
+      for (double sf : {3.0, 6.0, 12.0})
+        for (double sn : {0.5, 1.0, 2.0, 4.0}) {
+          const double ll = Gp::LogLik(hx, Y, l, sf, sn);
+          if (ll > best) {
+            best = ll;
+            gp.l = l;
+            gp.sf = sf;
+            gp.sn = sn;
+          }
+        }
+    std::vector<Eigen::Vector2d> fx;
+    std::vector<Eigen::Vector3d> fy;
+    subsample(n_fit, &fx, &fy);
+    gp.Fit(fx, fy);
+  });
+  double t_gp_predict = 0.0;
+  for (std::size_t k = 0; k < test.mag_uT.size(); k += 10) {
+    const Eigen::Vector2d p(test.reference[k].east_m, test.reference[k].north_m);
+    const Eigen::Vector3d y = test.mag_uT[k].v;
+    const FieldSample fs = f.LookupField(p);
+    e_map.push_back((fs.field_enu_uT - y).norm());
+    e_mag_map.push_back(fs.field_enu_uT.norm() - y.norm());
+    Eigen::Vector3d g;
+    t_gp_predict += TimeSeconds([&] { g = gp.Predict(p); });
+    e_gp.push_back((g - y).norm());
+    e_mag_gp.push_back(g.norm() - y.norm());
+    e_mean.push_back((mean - y).norm());
+  }
+  return {Info("magmap map: RMS field vector error on sequence 3", Rms(e_map), "uT"),
+          Info("magmap map: RMS |B| error", Rms(e_mag_map), "uT"),
+          Info("magmap map: fit time (roughness by hold-out + final fit, all samples)", t_map, "s"),
+          Info("magmap map: chosen curvature roughness", best_rho, "uT/m"),
+          Info("GP baseline: RMS field vector error", Rms(e_gp), "uT"),
+          Info("GP baseline: RMS |B| error", Rms(e_mag_gp), "uT"),
+          Info("GP baseline: hyperparameters + fit time (subsamples)", t_gp, "s"),
+          Info("GP baseline: prediction time", t_gp_predict, "s"),
+          Info("GP baseline: length scale", gp.l, "m"),
+          Info("mean-field predictor: RMS field vector error", Rms(e_mean), "uT")};
+}
+
+MAGMAP_BENCH_CASE({"Survey map solve", "real: aalto_magnetic_data (nexus)",
+                   "world-frame samples with Vicon positions: fit sequences 1-2 (18k samples) "
+                   "on a 0.1-m grid, predict sequence 3; baseline: squared-exponential GP, "
+                   "hyperparameters by marginal likelihood on 800 samples, fit on 3000",
+                   BenchAalto});
+
+// ---- Real data: ilc2020_msft ---------------------------------------------------
+
+// The log up to t_end_s (every stream).
+SensorLog Truncate(const SensorLog& log, double t_end_s) {
+  SensorLog out = log;
+  const auto cut = [t_end_s](auto& v) {
+    v.erase(std::remove_if(v.begin(), v.end(), [t_end_s](const auto& x) { return x.t_s > t_end_s; }),
+            v.end());
+  };
+  cut(out.acc_mps2);
+  cut(out.gyro_radps);
+  cut(out.mag_uT);
+  cut(out.mag_raw_uT);
+  cut(out.mag_bias_uT);
+  cut(out.pressure);
+  cut(out.gnss);
+  cut(out.reference);
+  cut(out.orientation);
+  return out;
+}
+
+std::vector<Measurement> BenchIlc(const BenchContext&) {
+  const std::string dir = SharedDataDir() + "/real/ilc2020_msft/data/site1/F1/path_data_files/";
+  const SensorLog a = ReadLog(dir + "5dd9ef829191710006b5707a.txt");
+  const SensorLog b = ReadLog(dir + "5dd9ef979191710006b57086.txt");
+  // The two traces do not overlap: their closest approach.
+  double closest = 1e9;
+  for (const ReferencePoint& p : a.reference)
+    for (const ReferencePoint& q : b.reference)
+      closest = std::min(closest, std::hypot(p.east_m - q.east_m, p.north_m - q.north_m));
+  // Trace b walks part of its path twice: map from its first half (to the
+  // 9th waypoint), predict |F| along the second half where the first passed
+  // within 1 m.
+  const double split = b.reference[8].t_s;
+  const SensorLog first = Truncate(b, split);
+  SurveyTrack tb = BuildSurveyTrack(first, TrackOptions{}, nullptr);
+  tb.iron_known = first.mag_calibrated;  // Android's calibrated field
+  tb.id = 1;
+  double e0 = 1e9, n0 = 1e9, e1 = -1e9, n1 = -1e9, mean_norm = 0.0;
+  for (const TrackSample& s : tb.samples) {
+    e0 = std::min(e0, s.p_en_m.x());
+    n0 = std::min(n0, s.p_en_m.y());
+    e1 = std::max(e1, s.p_en_m.x());
+    n1 = std::max(n1, s.p_en_m.y());
+  }
+  for (const Vec3Sample& m : first.mag_uT) mean_norm += m.v.norm();
+  mean_norm /= static_cast<double>(first.mag_uT.size());
+  const GridSpec grid = GridSpec::FromExtent(e0 - 3, n0 - 3, e1 + 3, n1 + 3, 0.5);
+  // A field of that magnitude at a mid-latitude inclination for the prior:
+  // the floor-map frame of the trace is not georeferenced.
+  const Eigen::Vector3d prior = Eigen::Vector3d(0.0, 0.6, -0.8) * mean_norm;
+  MapSolution sol;
+  const double t =
+      TimeSeconds([&] { sol = SolveSurveyMap({tb}, {{0, 0.0, grid}}, prior, MapSolverOptions{}); });
+  const FloorMap& f = sol.map.floors.front();
+  const ReferenceTrajectory rb = BuildReferenceTrajectory(b, ReferenceKind::kAuto, nullptr);
+  const std::vector<double>& cov = f.FindLayer(layer::kCoverage)->values;
+  std::vector<double> err, abs_err, err_const;
+  for (std::size_t k = 0; k < b.mag_uT.size(); k += 5) {
+    if (b.mag_uT[k].t_s <= split) continue;
+    const PositionEstimate p = rb.At(b.mag_uT[k].t_s);
+    if (!p.valid || !f.grid.Contains(p.p_en_m)) continue;
+    int i = 0, j = 0;
+    f.grid.NearestNode(p.p_en_m, &i, &j);
+    if (!(cov[f.grid.Index(i, j)] <= 1.0)) continue;
+    err.push_back(f.Lookup(layer::kIntensity, p.p_en_m).value - b.mag_uT[k].v.norm());
+    abs_err.push_back(std::abs(err.back()));
+    err_const.push_back(mean_norm - b.mag_uT[k].v.norm());
+  }
+  return {Info("traces 5dd9ef82 and 5dd9ef97: closest approach of their waypoints", closest, "m"),
+          Info("trace 5dd9ef97, second half where the first passed within 1 m: RMS |F| error",
+               Rms(err), "uT"),
+          Info("|F| error, median of absolute", Quantile(abs_err, 0.5), "uT"),
+          Info("constant-|F| predictor (first half's mean): RMS error", Rms(err_const), "uT"),
+          Info("samples compared (every 5th)", static_cast<double>(err.size()), ""),
+          Info("solve time", t, "s")};
+}
+
+MAGMAP_BENCH_CASE({"Survey map solve", "real: ilc2020_msft",
+                   "the two traces do not overlap (closest approach reported), so: map from "
+                   "the first half of trace 5dd9ef97 (waypoints as checkpoints, DR between "
+                   "them, Android-calibrated magnetometer), |F| predicted along its second "
+                   "half where it walks the same corridor again",
+                   BenchIlc});
 
 }  // namespace
 }  // namespace magmap::bench

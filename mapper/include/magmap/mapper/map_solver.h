@@ -103,7 +103,7 @@ struct MapSolverOptions {
   double loss_scale = 3.0;
 
   // Solver.
-  int max_iterations = 50;
+  int max_iterations = 12;
   int start_iterations = 5;  // stage 1 (no robust loss) before stage 2
   double function_tolerance = 1e-6;
   LinearSolver linear_solver = LinearSolver::kAuto;

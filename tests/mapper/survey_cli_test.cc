@@ -1,0 +1,175 @@
+// `magmap survey import`, `magmap map solve` and the export of the solved
+// map, end to end through the built binary on a real SQLite file, with a
+// short simulated survey of the demo building; and a failed solve that must
+// leave the previous map as it was.
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "cli/cli_harness.h"
+#include "store/store_test_util.h"
+#include "test_paths.h"
+
+namespace magmap::test {
+namespace {
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// One simulation for the whole suite (two and a half minutes of the
+// survey route: the first three lanes).
+class SurveyCliTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new ScratchDir();
+    const RunResult r = RunMagmap({"simulate", SourcePath("maps/demo-building.yaml"), "--out",
+                                   dir_->File("sim"), "--duration-s", "150"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  std::string Survey(const std::string& f) const { return dir_->File("sim/survey/" + f); }
+  std::string CreateSite(const std::string& name) const {
+    const std::string db = dir_->File(name);
+    const RunResult r =
+        RunMagmap({"site", "create", db, "--name", "demo", "--lat", "46.51910", "--lon",
+                   "6.56680", "--height-m", "400", "--date", "2026-06-01", "--extent",
+                   "-1,-1,57,9", "--spacing-m", "0.5", "--floors", "2", "--floor-height-m", "4"});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return db;
+  }
+  static ScratchDir* dir_;
+};
+ScratchDir* SurveyCliTest::dir_ = nullptr;
+
+TEST_F(SurveyCliTest, ImportSolveAndExport) {
+  const std::string db = CreateSite("a.db");
+  RunResult r = RunMagmap({"survey", "import", db, Survey("log.csv"), "--reference",
+                           Survey("truth_trajectory.csv"), "--floor", "0", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json imp = nlohmann::json::parse(r.out);
+  EXPECT_EQ(imp["survey_id"], 1);
+  EXPECT_EQ(imp["frame"], "body");
+  EXPECT_EQ(imp["reference"], "trajectory");
+  EXPECT_GT(imp["windows"].get<int>(), 500);
+  EXPECT_GT(imp["heading_observations"].get<int>(), 20);
+
+  r = RunMagmap({"map", "solve", db, "--floor", "0", "--label", "first", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("iteration"), std::string::npos) << "progress on stderr: " << r.err;
+  const nlohmann::json rep = nlohmann::json::parse(r.out);
+  EXPECT_EQ(rep["version"], 1);
+  EXPECT_TRUE(rep["success"].get<bool>());
+  EXPECT_LT(rep["rms_after_uT"].get<double>(), rep["rms_before_uT"].get<double>());
+  ASSERT_EQ(rep["tracks"].size(), 1u);
+  const nlohmann::json& t = rep["tracks"][0];
+  // The simulated device's hard iron is (12, -25, 40) uT.
+  EXPECT_NEAR(t["hard_iron_uT"][0].get<double>(), 12.0, 1.5);
+  EXPECT_NEAR(t["hard_iron_uT"][1].get<double>(), -25.0, 1.5);
+  EXPECT_TRUE(t.contains("heading_offset_deg"));
+  EXPECT_TRUE(t.contains("mean_gyro_bias_deg_s"));
+
+  // The report is the map's statistics.
+  r = RunMagmap({"map", "show", db, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json show = nlohmann::json::parse(r.out);
+  EXPECT_EQ(show["label"], "first");
+  EXPECT_EQ(show["statistics"]["tracks"].size(), 1u);
+  EXPECT_EQ(show["surveys"], nlohmann::json::array({1}));
+  std::vector<std::string> layers;
+  for (const nlohmann::json& l : show["floors"][0]["layers"]) layers.push_back(l["name"]);
+  for (const char* want : {"F_E_uT", "F_N_uT", "F_U_uT", "deviation_deg", "sigma_deviation_deg",
+                           "intensity_uT", "anomaly_uT", "inclination_deg", "coverage_m"})
+    EXPECT_NE(std::find(layers.begin(), layers.end(), want), layers.end()) << want;
+
+  const std::string csv = dir_->File("a.csv");
+  r = RunMagmap({"map", "export", db, "--out", csv});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::istringstream in(ReadFile(csv));
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line.rfind("floor,east_m,north_m,lat_deg,lon_deg,F_E_uT,F_N_uT,F_U_uT,deviation_deg,"
+                       "sigma_deviation_deg,coverage_m",
+                       0),
+            0u);
+  int rows = 0, near_path = 0;
+  while (std::getline(in, line)) {
+    ++rows;
+    std::vector<std::string> f;
+    std::stringstream ls(line);
+    std::string c;
+    while (std::getline(ls, c, ',')) f.push_back(c);
+    ASSERT_GE(f.size(), 11u);
+    if (!f[10].empty() && std::stod(f[10]) < 0.5) {
+      ++near_path;
+      // Within half a metre of the survey the map has values and a sigma.
+      EXPECT_FALSE(f[5].empty());
+      EXPECT_GT(std::stod(f[9]), 0.0);
+      EXPECT_LT(std::stod(f[9]), 30.0);
+    }
+  }
+  EXPECT_EQ(rows, 117 * 21);  // floor 0 only: the solve was for floor 0
+  EXPECT_GT(near_path, 300);
+}
+
+TEST_F(SurveyCliTest, FailedSolveLeavesThePreviousMapIntact) {
+  const std::string db = CreateSite("b.db");
+  RunResult r = RunMagmap({"survey", "import", db, Survey("log.csv"), "--reference",
+                           Survey("truth_trajectory.csv"), "--floor", "0"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = RunMagmap({"map", "solve", db, "--floor", "0", "--quiet"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string before = dir_->File("before.csv"), after = dir_->File("after.csv");
+  ASSERT_EQ(RunMagmap({"map", "export", db, "--out", before}).exit_code, 0);
+
+  // The survey walked floor 0: a solve of floor 1 alone has no data and
+  // fails; a solve with an invalid config fails before any work.
+  r = RunMagmap({"map", "solve", db, "--floor", "1", "--quiet"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("no survey"), std::string::npos) << r.err;
+  const std::string cfg = dir_->File("bad.yaml");
+  std::ofstream(cfg) << "loss: cauchy\nknot_interval: 20\n";
+  r = RunMagmap({"map", "solve", db, "--config", cfg});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("knot_interval"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(":2:"), std::string::npos) << "names the line: " << r.err;
+
+  r = RunMagmap({"map", "list", db, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out).size(), 1u);
+  ASSERT_EQ(RunMagmap({"map", "export", db, "--out", after}).exit_code, 0);
+  EXPECT_EQ(ReadFile(before), ReadFile(after));
+  EXPECT_EQ(RunMagmap({"site", "check", db}).exit_code, 0);
+}
+
+TEST_F(SurveyCliTest, ImportRefusesBadInputWithOneLine) {
+  const std::string db = CreateSite("c.db");
+  RunResult r = RunMagmap({"survey", "import", db, dir_->File("missing.csv")});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(CountLines(r.err), 1) << r.err;
+  const std::string ref = dir_->File("ref.csv");
+  std::ofstream(ref) << "t_s,x,y\n0,1,2\n1,2,3\n";
+  r = RunMagmap({"survey", "import", db, Survey("log.csv"), "--reference", ref});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("east_m"), std::string::npos) << r.err;
+  EXPECT_EQ(CountLines(r.err), 1) << r.err;
+  // Nothing was stored by the refused imports.
+  r = RunMagmap({"site", "show", db, "--json"});
+  ASSERT_EQ(r.exit_code, 0);
+  EXPECT_EQ(nlohmann::json::parse(r.out)["surveys"], 0);
+  r = RunMagmap({"map", "solve", db});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("no survey"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace magmap::test
