@@ -10,6 +10,7 @@ magmap_add_library(calib
     src/device_profile.cc
     src/ellipsoid_fit.cc
     src/gyro_calibration.cc
+    src/mag_alignment.cc
     src/mag_calibration.cc
     src/step_length_calibration.cc
   PUBLIC_LIBS magmap::navcore

@@ -4,6 +4,9 @@
 # shaft. The `site` block is also read by `magmap demo`.
 #
 # Routes (magmap simulate writes one folder per route):
+#   calibration the phone turned through many orientations on the lawn
+#               30 m south-west of the building (no source within 45 m),
+#               for the device calibration (`magmap demo` runs it first);
 #   survey      lanes 2.5 m apart along east, checkpoints at every lane end;
 #   navigation  a walk near (between) the survey lanes, with a pause,
 #               backward and side steps.
@@ -21,7 +24,7 @@ site:
   buildings:
     - name: main
       outline_m: [[0, 0], [60, 0], [60, 40], [0, 40]]
-  grid: {min_m: [-5, -5], max_m: [65, 45], spacing_m: 0.5, height_above_floor_m: 1.0}
+  grid: {min_m: [-5, -5], max_m: [65, 45], spacing_m: 0.5, height_above_floor_m: 1.3}   # hand-held: 1.0 m waist + 0.3 m lever
 
 sources:
   dipole_cutoff_m: 20
@@ -111,6 +114,26 @@ device:
         scale_std: 0, misalignment_std_deg: 0, quantum_uT: 0.15}
 
 routes:
+  - name: calibration
+    type: rotations
+    position_m: [-25, -25]
+    initial_azimuth_deg: 0
+    start_still_s: 10
+    end_still_s: 10
+    steps:
+      - {axis: z, angle_deg: 360, duration_s: 8, pause_s: 2}     # flat, a full turn
+      - {axis: x, angle_deg: 360, duration_s: 8, pause_s: 2}     # tumble top over
+      - {axis: y, angle_deg: 360, duration_s: 8, pause_s: 2}     # roll over the long side
+      - {axis: x, angle_deg: 90, duration_s: 2, pause_s: 1}      # stand it up
+      - {axis: y, angle_deg: 360, duration_s: 8, pause_s: 2}     # turn it upright
+      - {axis: x, angle_deg: -90, duration_s: 2, pause_s: 1}
+      - {axis: [1, 1, 0], angle_deg: 360, duration_s: 8, pause_s: 2}
+      - {axis: [1, 0, 1], angle_deg: 360, duration_s: 8, pause_s: 2}
+      - {axis: [0, 1, 1], angle_deg: -360, duration_s: 8, pause_s: 2}
+      - {axis: y, angle_deg: 180, duration_s: 4, pause_s: 1}     # face down
+      - {axis: z, angle_deg: 360, duration_s: 8, pause_s: 2}
+      - {axis: y, angle_deg: -180, duration_s: 4, pause_s: 1}
+      - {axis: z, angle_deg: 720, duration_s: 12, pause_s: 2}    # two slow flat turns
   - name: survey
     speed_mps: 1.0
     lanes: {from_m: [2, 2], to_m: [56, 37], spacing_m: 2.5, along: east}

@@ -13,6 +13,7 @@ magmap_add_library(navcore
     src/log_io.cc
     src/log_validation.cc
     src/map_field_reference.cc
+    src/map_matcher.cc
     src/motion_direction.cc
     src/navigator.cc
     src/pdr_ekf.cc

@@ -62,8 +62,9 @@ add_dependencies(store_cli_test magmap)
 magmap_add_test(calib
   SOURCES calib/calibration_gates_test.cc calib/compass_swing_test.cc
           calib/device_profile_test.cc calib/gyro_calibration_test.cc
-          calib/mag_calibration_test.cc calib/step_length_calibration_test.cc
-  LIBS magmap::calib)
+          calib/mag_alignment_test.cc calib/mag_calibration_test.cc
+          calib/step_length_calibration_test.cc
+  LIBS magmap::calib magmap_sim)
 magmap_add_test(calibrate_cli
   SOURCES calib/calibrate_cli_test.cc cli/cli_harness.cc
   LIBS magmap::calib nlohmann_json::nlohmann_json)
@@ -72,11 +73,20 @@ add_dependencies(calibrate_cli_test magmap)
 magmap_add_test(navcore_nav
   SOURCES navcore/nav_components_test.cc navcore/pdr_filter_test.cc navcore/map_aided_test.cc
   LIBS magmap::navcore)
+magmap_add_test(navcore_map_matcher SOURCES navcore/map_matcher_test.cc LIBS magmap::navcore)
 
 magmap_add_test(navigate_cli
   SOURCES cli/navigate_cli_test.cc cli/cli_harness.cc
   LIBS magmap::navcore nlohmann_json::nlohmann_json)
 add_dependencies(navigate_cli_test magmap)
+magmap_add_test(navigate_site_cli
+  SOURCES cli/navigate_site_cli_test.cc cli/cli_harness.cc
+  LIBS magmap::store nlohmann_json::nlohmann_json)
+add_dependencies(navigate_site_cli_test magmap)
+magmap_add_test(demo_cli
+  SOURCES cli/demo_cli_test.cc cli/cli_harness.cc
+  LIBS nlohmann_json::nlohmann_json)
+add_dependencies(demo_cli_test magmap)
 
 magmap_add_test(cli
   SOURCES cli/cli_test.cc cli/cli_harness.cc

@@ -6,6 +6,7 @@ configure_file(magmap/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/magmap_
 # executable stays a thin main() and the benchmark runner can reuse helpers.
 add_library(magmap_cli STATIC
   magmap/cli_common.cc
+  magmap/commands.cc
   magmap/cmd_declination.cc
   magmap/cmd_demo.cc
   magmap/cmd_simulate.cc
@@ -39,5 +40,6 @@ add_executable(magmap_bench
   bench/bench_store.cc
   bench/bench_calib.cc
   bench/bench_render.cc
-  bench/bench_survey.cc)
+  bench/bench_survey.cc
+  bench/bench_map_match.cc)
 target_link_libraries(magmap_bench PRIVATE magmap_cli magmap_warnings)

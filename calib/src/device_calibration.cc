@@ -120,6 +120,56 @@ DeviceCalibrationResult CalibrateDevice(const SensorLog& log,
     r.notes.push_back("gyro bias not estimated: " + r.gyro.message);
   }
 
+  // Magnetometer-to-gyro alignment: a second stage on the corrected field,
+  // with the gyro corrected by its own calibration.
+  if (options.align_gyro) {
+    if (options.two_d) {
+      r.notes.push_back(
+          "no magnetometer-to-gyro alignment in 2-D mode: turns about one axis cannot determine "
+          "it");
+    } else if (r.has_mag) {
+      std::vector<Vec3Sample> corrected;
+      corrected.reserve(mag_stream.size());
+      for (const auto& m : mag_stream) corrected.push_back({m.t_s, r.mag.calibration.Correct(m.v)});
+      MagAlignmentOptions ao = options.align;
+      ao.gyro_bias_radps = r.gyro.calibration.bias_radps;
+      ao.gyro_scale = r.gyro.calibration.scale;
+      r.alignment = AlignMagToGyro(corrected, log.gyro_radps, ao);
+      if (log.gyro_radps.empty()) r.alignment.message = "the log has no gyro samples to align to";
+      r.has_alignment = r.alignment.ok;
+      const double std_deg = r.alignment.ok ? RadToDeg(r.alignment.std_rad.maxCoeff()) : NAN;
+      r.gates.push_back(SwingGate(
+          "alignment_uncertainty", std_deg, options.limits.alignment_std_deg, "deg", true,
+          r.alignment.ok ? "the gyro does not determine the magnetometer's rotation well enough: "
+                           "turn the device steadily about at least two different axes (roll "
+                           "it, then turn it end over end), away from steel"
+                         : r.alignment.message));
+      // The pair residual of a consistent model is the magnetometer noise of
+      // two samples, sqrt(2) x the fit's residual per component; far above
+      // it the gyro does not predict the field's rotation (clocks offset,
+      // an unknown gyro bias, a field that changed) and the rotation found
+      // is not to be trusted whatever its sigma says.
+      const double ratio = r.alignment.ok ? r.alignment.residual_rms_uT /
+                                                (std::sqrt(2.0) * r.mag.residual_rms_uT)
+                                          : NAN;
+      r.gates.push_back(SwingGate(
+          "alignment_consistency", ratio, options.limits.alignment_residual_ratio, "", true,
+          r.alignment.ok
+              ? fmt::format("the gyro does not predict how the field turned (pair residual {:.2f} "
+                            "uT against {:.2f} uT of magnetometer noise): check that the gyro "
+                            "and magnetometer share one clock, and rest the device for 5 s at "
+                            "the start and the end so that the gyro bias is known",
+                            r.alignment.residual_rms_uT,
+                            std::sqrt(2.0) * r.mag.residual_rms_uT)
+              : r.alignment.message));
+      if (r.alignment.ok) {
+        r.mag.calibration.r_body_mag = r.alignment.r_body_mag;
+        r.mag.calibration.aligned = true;
+        p.mag = r.mag.calibration;
+      }
+    }
+  }
+
   if (options.two_d && r.has_mag) {
     CompassSwingOptions so;
     so.gyro_bias_radps = r.gyro.calibration.bias_radps;

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
 #include "magmap/navcore/errors.h"
@@ -19,7 +20,8 @@ using nlohmann::json;
 constexpr const char* kFormat = "magmap-device-profile";
 constexpr int kVersion = 1;
 constexpr const char* kConvention =
-    "mag_raw = S * mag_true + h; mag = S^-1 * (mag_raw - h); h = hard_iron_uT, S = soft_iron";
+    "mag_raw = S * mag_true + h; mag = S^-1 * (mag_raw - h); h = hard_iron_uT, S = soft_iron; "
+    "with mag_alignment: mag_body = R_body_mag * S^-1 * (mag_raw - h)";
 
 json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
@@ -85,8 +87,17 @@ std::string DeviceProfileToJson(const DeviceProfile& p) {
     j["field_source"] = p.field_from_wmm ? "wmm" : "estimated";
     j["residual_rms_uT"] = Num(p.residual_rms_uT);
     j["coverage_pct"] = Num(p.coverage_pct);
+    if (p.mag.aligned) {
+      const Eigen::AngleAxisd aa(p.mag.r_body_mag);
+      j["mag_alignment"] = {{"r_body_mag", Mat(p.mag.r_body_mag)},
+                            {"rotation_vector_deg", Vec(RadToDeg(aa.angle()) * aa.axis())},
+                            {"angle_deg", RadToDeg(aa.angle())}};
+    } else {
+      j["mag_alignment"] = nullptr;
+    }
   } else {
     j["mag_model"] = nullptr;
+    j["mag_alignment"] = nullptr;
   }
   if (p.has_swing) {
     j["compass_swing"] = {{"a_deg", RadToDeg(p.swing.a_rad)}, {"b_deg", RadToDeg(p.swing.b_rad)},
@@ -174,6 +185,28 @@ DeviceProfile DeviceProfileFromJson(const std::string& text, const std::string& 
     p.field_from_wmm = rd.Text(j, "field_source") == "wmm";
     p.residual_rms_uT = rd.Number(j, "residual_rms_uT", "");
     p.coverage_pct = rd.Number(j, "coverage_pct", "");
+    if (j.contains("mag_alignment") && !j.at("mag_alignment").is_null()) {
+      const json& a = j.at("mag_alignment");
+      if (!a.is_object() || !a.contains("r_body_mag") || !a.at("r_body_mag").is_array() ||
+          a.at("r_body_mag").size() != 3)
+        rd.Fail("mag_alignment.r_body_mag", "must be 3 rows of 3 numbers");
+      Eigen::Matrix3d r;
+      for (int i = 0; i < 3; ++i) {
+        const json& row = a.at("r_body_mag")[i];
+        if (!row.is_array() || row.size() != 3)
+          rd.Fail("mag_alignment.r_body_mag", "must be 3 rows of 3 numbers");
+        for (int c = 0; c < 3; ++c) {
+          if (!row[c].is_number()) rd.Fail("mag_alignment.r_body_mag", "must be 3 rows of 3 numbers");
+          r(i, c) = row[c].get<double>();
+        }
+      }
+      // A rotation: R^T R = I and det R = +1 (to the 1e-6 a JSON round trip keeps).
+      if ((r.transpose() * r - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
+          !(r.determinant() > 0.0))
+        rd.Fail("mag_alignment.r_body_mag", "must be a rotation matrix");
+      p.mag.r_body_mag = r;
+      p.mag.aligned = true;
+    }
   }
   if (j.contains("compass_swing") && !j.at("compass_swing").is_null()) {
     const json& c = j.at("compass_swing");

@@ -172,11 +172,11 @@ bool ParseMagModel(const std::string& text, MagModel* out) {
 }
 
 Eigen::Vector3d MagCalibration::Correct(const Eigen::Vector3d& mag_raw_uT) const {
-  return soft_iron.ldlt().solve(mag_raw_uT - hard_iron_uT);
+  return r_body_mag * soft_iron.ldlt().solve(mag_raw_uT - hard_iron_uT);
 }
 
 Eigen::Vector3d MagCalibration::Distort(const Eigen::Vector3d& mag_uT) const {
-  return soft_iron * mag_uT + hard_iron_uT;
+  return soft_iron * (r_body_mag.transpose() * mag_uT) + hard_iron_uT;
 }
 
 double MagnitudeSpreadPct(const std::vector<Eigen::Vector3d>& mag_uT, int block) {
@@ -195,6 +195,37 @@ double MagnitudeSpreadPct(const std::vector<Eigen::Vector3d>& mag_uT, int block)
   const double mean = sum / n;
   const double var = std::max(0.0, sum2 / n - mean * mean);
   return mean > 0.0 ? 100.0 * std::sqrt(var) / mean : NAN;
+}
+
+MagnitudeSpreadSplit SplitMagnitudeSpread(const std::vector<Eigen::Vector3d>& mag_uT) {
+  MagnitudeSpreadSplit out;
+  out.total_pct = MagnitudeSpreadPct(mag_uT);
+  const std::size_t n = mag_uT.size();
+  if (n < 4 * static_cast<std::size_t>(kSlowLagLast) || !std::isfinite(out.total_pct)) return out;
+  std::vector<double> r(n);
+  double mean = 0.0;
+  for (std::size_t i = 0; i < n; ++i) mean += (r[i] = mag_uT[i].norm());
+  mean /= static_cast<double>(n);
+  for (double& x : r) x -= mean;
+  auto autocov = [&](std::size_t lag) {
+    double s = 0.0;
+    for (std::size_t i = 0; i + lag < n; ++i) s += r[i] * r[i + lag];
+    return s / static_cast<double>(n - lag);
+  };
+  const double c0 = autocov(0);
+  // C(k) = a + b k^2 fitted over the slow lags, extrapolated to a = C_slow(0)
+  // (a smooth process has C(k) ~ C(0) (1 - c k^2) near 0).
+  Eigen::Matrix2d ata = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d atb = Eigen::Vector2d::Zero();
+  for (int k = kSlowLagFirst; k <= kSlowLagLast; ++k) {
+    const Eigen::Vector2d row(1.0, static_cast<double>(k * k));
+    ata += row * row.transpose();
+    atb += row * autocov(static_cast<std::size_t>(k));
+  }
+  const double slow = std::clamp(ata.ldlt().solve(atb)(0), 0.0, c0);
+  out.slow_pct = 100.0 * std::sqrt(slow) / mean;
+  out.noise_pct = 100.0 * std::sqrt(c0 - slow) / mean;
+  return out;
 }
 
 double MagObservability(const std::vector<Eigen::Vector3d>& mag_raw_uT,
@@ -389,6 +420,9 @@ MagCalibrationSummary CalibrateMagnetometer(const std::vector<Eigen::Vector3d>& 
   s.residual_rms_pct = 100.0 * s.residual_rms_uT / s.field_uT;
   s.calibrated_magnitude_spread_pct = MagnitudeSpreadPct(corrected);
   s.calibrated_magnitude_spread_block_pct = MagnitudeSpreadPct(corrected, kSpreadBlockSamples);
+  const MagnitudeSpreadSplit split = SplitMagnitudeSpread(corrected);
+  s.magnitude_noise_floor_pct = split.noise_pct;
+  s.calibrated_spread_above_noise_pct = split.slow_pct;
   s.ok = true;
   s.message = fmt::format("{} model fitted to {} samples in {} iterations", MagModelName(model),
                           s.samples, s.iterations);

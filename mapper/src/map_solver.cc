@@ -9,13 +9,16 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <numeric>
+#include <string>
 
 #include <ceres/ceres.h>
 
 #include "magmap/navcore/errors.h"
 #include "magmap/navcore/frames.h"
+#include "field_tiles.h"
 #include "map_costs.h"
 
 namespace magmap {
@@ -116,6 +119,344 @@ ceres::LossFunction* MakeLoss(RobustLoss loss, double scale) {
   return nullptr;
 }
 
+// The whitened residual of a window at the current values (the cost
+// functors of map_costs.h evaluated without Ceres).
+Eigen::Vector3d WindowResidual(const Window& w, const std::vector<TrackState>& states,
+                               const std::vector<FloorState>& floors) {
+  const TrackState& st = states[static_cast<std::size_t>(w.track)];
+  const TrackSample& s = st.track->samples[w.sample];
+  const std::vector<double>& F = floors[static_cast<std::size_t>(w.floor)].F;
+  const double* n[4];
+  for (int k = 0; k < 4; ++k) n[k] = &F[3 * w.w.node[static_cast<std::size_t>(k)]];
+  Eigen::Vector3d r;
+  if (st.body) {
+    const BodyFieldSampleCost cost(w.w.w.data(), w.u, s.R_lvl_body, s.mag_uT, w.sigma_uT);
+    cost(n[0], n[1], n[2], n[3], &st.theta[static_cast<std::size_t>(w.knot)],
+         &st.theta[static_cast<std::size_t>(w.knot) + 1], st.h, st.s, r.data());
+  } else {
+    for (int a = 0; a < 3; ++a) {
+      double f = 0.0;
+      for (int k = 0; k < 4; ++k) f += w.w.w[static_cast<std::size_t>(k)] * n[k][a];
+      r[a] = (f - s.mag_uT[a]) / w.sigma_uT;
+    }
+  }
+  return r;
+}
+
+// The joint nonlinear problem in Ceres (every unknown at once).
+void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& states,
+                    const std::vector<Window>& windows, const Eigen::Vector3d& wmm_field_enu_uT,
+                    const MapSolverOptions& options, LinearSolver ls, Clock::time_point t_start,
+                    double& mount_delta, MapSolveSummary& sum) {
+  // ---- The problem ----------------------------------------------------------
+  ceres::Problem::Options popt;
+  popt.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  popt.enable_fast_removal = false;
+  ceres::Problem problem(popt);
+  auto loss = std::make_unique<ceres::LossFunctionWrapper>(nullptr, ceres::TAKE_OWNERSHIP);
+
+  std::vector<ceres::ResidualBlockId> window_blocks(windows.size());
+  for (std::size_t wi = 0; wi < windows.size(); ++wi) {
+    const Window& w = windows[wi];
+    TrackState& st = states[static_cast<std::size_t>(w.track)];
+    const TrackSample& s = st.track->samples[w.sample];
+    FloorState& fl = floors[static_cast<std::size_t>(w.floor)];
+    double* n0 = fl.Node(w.w.node[0]);
+    double* n1 = fl.Node(w.w.node[1]);
+    double* n2 = fl.Node(w.w.node[2]);
+    double* n3 = fl.Node(w.w.node[3]);
+    if (st.body) {
+      window_blocks[wi] = problem.AddResidualBlock(
+          BodyFieldSampleCost::Create(w.w.w.data(), w.u, s.R_lvl_body, s.mag_uT, w.sigma_uT),
+          loss.get(), {n0, n1, n2, n3, &st.theta[static_cast<std::size_t>(w.knot)],
+                       &st.theta[static_cast<std::size_t>(w.knot) + 1], st.h, st.s});
+    } else {
+      window_blocks[wi] = problem.AddResidualBlock(
+          new LinearCombinationCost({w.w.w[0], w.w.w[1], w.w.w[2], w.w.w[3]}, 3,
+                                    {s.mag_uT.x(), s.mag_uT.y(), s.mag_uT.z()}, w.sigma_uT),
+          loss.get(), {n0, n1, n2, n3});
+    }
+  }
+
+  // Smoothness and the prior, per floor.
+  const double sqrt2 = std::sqrt(2.0);
+  for (FloorState& fl : floors) {
+    const GridSpec& g = fl.spec.grid;
+    const double s = g.spacing_m;
+    const double rho = options.curvature_roughness_uT_per_m;
+    const double gamma = options.gradient_roughness_uT;
+    const std::vector<double> f0 = {wmm_field_enu_uT.x(), wmm_field_enu_uT.y(),
+                                    wmm_field_enu_uT.z()};
+    for (int j = 0; j < g.ny; ++j)
+      for (int i = 0; i < g.nx; ++i) {
+        double* c = fl.Node(g.Index(i, j));
+        problem.AddResidualBlock(new LinearCombinationCost({1.0}, 3, f0, options.wmm_prior_sigma_uT),
+                                 nullptr, {c});
+        if (i + 1 < g.nx)
+          problem.AddResidualBlock(new LinearCombinationCost({-1.0, 1.0}, 3, {}, gamma), nullptr,
+                                   {c, fl.Node(g.Index(i + 1, j))});
+        if (j + 1 < g.ny)
+          problem.AddResidualBlock(new LinearCombinationCost({-1.0, 1.0}, 3, {}, gamma), nullptr,
+                                   {c, fl.Node(g.Index(i, j + 1))});
+        if (i > 0 && i + 1 < g.nx)
+          problem.AddResidualBlock(new LinearCombinationCost({1.0, -2.0, 1.0}, 3, {}, s * rho),
+                                   nullptr,
+                                   {fl.Node(g.Index(i - 1, j)), c, fl.Node(g.Index(i + 1, j))});
+        if (j > 0 && j + 1 < g.ny)
+          problem.AddResidualBlock(new LinearCombinationCost({1.0, -2.0, 1.0}, 3, {}, s * rho),
+                                   nullptr,
+                                   {fl.Node(g.Index(i, j - 1)), c, fl.Node(g.Index(i, j + 1))});
+        if (i + 1 < g.nx && j + 1 < g.ny) {
+          problem.AddResidualBlock(
+              new LinearCombinationCost({1.0, -1.0, -1.0, 1.0}, 3, {}, s * rho / sqrt2), nullptr,
+              {c, fl.Node(g.Index(i + 1, j)), fl.Node(g.Index(i, j + 1)),
+               fl.Node(g.Index(i + 1, j + 1))});
+          if (options.curl_sigma_uT > 0.0)
+            problem.AddResidualBlock(new CurlFreeCost(options.curl_sigma_uT), nullptr,
+                                     {c, fl.Node(g.Index(i + 1, j)), fl.Node(g.Index(i, j + 1)),
+                                      fl.Node(g.Index(i + 1, j + 1))});
+        }
+      }
+  }
+
+  // Heading: direction of travel, bias random walk and size; iron priors.
+  bool any_heading = false;
+  for (TrackState& st : states) {
+    if (!st.body) continue;
+    const SurveyTrack& t = *st.track;
+    for (const HeadingObservation& h : t.headings) {
+      int k = 0;
+      double u = 0.0;
+      st.Knot(h.t_s, &k, &u);
+      problem.AddResidualBlock(
+          new TravelHeadingCost(h.travel_azimuth_rad - t.mounting_offset_rad, h.level_azimuth_rad,
+                                u, h.sigma_rad),
+          nullptr,
+          {&st.theta[static_cast<std::size_t>(k)], &st.theta[static_cast<std::size_t>(k) + 1],
+           &mount_delta});
+      any_heading = true;
+    }
+    const double dt = st.dt;
+    const double rw_sigma = dt * options.gyro_bias_rw_radps_per_sqrt_s * std::sqrt(dt);
+    for (std::size_t k = 0; k + 2 < st.theta.size(); ++k)
+      problem.AddResidualBlock(new LinearCombinationCost({1.0, -2.0, 1.0}, 1, {}, rw_sigma),
+                               nullptr, {&st.theta[k], &st.theta[k + 1], &st.theta[k + 2]});
+    for (std::size_t k = 0; k + 1 < st.theta.size(); ++k)
+      problem.AddResidualBlock(
+          new LinearCombinationCost({-1.0, 1.0}, 1, {}, dt * options.gyro_bias_sigma_radps),
+          nullptr, {&st.theta[k], &st.theta[k + 1]});
+    if (st.windows.empty()) {
+      // A body track with no window on these floors: its blocks may be in
+      // the problem only through heading terms; hold the iron.
+      continue;
+    }
+    if (st.est_h) {
+      const double sig = t.iron_known ? options.known_hard_iron_sigma_uT : options.hard_iron_sigma_uT;
+      problem.AddResidualBlock(
+          new LinearCombinationCost(
+              {1.0}, 3, {t.hard_iron_uT.x(), t.hard_iron_uT.y(), t.hard_iron_uT.z()}, sig),
+          nullptr, {st.h});
+    } else {
+      problem.SetParameterBlockConstant(st.h);
+    }
+    if (st.est_s) {
+      const Eigen::Matrix3d& S = t.soft_iron;
+      problem.AddResidualBlock(
+          new LinearCombinationCost({1.0}, 6,
+                                    {S(0, 0), S(0, 1), S(0, 2), S(1, 1), S(1, 2), S(2, 2)},
+                                    options.soft_iron_sigma),
+          nullptr, {st.s});
+    } else {
+      problem.SetParameterBlockConstant(st.s);
+    }
+  }
+  if (any_heading) {
+    if (options.estimate_mounting_offset)
+      problem.AddResidualBlock(
+          new LinearCombinationCost({1.0}, 1, {}, options.mounting_offset_sigma_rad), nullptr,
+          {&mount_delta});
+    else
+      problem.SetParameterBlockConstant(&mount_delta);
+  }
+  sum.residual_blocks = static_cast<std::size_t>(problem.NumResidualBlocks());
+
+  // ---- Solve ----------------------------------------------------------------
+  const Clock::time_point t_solve = Clock::now();
+  sum.setup_time_s = Seconds(t_start, t_solve);
+  ceres::Solver::Options sopt;
+  if (ls == LinearSolver::kSparseCholesky) {
+    sopt.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+    if (ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE)) {
+      sopt.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+      sum.linear_solver = "sparse_normal_cholesky (SuiteSparse)";
+    } else {
+      sopt.sparse_linear_algebra_library_type = ceres::EIGEN_SPARSE;
+      sum.linear_solver = "sparse_normal_cholesky (Eigen)";
+    }
+  } else {
+    sopt.linear_solver_type = ceres::CGNR;
+    sopt.preconditioner_type = ceres::JACOBI;
+    sopt.max_linear_solver_iterations = 200;
+    sum.linear_solver = "cgnr (Jacobi)";
+  }
+  sopt.num_threads = std::max(1, options.num_threads);
+  sopt.function_tolerance = options.function_tolerance;
+  // The problem is nearly linear (only the heading rotation and the robust
+  // weights are not): start Levenberg-Marquardt close to Gauss-Newton so the
+  // first step already solves the linear part.
+  sopt.initial_trust_region_radius = 1e8;
+  sopt.logging_type = ceres::SILENT;
+  sopt.minimizer_progress_to_stdout = false;
+  sopt.update_state_every_iteration = false;
+
+  ceres::Solver::Summary s1, s2;
+  ProgressCallback cb1(&options.progress, 1, t_solve), cb2(&options.progress, 2, t_solve);
+  // Stage 1: plain least squares from the start, where a robust loss would
+  // take the still-unexplained field (an unknown hard iron, the heading
+  // drift) for outliers and never let them in.
+  sopt.max_num_iterations = std::max(1, std::min(options.start_iterations, options.max_iterations));
+  sopt.callbacks = {&cb1};
+  ceres::Solve(sopt, &problem, &s1);
+  sum.iterations = static_cast<int>(s1.iterations.size()) - 1;
+  sum.initial_cost = s1.initial_cost;
+  ceres::Solver::Summary* last = &s1;
+  if (s1.IsSolutionUsable() && options.loss != RobustLoss::kNone &&
+      options.max_iterations > sopt.max_num_iterations) {
+    loss->Reset(MakeLoss(options.loss, options.loss_scale), ceres::TAKE_OWNERSHIP);
+    sopt.max_num_iterations = options.max_iterations - sopt.max_num_iterations;
+    sopt.callbacks = {&cb2};
+    ceres::Solve(sopt, &problem, &s2);
+    sum.iterations += static_cast<int>(s2.iterations.size()) - 1;
+    last = &s2;
+  }
+  sum.final_cost = last->final_cost;
+  sum.message = last->message;
+  sum.solve_time_s = Seconds(t_solve, Clock::now());
+  if (!last->IsSolutionUsable() || !std::isfinite(last->final_cost))
+    throw RuntimeError("the map solve failed: " + last->message);
+  sum.success = true;
+
+}
+
+// The tiled solve for large grids (field_tiles.h): the heading knots, the
+// iron and the mounting offset from a global solve of the same tracks on a
+// coarser grid (of about `tile_coarse_nodes` nodes per floor), then the
+// field, now linear, tile by tile.
+void SolveTiled(std::vector<FloorState>& floors, std::vector<TrackState>& states,
+                const std::vector<Window>& windows, const std::vector<SurveyTrack>& tracks,
+                const std::vector<FloorGridSpec>& floor_specs,
+                const Eigen::Vector3d& wmm_field_enu_uT, const MapSolverOptions& options,
+                Clock::time_point t_start, const std::vector<double>& wsq_before,
+                double& mount_delta, MapSolveSummary& sum) {
+  const Clock::time_point t_solve = Clock::now();
+  sum.setup_time_s = Seconds(t_start, t_solve);
+  bool any_body = false;
+  for (const TrackState& st : states) any_body = any_body || (st.body && !st.windows.empty());
+  std::string coarse_text;
+  if (any_body) {
+    std::vector<FloorGridSpec> coarse = floor_specs;
+    double coarse_spacing = 0.0;
+    for (FloorGridSpec& f : coarse) {
+      const GridSpec& g = f.grid;
+      const double factor = std::max(
+          1.0, std::ceil(std::sqrt(static_cast<double>(g.NodeCount()) /
+                                   static_cast<double>(std::max<std::size_t>(options.tile_coarse_nodes, 4)))));
+      f.grid = GridSpec::FromExtent(g.origin_east_m, g.origin_north_m,
+                                    g.origin_east_m + (g.nx - 1) * g.spacing_m,
+                                    g.origin_north_m + (g.ny - 1) * g.spacing_m,
+                                    g.spacing_m * factor);
+      coarse_spacing = std::max(coarse_spacing, f.grid.spacing_m);
+    }
+    MapSolverOptions copt = options;
+    copt.linear_solver = LinearSolver::kSparseCholesky;
+    const MapSolution cs = SolveSurveyMap(tracks, coarse, wmm_field_enu_uT, copt);
+    for (std::size_t ti = 0; ti < states.size(); ++ti) {
+      TrackState& st = states[ti];
+      if (!st.body) continue;
+      const TrackSolution& ts = cs.summary.tracks[ti];
+      for (std::size_t k = 0; k < st.theta.size() && k < ts.knot_heading_deg.size(); ++k)
+        st.theta[k] = DegToRad(ts.knot_heading_deg[k]);
+      for (int a = 0; a < 3; ++a) st.h[a] = ts.hard_iron_uT[a];
+      const Eigen::Matrix3d& S = ts.soft_iron;
+      st.s[0] = S(0, 0); st.s[1] = S(0, 1); st.s[2] = S(0, 2);
+      st.s[3] = S(1, 1); st.s[4] = S(1, 2); st.s[5] = S(2, 2);
+    }
+    mount_delta = DegToRad(cs.summary.mounting_offset_deg);
+    sum.iterations += cs.summary.iterations;
+    char text[32];
+    std::snprintf(text, sizeof text, "%.3g m", coarse_spacing);
+    coarse_text = text;
+  }
+
+  mapper_internal::FieldTerms terms;
+  terms.curvature_roughness_uT_per_m = options.curvature_roughness_uT_per_m;
+  terms.gradient_roughness_uT = options.gradient_roughness_uT;
+  terms.wmm_prior_sigma_uT = options.wmm_prior_sigma_uT;
+  terms.curl_sigma_uT = options.curl_sigma_uT;
+  terms.prior_enu_uT = wmm_field_enu_uT;
+  terms.loss = options.loss;
+  terms.loss_scale = options.loss_scale;
+  terms.robust_iterations = std::max(0, options.max_iterations - options.start_iterations);
+  mapper_internal::TileOptions topt;
+  topt.core_nodes = options.tile_core_nodes;
+  topt.overlap_nodes = options.tile_overlap_nodes;
+  topt.num_threads = std::max(1, options.num_threads);
+  int tiles = 0, max_iter = 0;
+  std::size_t max_nodes = 0;
+  double cost = 0.0;
+  for (std::size_t fi = 0; fi < floors.size(); ++fi) {
+    std::vector<mapper_internal::LinearWindow> lw;
+    for (const Window& w : windows) {
+      if (w.floor != static_cast<int>(fi)) continue;
+      const TrackState& st = states[static_cast<std::size_t>(w.track)];
+      const TrackSample& s = st.track->samples[w.sample];
+      mapper_internal::LinearWindow l;
+      l.p_en_m = s.p_en_m;
+      l.sigma_uT = w.sigma_uT;
+      if (st.body) {
+        // A = S M^T Rz(theta)^T, y = m - h (map_costs.h, BodyFieldSampleCost).
+        const double th = (1.0 - w.u) * st.theta[static_cast<std::size_t>(w.knot)] +
+                          w.u * st.theta[static_cast<std::size_t>(w.knot) + 1];
+        Eigen::Matrix3d RzT;
+        RzT << std::cos(th), std::sin(th), 0.0, -std::sin(th), std::cos(th), 0.0, 0.0, 0.0, 1.0;
+        l.A = SymFromSix(st.s) * s.R_lvl_body.transpose() * RzT;
+        l.y_uT = s.mag_uT - Eigen::Vector3d(st.h[0], st.h[1], st.h[2]);
+      } else {
+        l.A.setIdentity();
+        l.y_uT = s.mag_uT;
+      }
+      lw.push_back(l);
+    }
+    mapper_internal::TiledSolveStats ts;
+    const auto progress = [&](int done, int count, double tile_cost) {
+      if (!options.progress) return;
+      SolveIteration it;
+      it.stage = 3;
+      it.iteration = done;
+      it.cost = tile_cost;
+      it.elapsed_s = Seconds(t_solve, Clock::now());
+      (void)count;
+      options.progress(it);
+    };
+    floors[fi].F = mapper_internal::SolveFieldTiled(floors[fi].spec.grid, lw, terms, topt, progress, &ts);
+    tiles += ts.tiles;
+    max_iter = std::max(max_iter, ts.max_iterations);
+    max_nodes = std::max(max_nodes, ts.max_tile_nodes);
+    cost += ts.cost;
+  }
+  double c0 = 0.0;
+  for (double s2 : wsq_before) c0 += 0.5 * s2;
+  sum.initial_cost = c0;
+  sum.final_cost = cost;
+  sum.iterations += max_iter;
+  sum.linear_solver = "tiled: " + std::to_string(tiles) + " tiles of up to " +
+                      std::to_string(max_nodes) + " nodes, simplicial LDL^T" +
+                      (coarse_text.empty() ? "" : "; headings and iron from a global solve at " +
+                                                      coarse_text);
+  sum.message = "tiles solved by reweighted least squares";
+  sum.solve_time_s = Seconds(t_solve, Clock::now());
+  sum.success = true;
+}
 }  // namespace
 
 const char* RobustLossName(RobustLoss l) {
@@ -139,11 +480,13 @@ const char* LinearSolverName(LinearSolver s) {
     case LinearSolver::kAuto: return "auto";
     case LinearSolver::kSparseCholesky: return "sparse_cholesky";
     case LinearSolver::kCgnr: return "cgnr";
+    case LinearSolver::kTiled: return "tiled";
   }
   return "auto";
 }
 bool ParseLinearSolver(const std::string& text, LinearSolver* out) {
-  for (LinearSolver s : {LinearSolver::kAuto, LinearSolver::kSparseCholesky, LinearSolver::kCgnr})
+  for (LinearSolver s : {LinearSolver::kAuto, LinearSolver::kSparseCholesky, LinearSolver::kCgnr,
+                         LinearSolver::kTiled})
     if (text == LinearSolverName(s)) {
       *out = s;
       return true;
@@ -306,150 +649,15 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
     for (int a = 0; a < 3; ++a) st.h[a] = h0[a];
   }
 
-  // ---- The problem ----------------------------------------------------------
-  ceres::Problem::Options popt;
-  popt.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  popt.enable_fast_removal = false;
-  ceres::Problem problem(popt);
-  auto loss = std::make_unique<ceres::LossFunctionWrapper>(nullptr, ceres::TAKE_OWNERSHIP);
   double mount_delta = 0.0;
-
-  std::vector<ceres::ResidualBlockId> window_blocks(windows.size());
-  for (std::size_t wi = 0; wi < windows.size(); ++wi) {
-    const Window& w = windows[wi];
-    TrackState& st = states[static_cast<std::size_t>(w.track)];
-    const TrackSample& s = st.track->samples[w.sample];
-    FloorState& fl = floors[static_cast<std::size_t>(w.floor)];
-    double* n0 = fl.Node(w.w.node[0]);
-    double* n1 = fl.Node(w.w.node[1]);
-    double* n2 = fl.Node(w.w.node[2]);
-    double* n3 = fl.Node(w.w.node[3]);
-    if (st.body) {
-      window_blocks[wi] = problem.AddResidualBlock(
-          BodyFieldSampleCost::Create(w.w.w.data(), w.u, s.R_lvl_body, s.mag_uT, w.sigma_uT),
-          loss.get(), {n0, n1, n2, n3, &st.theta[static_cast<std::size_t>(w.knot)],
-                       &st.theta[static_cast<std::size_t>(w.knot) + 1], st.h, st.s});
-    } else {
-      window_blocks[wi] = problem.AddResidualBlock(
-          new LinearCombinationCost({w.w.w[0], w.w.w[1], w.w.w[2], w.w.w[3]}, 3,
-                                    {s.mag_uT.x(), s.mag_uT.y(), s.mag_uT.z()}, w.sigma_uT),
-          loss.get(), {n0, n1, n2, n3});
-    }
-  }
-
-  // Smoothness and the prior, per floor.
-  const double sqrt2 = std::sqrt(2.0);
-  for (FloorState& fl : floors) {
-    const GridSpec& g = fl.spec.grid;
-    const double s = g.spacing_m;
-    const double rho = options.curvature_roughness_uT_per_m;
-    const double gamma = options.gradient_roughness_uT;
-    const std::vector<double> f0 = {wmm_field_enu_uT.x(), wmm_field_enu_uT.y(),
-                                    wmm_field_enu_uT.z()};
-    for (int j = 0; j < g.ny; ++j)
-      for (int i = 0; i < g.nx; ++i) {
-        double* c = fl.Node(g.Index(i, j));
-        problem.AddResidualBlock(new LinearCombinationCost({1.0}, 3, f0, options.wmm_prior_sigma_uT),
-                                 nullptr, {c});
-        if (i + 1 < g.nx)
-          problem.AddResidualBlock(new LinearCombinationCost({-1.0, 1.0}, 3, {}, gamma), nullptr,
-                                   {c, fl.Node(g.Index(i + 1, j))});
-        if (j + 1 < g.ny)
-          problem.AddResidualBlock(new LinearCombinationCost({-1.0, 1.0}, 3, {}, gamma), nullptr,
-                                   {c, fl.Node(g.Index(i, j + 1))});
-        if (i > 0 && i + 1 < g.nx)
-          problem.AddResidualBlock(new LinearCombinationCost({1.0, -2.0, 1.0}, 3, {}, s * rho),
-                                   nullptr,
-                                   {fl.Node(g.Index(i - 1, j)), c, fl.Node(g.Index(i + 1, j))});
-        if (j > 0 && j + 1 < g.ny)
-          problem.AddResidualBlock(new LinearCombinationCost({1.0, -2.0, 1.0}, 3, {}, s * rho),
-                                   nullptr,
-                                   {fl.Node(g.Index(i, j - 1)), c, fl.Node(g.Index(i, j + 1))});
-        if (i + 1 < g.nx && j + 1 < g.ny) {
-          problem.AddResidualBlock(
-              new LinearCombinationCost({1.0, -1.0, -1.0, 1.0}, 3, {}, s * rho / sqrt2), nullptr,
-              {c, fl.Node(g.Index(i + 1, j)), fl.Node(g.Index(i, j + 1)),
-               fl.Node(g.Index(i + 1, j + 1))});
-          if (options.curl_sigma_uT > 0.0)
-            problem.AddResidualBlock(new CurlFreeCost(options.curl_sigma_uT), nullptr,
-                                     {c, fl.Node(g.Index(i + 1, j)), fl.Node(g.Index(i, j + 1)),
-                                      fl.Node(g.Index(i + 1, j + 1))});
-        }
-      }
-  }
-
-  // Heading: direction of travel, bias random walk and size; iron priors.
-  bool any_heading = false;
-  for (TrackState& st : states) {
-    if (!st.body) continue;
-    const SurveyTrack& t = *st.track;
-    for (const HeadingObservation& h : t.headings) {
-      int k = 0;
-      double u = 0.0;
-      st.Knot(h.t_s, &k, &u);
-      problem.AddResidualBlock(
-          new TravelHeadingCost(h.travel_azimuth_rad - t.mounting_offset_rad, h.level_azimuth_rad,
-                                u, h.sigma_rad),
-          nullptr,
-          {&st.theta[static_cast<std::size_t>(k)], &st.theta[static_cast<std::size_t>(k) + 1],
-           &mount_delta});
-      any_heading = true;
-    }
-    const double dt = st.dt;
-    const double rw_sigma = dt * options.gyro_bias_rw_radps_per_sqrt_s * std::sqrt(dt);
-    for (std::size_t k = 0; k + 2 < st.theta.size(); ++k)
-      problem.AddResidualBlock(new LinearCombinationCost({1.0, -2.0, 1.0}, 1, {}, rw_sigma),
-                               nullptr, {&st.theta[k], &st.theta[k + 1], &st.theta[k + 2]});
-    for (std::size_t k = 0; k + 1 < st.theta.size(); ++k)
-      problem.AddResidualBlock(
-          new LinearCombinationCost({-1.0, 1.0}, 1, {}, dt * options.gyro_bias_sigma_radps),
-          nullptr, {&st.theta[k], &st.theta[k + 1]});
-    if (st.windows.empty()) {
-      // A body track with no window on these floors: its blocks may be in
-      // the problem only through heading terms; hold the iron.
-      continue;
-    }
-    if (st.est_h) {
-      const double sig = t.iron_known ? options.known_hard_iron_sigma_uT : options.hard_iron_sigma_uT;
-      problem.AddResidualBlock(
-          new LinearCombinationCost(
-              {1.0}, 3, {t.hard_iron_uT.x(), t.hard_iron_uT.y(), t.hard_iron_uT.z()}, sig),
-          nullptr, {st.h});
-    } else {
-      problem.SetParameterBlockConstant(st.h);
-    }
-    if (st.est_s) {
-      const Eigen::Matrix3d& S = t.soft_iron;
-      problem.AddResidualBlock(
-          new LinearCombinationCost({1.0}, 6,
-                                    {S(0, 0), S(0, 1), S(0, 2), S(1, 1), S(1, 2), S(2, 2)},
-                                    options.soft_iron_sigma),
-          nullptr, {st.s});
-    } else {
-      problem.SetParameterBlockConstant(st.s);
-    }
-  }
-  if (any_heading) {
-    if (options.estimate_mounting_offset)
-      problem.AddResidualBlock(
-          new LinearCombinationCost({1.0}, 1, {}, options.mounting_offset_sigma_rad), nullptr,
-          {&mount_delta});
-    else
-      problem.SetParameterBlockConstant(&mount_delta);
-  }
-  sum.residual_blocks = static_cast<std::size_t>(problem.NumResidualBlocks());
-
-  // Per-window residuals (uT, unwhitened, and whitened) at the current values.
+  // Per-window residuals (whitened, squared; and the RMS in uT) at the current
+  // values, evaluated directly (the tiled solve has no Ceres problem).
   const auto window_residuals = [&](std::vector<double>* whitened_sq) {
     double sq_uT = 0.0;
     whitened_sq->assign(windows.size(), 0.0);
     for (std::size_t wi = 0; wi < windows.size(); ++wi) {
-      double r[3];
-      const ceres::CostFunction* cf = problem.GetCostFunctionForResidualBlock(window_blocks[wi]);
-      std::vector<double*> params;
-      problem.GetParameterBlocksForResidualBlock(window_blocks[wi], &params);
-      cf->Evaluate(params.data(), r, nullptr);
-      const double s2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+      const Eigen::Vector3d r = WindowResidual(windows[wi], states, floors);
+      const double s2 = r.squaredNorm();
       (*whitened_sq)[wi] = s2;
       sq_uT += s2 * windows[wi].sigma_uT * windows[wi].sigma_uT;
     }
@@ -469,63 +677,18 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
   }
 
   // ---- Solve ----------------------------------------------------------------
-  const Clock::time_point t_solve = Clock::now();
-  sum.setup_time_s = Seconds(t_start, t_solve);
-  ceres::Solver::Options sopt;
+  std::size_t floor_nodes = 0;
+  for (const FloorState& fl : floors) floor_nodes = std::max(floor_nodes, fl.spec.grid.NodeCount());
   LinearSolver ls = options.linear_solver;
   if (ls == LinearSolver::kAuto)
-    ls = sum.nodes > options.cgnr_above_nodes ? LinearSolver::kCgnr : LinearSolver::kSparseCholesky;
-  if (ls == LinearSolver::kSparseCholesky) {
-    sopt.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-    if (ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE)) {
-      sopt.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
-      sum.linear_solver = "sparse_normal_cholesky (SuiteSparse)";
-    } else {
-      sopt.sparse_linear_algebra_library_type = ceres::EIGEN_SPARSE;
-      sum.linear_solver = "sparse_normal_cholesky (Eigen)";
-    }
-  } else {
-    sopt.linear_solver_type = ceres::CGNR;
-    sopt.preconditioner_type = ceres::JACOBI;
-    sopt.max_linear_solver_iterations = 200;
-    sum.linear_solver = "cgnr (Jacobi)";
-  }
-  sopt.num_threads = std::max(1, options.num_threads);
-  sopt.function_tolerance = options.function_tolerance;
-  // The problem is nearly linear (only the heading rotation and the robust
-  // weights are not): start Levenberg-Marquardt close to Gauss-Newton so the
-  // first step already solves the linear part.
-  sopt.initial_trust_region_radius = 1e8;
-  sopt.logging_type = ceres::SILENT;
-  sopt.minimizer_progress_to_stdout = false;
-  sopt.update_state_every_iteration = false;
-
-  ceres::Solver::Summary s1, s2;
-  ProgressCallback cb1(&options.progress, 1, t_solve), cb2(&options.progress, 2, t_solve);
-  // Stage 1: plain least squares from the start, where a robust loss would
-  // take the still-unexplained field (an unknown hard iron, the heading
-  // drift) for outliers and never let them in.
-  sopt.max_num_iterations = std::max(1, std::min(options.start_iterations, options.max_iterations));
-  sopt.callbacks = {&cb1};
-  ceres::Solve(sopt, &problem, &s1);
-  sum.iterations = static_cast<int>(s1.iterations.size()) - 1;
-  sum.initial_cost = s1.initial_cost;
-  ceres::Solver::Summary* last = &s1;
-  if (s1.IsSolutionUsable() && options.loss != RobustLoss::kNone &&
-      options.max_iterations > sopt.max_num_iterations) {
-    loss->Reset(MakeLoss(options.loss, options.loss_scale), ceres::TAKE_OWNERSHIP);
-    sopt.max_num_iterations = options.max_iterations - sopt.max_num_iterations;
-    sopt.callbacks = {&cb2};
-    ceres::Solve(sopt, &problem, &s2);
-    sum.iterations += static_cast<int>(s2.iterations.size()) - 1;
-    last = &s2;
-  }
-  sum.final_cost = last->final_cost;
-  sum.message = last->message;
-  sum.solve_time_s = Seconds(t_solve, Clock::now());
-  if (!last->IsSolutionUsable() || !std::isfinite(last->final_cost))
-    throw RuntimeError("the map solve failed: " + last->message);
-  sum.success = true;
+    ls = floor_nodes > options.tile_above_nodes  ? LinearSolver::kTiled
+         : sum.nodes > options.cgnr_above_nodes ? LinearSolver::kCgnr
+                                                : LinearSolver::kSparseCholesky;
+  if (ls == LinearSolver::kTiled)
+    SolveTiled(floors, states, windows, tracks, floor_specs, wmm_field_enu_uT, options, t_start,
+               wsq_before, mount_delta, sum);
+  else
+    SolveWithCeres(floors, states, windows, wmm_field_enu_uT, options, ls, t_start, mount_delta, sum);
 
   // ---- Results --------------------------------------------------------------
   const Clock::time_point t_layers = Clock::now();

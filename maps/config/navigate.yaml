@@ -5,10 +5,11 @@ attitude:
   tilt_gain_per_s: 0.5        # tilt correction gain (1/s)
   gravity_tau_s: 1.0          # low-pass of the specific force
   gate_acc_mps2: 1.0          # no tilt correction while | |g| - 9.81 | exceeds this
+  bias_gain_per_s2: 0.01      # integral gain of the horizontal gyro-bias estimate (0: off)
 steps:
   cutoff_hz: 3.0              # low-pass of |a| before peak detection
-  min_peak_mps2: 0.6          # peak above gravity
-  min_swing_mps2: 1.2         # valley-to-peak
+  min_peak_mps2: 0.45         # peak above gravity
+  min_swing_mps2: 0.6         # valley-to-peak
   min_interval_s: 0.3
   max_interval_s: 1.5         # longer: a new walk starts
 step_length:
@@ -24,6 +25,7 @@ noise:
   compass_bias_rw_deg_sqrt_s: 0.029
   step_length_sigma_frac: 0.05
   step_azimuth_sigma_deg: 1.7
+  gnss_error_tau_s: 60.0      # correlation time of the GNSS error states (Gauss-Markov)
 compass:
   sigma_deg: 2.9              # per window
   gate_chi2: 9.0              # innovation gate, 1 dof
@@ -33,6 +35,12 @@ compass:
   change_max_deg: 3.4         # change of (compass - gyro) since the last accepted window ...
   change_rate_deg_per_s: 0.115  # ... plus this per second
   recovery_s: 60.0            # steady but rejected this long: fused again (inflated)
+  adaptive_field: true        # also accept a steady local field (indoors), not only the model's
+  local_field_tau_s: 20.0     # time constant of the running local |m| and inclination
+  local_min_time_s: 10.0      # local field seen this long before it is trusted
+  local_max_rel_std: 0.04     # ... and steady: relative std of |m| below this
+  local_magnitude_tol_frac: 0.05  # | |m| - local |m| | / local |m|
+  local_inclination_tol_deg: 3.4  # | inclination - local inclination |
 gnss:
   min_sigma_m: 1.5
   sigma_scale: 1.0            # reported accuracy x scale = 1 sigma
@@ -42,6 +50,15 @@ gnss:
   azimuth_min_distance_m: 10.0
   azimuth_max_turn_deg: 6.9
   azimuth_sigma_inflation: 2.0
+  correlated_var_frac: 0.8    # share of a fix's variance in the correlated error states
+  decorrelate_after_s: 10.0   # an outage longer than this restarts the correlated error
+  use_velocity: true          # Doppler speed (step scale) and course (azimuth) updates
+  velocity_min_speed_mps: 0.8 # slower: the course is noise
+  velocity_max_accuracy_m: 15.0  # worse fixes: their velocity is not used either
+  velocity_max_turn_deg: 5.7  # gyro turn over the last second above this: not steady
+  speed_sigma_mps: 0.15       # Doppler noise + gait swing of the velocity
+  speed_rel_sigma: 0.04       # step-to-step length variation
+  course_gait_sigma_deg: 5.7  # lateral sway of the device's velocity
 baro:
   floor_height_m: 4.0
   floor_hysteresis_frac: 0.3

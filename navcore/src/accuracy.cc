@@ -19,6 +19,20 @@ double Percentile(std::vector<double> v, double p) {
   return v[i];
 }
 
+double MatlabQuantile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  // MATLAB quantile(): the k-th sorted sample (1-based) sits at (k - 0.5) / n;
+  // linear between samples, the extremes outside [0.5/n, 1 - 0.5/n].
+  const double n = static_cast<double>(v.size());
+  const double pos = p / 100.0 * n - 0.5;  // 0-based fractional index
+  if (pos <= 0.0) return v.front();
+  if (pos >= n - 1.0) return v.back();
+  const std::size_t k = static_cast<std::size_t>(std::floor(pos));
+  const double f = pos - static_cast<double>(k);
+  return v[k] + f * (v[k + 1] - v[k]);
+}
+
 namespace {
 
 struct Xy {
@@ -78,7 +92,7 @@ AccuracyReport EvaluateTrack(const Track& estimate, const Track& truth) {
   const std::vector<Xy> tru = ToLocal(truth, ll, enu.get());
 
   AccuracyReport r;
-  std::vector<double> errs;
+  std::vector<double> errs, ipin_errs;
   double sum = 0, sum2 = 0, h2 = 0;
   std::size_t j = 0;
   double t_first = NAN, t_last = NAN;
@@ -98,8 +112,13 @@ AccuracyReport EvaluateTrack(const Track& estimate, const Track& truth) {
     t_last = q.t;
     if (q.checkpoint) {
       r.checkpoint_errors_m.push_back(e);
-      const Xy& nearest = w < 0.5 ? a : b;
-      if (q.has_floor && nearest.has_floor && nearest.floor != q.floor) ++r.wrong_floors;
+      // The floor of the latest estimate at or before the checkpoint (the
+      // IPIN evaluator's choice), 15 m per floor of difference.
+      const Xy& latest = b.t <= q.t + 0.01 ? b : a;
+      int floor_diff = 0;
+      if (q.has_floor && latest.has_floor) floor_diff = std::abs(latest.floor - q.floor);
+      if (floor_diff != 0) ++r.wrong_floors;
+      ipin_errs.push_back(e + 15.0 * floor_diff);
     }
     const double h_est = std::isfinite(a.heading) && std::isfinite(b.heading)
                              ? a.heading + w * WrapPi(b.heading - a.heading)
@@ -126,7 +145,7 @@ AccuracyReport EvaluateTrack(const Track& estimate, const Track& truth) {
     r.checkpoint_mean_m = s / r.checkpoints;
     r.checkpoint_p75_m = Percentile(r.checkpoint_errors_m, 75);
     r.checkpoint_max_m = *std::max_element(r.checkpoint_errors_m.begin(), r.checkpoint_errors_m.end());
-    r.ipin_score_m = r.checkpoint_p75_m + 15.0 * r.wrong_floors;
+    r.ipin_score_m = MatlabQuantile(ipin_errs, 75);
   }
   r.truth_distance_m = PathLength(tru, t_first, t_last);
   r.estimate_distance_m = PathLength(est, t_first, t_last);

@@ -22,6 +22,7 @@ void AttitudeEstimator::InitializeFromAccel(const Eigen::Vector3d& acc_body_mps2
   q_lvl_body_ = Eigen::Quaterniond(R_body_lvl.transpose());
   q_lvl_body_.normalize();
   g_body_ = acc_body_mps2;
+  bias_body_radps_.setZero();
   initialized_ = true;
   time_since_init_s_ = 0.0;
 }
@@ -33,22 +34,29 @@ void AttitudeEstimator::Update(const Eigen::Vector3d& gyro_body_radps,
     return;
   }
   // Low-passed specific force, carried along with the body's rotation.
-  const double rot = gyro_body_radps.norm() * dt_s;
-  if (rot > 1e-12)
-    g_body_ = Eigen::AngleAxisd(-rot, gyro_body_radps.normalized()) * g_body_;
+  const Eigen::Vector3d rate = gyro_body_radps - bias_body_radps_;
+  const double rot = rate.norm() * dt_s;
+  if (rot > 1e-12) g_body_ = Eigen::AngleAxisd(-rot, rate.normalized()) * g_body_;
   time_since_init_s_ += dt_s;
   const bool aligning = time_since_init_s_ < options_.initial_period_s;
   const double tau = aligning ? 0.25 * options_.gravity_tau_s : options_.gravity_tau_s;
   const double alpha = dt_s / (dt_s + tau);
   g_body_ += alpha * (acc_body_mps2 - g_body_);
 
-  Eigen::Vector3d omega = gyro_body_radps;
+  Eigen::Vector3d omega = rate;
   const double g_norm = g_body_.norm();
   if (g_norm > 1e-6 && std::abs(g_norm - options_.gravity_mps2) < options_.gate_acc_mps2) {
     // Predicted up direction in the body frame vs the measured one.
     const Eigen::Vector3d up_pred_body = q_lvl_body_.conjugate() * Eigen::Vector3d::UnitZ();
     const Eigen::Vector3d e = (g_body_ / g_norm).cross(up_pred_body);
     omega += (aligning ? options_.initial_gain_per_s : options_.tilt_gain_per_s) * e;
+    // Integral term (Mahony Eq. 32): b <- b - k_i e dt. Not while aligning:
+    // the large initial error is the start's, not a bias.
+    if (!aligning && options_.bias_gain_per_s2 > 0.0) {
+      bias_body_radps_ -= options_.bias_gain_per_s2 * e * dt_s;
+      const double n = bias_body_radps_.norm();
+      if (n > options_.max_gyro_bias_radps) bias_body_radps_ *= options_.max_gyro_bias_radps / n;
+    }
   }
   // Exact exponential of the body rate over dt (right multiplication).
   const double angle = omega.norm() * dt_s;

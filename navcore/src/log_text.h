@@ -8,9 +8,8 @@
 // Nothing here allocates per line; that is what keeps the readers above
 // 100 MB/s.
 //
-// The names live in internal::logtext so that they never collide with the
-// helpers of text_scan.h (the NMEA/GPX/column readers' own), which share
-// the internal namespace.
+// Every reader (CSV, IPIN, ILC 2020, NMEA, GPX, column maps) uses these; the
+// names live in internal::logtext, which the readers alias as `lt`.
 #pragma once
 
 #include <charconv>
@@ -114,46 +113,101 @@ inline std::size_t SplitFields(std::string_view s, char sep, std::string_view* o
   return n;
 }
 
-// Trims spaces and tabs at both ends (hand-edited files).
+// Trims blanks at both ends: spaces and tabs (hand-edited files), and CR
+// and LF (the text of an XML element spans lines; a CRLF file read as LF
+// leaves a CR). The one trimming rule of every reader.
 inline std::string_view Trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
+  auto blank = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; };
+  while (!s.empty() && blank(s.front())) s.remove_prefix(1);
+  while (!s.empty() && blank(s.back())) s.remove_suffix(1);
   return s;
 }
 
+// What a strict parse of one field found. Strict: the whole field (after
+// Trim) must be the number, no trailing text; NaN or infinity written in the
+// file is told apart from text that is not a number, so a reader reports
+// each as its own kind of problem ("nan" / "malformed").
 enum class NumberStatus {
   kOk,
   kEmpty,      // nothing there (an absent optional value)
-  kBad,        // not a number, or trailing garbage, or out of range
-  kNonFinite,  // "nan", "inf": a number the model never accepts
+  kMalformed,  // not a number, trailing text, or too small to represent
+  kNotFinite,  // "nan", "inf", or too large for a double ("1e999")
 };
 
-// Parses a decimal floating-point number (an optional leading '+', surrounding
-// blanks allowed). The whole field must be consumed.
+// Parses a decimal floating-point number (surrounding blanks allowed, one
+// optional leading '+' that no other sign may follow) with std::from_chars,
+// which is locale-free ("1,5" is not 1.5 under any locale) and, in g++ 12's
+// libstdc++, exact and several times faster than strtod.
 inline NumberStatus ParseNumber(std::string_view s, double* out) {
-  if (!s.empty() && (s.front() == ' ' || s.back() == ' ' || s.front() == '\t' || s.back() == '\t'))
-    s = Trim(s);
+  s = Trim(s);
   if (s.empty()) return NumberStatus::kEmpty;
   if (s.front() == '+') {
     s.remove_prefix(1);
-    if (s.empty() || s.front() == '-' || s.front() == '+') return NumberStatus::kBad;
+    if (s.empty() || s.front() == '-' || s.front() == '+') return NumberStatus::kMalformed;
   }
   const char* end = s.data() + s.size();
   const auto r = std::from_chars(s.data(), end, *out);
-  if (r.ec != std::errc() || r.ptr != end) return NumberStatus::kBad;
-  if (!std::isfinite(*out)) return NumberStatus::kNonFinite;
+  if (r.ec == std::errc::result_out_of_range && r.ptr == end) {
+    // Overflow (an infinity in all but name) or underflow (below the
+    // smallest denormal): a negative exponent tells them apart.
+    const std::size_t e = s.find_first_of("eE");
+    const bool underflow = e != std::string_view::npos && e + 1 < s.size() && s[e + 1] == '-';
+    return underflow ? NumberStatus::kMalformed : NumberStatus::kNotFinite;
+  }
+  if (r.ec != std::errc() || r.ptr != end) return NumberStatus::kMalformed;
+  if (!std::isfinite(*out)) return NumberStatus::kNotFinite;
   return NumberStatus::kOk;
 }
 
-// Parses a decimal integer (optional sign, blanks allowed).
+// Parses a decimal integer (surrounding blanks, one optional sign).
 inline NumberStatus ParseInteger(std::string_view s, std::int64_t* out) {
   s = Trim(s);
   if (s.empty()) return NumberStatus::kEmpty;
-  if (s.front() == '+') s.remove_prefix(1);
+  if (s.front() == '+') {
+    s.remove_prefix(1);
+    if (s.empty() || s.front() == '-' || s.front() == '+') return NumberStatus::kMalformed;
+  }
   const char* end = s.data() + s.size();
   const auto r = std::from_chars(s.data(), end, *out);
-  if (r.ec != std::errc() || r.ptr != end) return NumberStatus::kBad;
+  if (r.ec != std::errc() || r.ptr != end) return NumberStatus::kMalformed;
   return NumberStatus::kOk;
+}
+
+// Walks the lines of a text buffer like LineReader, for readers that want
+// the line alone (NMEA, column maps): LF or CRLF endings, the last line with
+// or without an ending, 1-based numbers.
+class LineCursor {
+ public:
+  explicit LineCursor(std::string_view text) : reader_(text) {}
+  // Sets *line to the next line without its ending; false at the end.
+  bool Next(std::string_view* line) {
+    if (!reader_.Next(&current_)) return false;
+    *line = current_.text;
+    return true;
+  }
+  std::size_t line_number() const { return current_.number; }
+  // Whether the line last returned ends the file without a newline (a file
+  // cut off while it was written, when that line is also bad).
+  bool unterminated() const { return current_.unterminated; }
+
+ private:
+  LineReader reader_;
+  TextLine current_;
+};
+
+// A short, printable rendering of a field in quotes for a problem message
+// (control bytes replaced by '?', more than 40 bytes cut with "..."), so
+// binary junk never reaches the terminal.
+inline std::string Quote(std::string_view s) {
+  constexpr std::size_t kMaxShown = 40;
+  std::string out = "'";
+  for (std::size_t i = 0; i < s.size() && i < kMaxShown; ++i) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    out += (c >= 0x20 && c < 0x7f) ? static_cast<char>(c) : '?';
+  }
+  if (s.size() > kMaxShown) out += "...";
+  out += "'";
+  return out;
 }
 
 // A short, printable excerpt of a field for a problem message.
@@ -194,7 +248,7 @@ inline void ReportNumber(ProblemSink& sink, const TextLine& line, const char* st
                          const char* column, NumberStatus status, std::string_view text) {
   const std::string field = std::string(stream) + "." + column;
   switch (status) {
-    case NumberStatus::kNonFinite:
+    case NumberStatus::kNotFinite:
       ReportLine(sink, line, field, "nan", "not a finite number: '" + Excerpt(text) + "'");
       break;
     case NumberStatus::kEmpty:

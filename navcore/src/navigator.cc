@@ -357,6 +357,10 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
   BaroFloor baro(opt.floor_height_m, opt.floor_hysteresis_frac, opt.start_floor);
   PdrFilter filter;
   filter.set_recording(opt.smooth);
+  // The process noise; its GNSS error sigma follows the receiver's accuracy.
+  PdrNoise noise = opt.noise;
+  const double gnss_corr_frac = std::clamp(opt.gnss_correlated_var_frac, 0.0, 0.99);
+  double last_gnss_used_t = -1e9;
   YawHistory yaw_hist;
   AccWindow acc_win;
   CompassAccumulator compass_acc;
@@ -368,9 +372,13 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
   double psi_gyro = 0.0, pending_dpsi = 0.0;
   double t_prev_gyro = NAN;
   double last_step_t = -1e9, last_step_interval = 0.55;
+  double last_step_model_length_m = 0.0, last_step_model_interval_s = 0.0;  // for GNSS speed
   double walk_start_t = -1e9;  // first step of the current walk
   double last_epoch_t = -1e9;
   double last_compass_t = -1e9;
+  // Still before the filter starts (standing at the start point): the
+  // vertical rate of the latest run of still windows seeds the gyro bias.
+  double pre_still_rate_dt = 0.0, pre_still_T = 0.0;
   double last_gnss_fused_t = -1e9;
   double last_nonforward_t = -1e9;
   int gnss_rejects = 0;
@@ -480,7 +488,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       return CompassDecision::kFuse;
     }
     const UpdateStatus test = filter.TestAzimuth(z, 0.0, var, true, opt.compass_gate_chi2);
-    const CompassDecision d = gate.Decide(t, w, test.test_ratio <= 1.0);
+    const CompassDecision d = gate.Decide(t, w, test.test_ratio <= 1.0, !*map_used);
     if (d == CompassDecision::kFuse) {
       filter.UpdateAzimuth(z, 0.0, var, true, opt.compass_gate_chi2, true);
       ++sum.compass_fused;
@@ -495,7 +503,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
     return d;
   };
 
-  const auto init_filter = [&](double t, const Eigen::Vector2d& p, double sigma_pos) {
+  const auto init_filter = [&](double t, const Eigen::Vector2d& p, double sigma_pos, bool from_gnss) {
     PdrFilter::Vector x = PdrFilter::Vector::Zero();
     x(Slot::kEast) = p.x();
     x(Slot::kNorth) = p.y();
@@ -508,9 +516,23 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
     P(Slot::kAzimuth, Slot::kAzimuth) = sig_az * sig_az;
     P(Slot::kGyroBias, Slot::kGyroBias) =
         opt.init_sigma_gyro_bias_radps * opt.init_sigma_gyro_bias_radps;
+    if (opt.zero_rate_updates && pre_still_T > 0.0) {
+      x(Slot::kGyroBias) = pre_still_rate_dt / pre_still_T;
+      P(Slot::kGyroBias, Slot::kGyroBias) =
+          opt.noise.gyro_arw_rad_sqrt_s * opt.noise.gyro_arw_rad_sqrt_s / pre_still_T + 1e-4 * 1e-4;
+      sum.zero_rate_updates += static_cast<int>(std::lround(pre_still_T / opt.still_window_s));
+    }
     P(Slot::kStepScale, Slot::kStepScale) = opt.init_sigma_step_scale * opt.init_sigma_step_scale;
     P(Slot::kCompassBias, Slot::kCompassBias) =
         opt.init_sigma_compass_bias_rad * opt.init_sigma_compass_bias_rad;
+    // The correlated GNSS error: stationary variance; a start on a fix z
+    // (p = z - e - w) correlates p with e by -sigma_e^2.
+    const double var_e = noise.gnss_error_sigma_m * noise.gnss_error_sigma_m;
+    P(Slot::kGnssEast, Slot::kGnssEast) = P(Slot::kGnssNorth, Slot::kGnssNorth) = var_e;
+    if (from_gnss) {
+      P(Slot::kEast, Slot::kGnssEast) = P(Slot::kGnssEast, Slot::kEast) = -var_e;
+      P(Slot::kNorth, Slot::kGnssNorth) = P(Slot::kGnssNorth, Slot::kNorth) = -var_e;
+    }
     filter.Initialize(t, x, P);
     filter.set_recording(opt.smooth);
     pending_dpsi = 0.0;
@@ -532,7 +554,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
 
     if (!filter.initialized() && t >= start_t && attitude.initialized() &&
         sum.start_source != "gnss") {
-      init_filter(t, start_en, 0.5);
+      init_filter(t, start_en, 0.5, false);
       if (first_ref_used == 0) ir = std::max<std::size_t>(ir, 1);
     }
 
@@ -555,7 +577,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       acc_win.Push(t, a_lvl.z() - opt.attitude.gravity_mps2, fwd, left);
       StepEvent step;
       if (step_detector.Add(t, a_norm, &step) && filter.initialized()) {
-        filter.PropagateGyro(t, pending_dpsi, opt.noise);
+        filter.PropagateGyro(t, pending_dpsi, noise);
         pending_dpsi = 0.0;
         const double interval = step.interval_s > 0.0 ? step.interval_s : last_step_interval;
         const double win = std::min(1.5, std::max(0.6, 2.0 * interval));
@@ -564,10 +586,12 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
         if (step.interval_s > 0.0) last_step_interval = step.interval_s;
         if (step.first_of_walk || t - last_step_t > 1.5) walk_start_t = step.t_s;
         const double length = opt.step_length.Length(step);
+        last_step_model_length_m = length;
+        last_step_model_interval_s = step.interval_s;
         const double w = swing_correction_over(t, interval) + opt.mounting_offset_rad +
                          MotionDirectionOffset(dir);
         const Eigen::Vector2d before = filter.x().head<2>();
-        filter.PropagateStep(length, w, opt.noise);
+        filter.PropagateStep(length, w, noise);
         step_velocity = (filter.x().head<2>() - before) / std::max(0.2, interval);
         ++sum.steps;
         if (dir == MotionDirection::kBackward) ++sum.steps_backward;
@@ -586,8 +610,11 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
         const double dt = t - t_prev_gyro;
         if (dt > 0.0 && dt < 1.0 && attitude.initialized()) {
           attitude.Update(w_body, latest_acc, dt);
-          // Azimuth grows clockwise, i.e. about -z_up.
-          const double rate_az = -(attitude.R_lvl_body() * w_body).z();
+          // Azimuth grows clockwise, i.e. about -z_up. The attitude's
+          // horizontal bias estimate is removed too (it leaks into the
+          // vertical rate when the device is tilted).
+          const double rate_az =
+              -(attitude.R_lvl_body() * (w_body - attitude.gyro_bias_body_radps())).z();
           psi_gyro += rate_az * dt;
           pending_dpsi += rate_az * dt;
           still.AddGyro(t, w_body.norm(), rate_az);
@@ -596,14 +623,23 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       t_prev_gyro = t;
       yaw_hist.Push(t, psi_gyro);
       if (filter.initialized() && t - last_epoch_t >= opt.output_interval_s) {
-        filter.PropagateGyro(t, pending_dpsi, opt.noise);
+        filter.PropagateGyro(t, pending_dpsi, noise);
         pending_dpsi = 0.0;
         emit(t, false, MotionDirection::kForward, 0.0, CompassDecision::kNone, false);
       }
       double mean_rate = 0.0, T = 0.0;
-      if (still.Check(t, &mean_rate, &T) && opt.zero_rate_updates && filter.initialized() &&
+      const bool still_now = still.Check(t, &mean_rate, &T);
+      if (!filter.initialized() && T > 0.0) {
+        if (still_now) {
+          pre_still_rate_dt += mean_rate * T;
+          pre_still_T += T;
+        } else {
+          pre_still_rate_dt = pre_still_T = 0.0;  // moved: only the latest still run counts
+        }
+      }
+      if (still_now && opt.zero_rate_updates && filter.initialized() &&
           t - last_step_t > 1.0) {
-        filter.PropagateGyro(t, pending_dpsi, opt.noise);
+        filter.PropagateGyro(t, pending_dpsi, noise);
         pending_dpsi = 0.0;
         const double var = opt.noise.gyro_arw_rad_sqrt_s * opt.noise.gyro_arw_rad_sqrt_s / T +
                            1e-4 * 1e-4;
@@ -631,7 +667,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       // Standing: a compass epoch once a second without steps.
       if (filter.initialized() && t - last_compass_t >= opt.compass_epoch_standing_s &&
           compass_acc.n >= 3) {
-        filter.PropagateGyro(t, pending_dpsi, opt.noise);
+        filter.PropagateGyro(t, pending_dpsi, noise);
         pending_dpsi = 0.0;
         bool map_used = false;
         const CompassDecision cd = compass_epoch(t, &map_used);
@@ -646,20 +682,32 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       const double sigma = std::max(opt.gnss_min_sigma_m,
                                     std::isfinite(g.h_accuracy_m) ? g.h_accuracy_m * opt.gnss_sigma_scale
                                                                   : 5.0);
+      // sigma splits into the correlated part (the filter's GNSS error
+      // state) and a white part.
+      const double sigma_e = sigma * std::sqrt(gnss_corr_frac);
+      const double sigma_w = sigma * std::sqrt(1.0 - gnss_corr_frac);
+      noise.gnss_error_sigma_m = sigma_e;
       if (!filter.initialized()) {
         if (attitude.initialized() && t >= start_t) {
-          init_filter(t, p, sigma);
-          last_gnss_fused_t = t;
+          init_filter(t, p, sigma, true);
+          last_gnss_fused_t = last_gnss_used_t = t;
           fixes.push_back({t, p, sigma});
         }
         continue;
       }
-      filter.PropagateGyro(t, pending_dpsi, opt.noise);
+      filter.PropagateGyro(t, pending_dpsi, noise);
       pending_dpsi = 0.0;
+      // After an outage the receiver's error starts afresh (new satellites,
+      // a new solution): forget the correlated error.
+      if (t - last_gnss_used_t > opt.gnss_decorrelate_after_s) {
+        filter.ResetSlot(Slot::kGnssEast, 0.0, sigma_e * sigma_e);
+        filter.ResetSlot(Slot::kGnssNorth, 0.0, sigma_e * sigma_e);
+      }
+      last_gnss_used_t = t;
       const bool force = gnss_rejects >= opt.gnss_recover_after;
       const double psi_before = filter.x()(Slot::kAzimuth);
-      const UpdateStatus st =
-          filter.UpdatePosition(p, Eigen::Matrix2d::Identity() * sigma * sigma, opt.gnss_gate_chi2, force);
+      const UpdateStatus st = filter.UpdateGnssPosition(p, Eigen::Matrix2d::Identity() * sigma_w * sigma_w,
+                                                        opt.gnss_gate_chi2, force);
       // With the azimuth still unknown (sigma ~ pi) the linearised position
       // update would throw it around: keep it out until a compass window or
       // a GNSS azimuth sets it.
@@ -692,6 +740,34 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
           azimuth_pair_end_t = t;
           break;
         }
+        // Doppler speed and course of the fix (Groves, Sec. 9.1.3: from the
+        // carrier's Doppler shift, with errors of centimetres per second,
+        // independent of the position error's slow drift). While walking
+        // forward steadily the speed measures the step scale,
+        //   z_v = s L / dt          (L, dt: the last step's model length and interval)
+        // and the course the walking azimuth,
+        //   z_c = psi + w           (w: swing correction and mounting offset).
+        // The gait makes the device's velocity swing about the walker's
+        // (a few tenths of m/s along, a few degrees across): part of sigma.
+        const bool steady_walk =
+            opt.use_gnss_velocity && azimuth_known && t - last_step_t < 1.0 &&
+            last_step_model_interval_s > 0.0 && t - last_nonforward_t > 2.0 &&
+            std::abs(psi_gyro - yaw_hist.ValueAt(t - 1.0, psi_gyro)) < opt.gnss_velocity_max_turn_rad &&
+            std::isfinite(g.speed_mps) && g.speed_mps >= opt.gnss_velocity_min_speed_mps &&
+            !(g.h_accuracy_m > opt.gnss_velocity_max_accuracy_m);
+        if (steady_walk) {
+          const double rate = last_step_model_length_m / last_step_model_interval_s;
+          PdrFilter::Vector H = PdrFilter::Vector::Zero();
+          H(Slot::kStepScale) = rate;
+          const double sv = std::hypot(opt.gnss_speed_sigma_mps, opt.gnss_speed_rel_sigma * g.speed_mps);
+          if (filter.UpdateLinear(H, g.speed_mps, sv * sv, 9.0).fused) ++sum.gnss_speed_fused;
+          if (std::isfinite(g.course_deg)) {
+            const double z_psi =
+                WrapPi(DegToRad(g.course_deg) - opt.mounting_offset_rad - swing_correction(t));
+            const double sc = std::hypot(opt.gnss_speed_sigma_mps / g.speed_mps, opt.gnss_course_gait_sigma_rad);
+            if (filter.UpdateAzimuth(z_psi, 0.0, sc * sc, false, 9.0).fused) ++sum.gnss_course_fused;
+          }
+        }
       } else {
         ++sum.gnss_rejected;
         ++gnss_rejects;
@@ -704,7 +780,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       if (r.has_latlon) p = enu.ToEnu(r.lat_deg, r.lon_deg, opt.origin_height_m).head<2>();
       else if (r.has_local) p = Eigen::Vector2d(r.east_m, r.north_m);
       else continue;
-      filter.PropagateGyro(t, pending_dpsi, opt.noise);
+      filter.PropagateGyro(t, pending_dpsi, noise);
       pending_dpsi = 0.0;
       filter.UpdatePosition(p, Eigen::Matrix2d::Identity() * opt.reference_sigma_m * opt.reference_sigma_m,
                             0.0, true);

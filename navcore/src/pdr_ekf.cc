@@ -51,6 +51,14 @@ void PdrFilter::PropagateGyro(double t_s, double dpsi_rad, const PdrNoise& noise
       noise.step_scale_rw_per_sqrt_s * noise.step_scale_rw_per_sqrt_s * T;
   Q(PdrEkf::kCompassBias, PdrEkf::kCompassBias) =
       noise.compass_bias_rw_rad_sqrt_s * noise.compass_bias_rw_rad_sqrt_s * T;
+  // First-order Gauss-Markov GNSS error (a tau <= 0 makes it white: phi 0).
+  const double phi = noise.gnss_error_tau_s > 0.0 ? std::exp(-T / noise.gnss_error_tau_s) : 0.0;
+  const double q_e = noise.gnss_error_sigma_m * noise.gnss_error_sigma_m * (1.0 - phi * phi);
+  for (int k : {PdrEkf::kGnssEast, PdrEkf::kGnssNorth}) {
+    x_(k) *= phi;
+    F(k, k) = phi;
+    Q(k, k) = q_e;
+  }
   Predict(F, Q);
 }
 
@@ -79,11 +87,26 @@ void PdrFilter::PropagateStep(double length_m, double w_rad, const PdrNoise& noi
 
 UpdateStatus PdrFilter::UpdatePosition(const Eigen::Vector2d& z_en_m, const Eigen::Matrix2d& R,
                                        double gate, bool force) {
-  UpdateStatus st;
   Eigen::Matrix<double, 2, PdrEkf::kSize> H = Eigen::Matrix<double, 2, PdrEkf::kSize>::Zero();
   H(0, PdrEkf::kEast) = 1.0;
   H(1, PdrEkf::kNorth) = 1.0;
-  const Eigen::Vector2d nu = z_en_m - x_.head<2>();
+  return Update2(H, z_en_m - x_.head<2>(), R, gate, force);
+}
+
+UpdateStatus PdrFilter::UpdateGnssPosition(const Eigen::Vector2d& z_en_m, const Eigen::Matrix2d& R,
+                                           double gate, bool force) {
+  Eigen::Matrix<double, 2, PdrEkf::kSize> H = Eigen::Matrix<double, 2, PdrEkf::kSize>::Zero();
+  H(0, PdrEkf::kEast) = H(0, PdrEkf::kGnssEast) = 1.0;
+  H(1, PdrEkf::kNorth) = H(1, PdrEkf::kGnssNorth) = 1.0;
+  const Eigen::Vector2d pred(x_(PdrEkf::kEast) + x_(PdrEkf::kGnssEast),
+                             x_(PdrEkf::kNorth) + x_(PdrEkf::kGnssNorth));
+  return Update2(H, z_en_m - pred, R, gate, force);
+}
+
+UpdateStatus PdrFilter::Update2(const Eigen::Matrix<double, 2, PdrEkf::kSize>& H,
+                                const Eigen::Vector2d& nu, const Eigen::Matrix2d& R, double gate,
+                                bool force) {
+  UpdateStatus st;
   const Eigen::Matrix2d S = H * P_ * H.transpose() + R;
   const double d2 = nu.dot(S.ldlt().solve(nu));
   st.innovation = nu.norm();
@@ -147,6 +170,10 @@ UpdateStatus PdrFilter::UpdateAzimuth(double z_rad, double offset_rad, double va
                                       bool with_compass_bias, double gate, bool force) {
   const UpdateStatus t = TestAzimuth(z_rad, offset_rad, var_rad2, with_compass_bias, gate);
   return UpdateScalar(AzimuthH(with_compass_bias), t.innovation, var_rad2, gate, force);
+}
+
+UpdateStatus PdrFilter::UpdateLinear(const Vector& H, double z, double var, double gate) {
+  return UpdateScalar(H, z - H.dot(x_), var, gate, false);
 }
 
 UpdateStatus PdrFilter::UpdateSlot(int slot, double z, double var, double gate) {

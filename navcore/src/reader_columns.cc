@@ -45,9 +45,10 @@
 #include "magmap/navcore/errors.h"
 #include "log_text.h"
 #include "readers.h"
-#include "text_scan.h"
 
 namespace magmap::internal {
+
+namespace lt = logtext;
 namespace {
 
 namespace fs = std::filesystem;
@@ -706,7 +707,7 @@ class RowCursor {
   bool NextContentLine(std::size_t i, std::string_view* line) {
     const std::string& comment = table_.spec->comment;
     while (cursors_[i].Next(line)) {
-      const std::string_view t = Trim(*line);
+      const std::string_view t = lt::Trim(*line);
       if (t.empty()) continue;
       if (!comment.empty() && t.substr(0, comment.size()) == comment) continue;
       return true;
@@ -715,7 +716,7 @@ class RowCursor {
   }
 
   const LoadedTable& table_;
-  std::vector<LineCursor> cursors_;
+  std::vector<lt::LineCursor> cursors_;
   std::vector<std::size_t> line_numbers_;
   std::vector<char> unterminated_;
   std::vector<std::vector<std::string_view>> fields_;
@@ -864,15 +865,15 @@ class ColumnsReader {
     for (const std::string& p : paths) {
       LoadedFile f;
       f.path = p;
-      f.text = ReadTextFile(p);
+      f.text = lt::ReadFileBytes(p);
       // The header, or the first data row, gives the file's column count.
-      LineCursor cur(f.text);
+      lt::LineCursor cur(f.text);
       std::string_view line;
       for (int i = 0; i < spec.skip_lines && cur.Next(&line); ++i) {
       }
       bool found = false;
       while (cur.Next(&line)) {
-        const std::string_view tl = Trim(line);
+        const std::string_view tl = lt::Trim(line);
         if (tl.empty() || (!spec.comment.empty() && tl.substr(0, spec.comment.size()) == spec.comment)) {
           continue;
         }
@@ -884,7 +885,7 @@ class ColumnsReader {
         f.column_count = fields.size();
         if (spec.header) {
           f.header_line = cur.line_number();
-          for (std::string_view h : fields) f.header.emplace_back(Trim(h));
+          for (std::string_view h : fields) f.header.emplace_back(lt::Trim(h));
         }
       } else if (spec.header) {
         throw InputError(p, 0, "header", "the file has no header line");
@@ -899,9 +900,9 @@ class ColumnsReader {
       const fs::path base = spec.base == FileBase::kMap ? ctx_.map_dir : ctx_.data_dir;
       const std::string op =
           (base / Substitute(spec.time.offset_file, ctx_, map_.path, spec.map_line)).lexically_normal().string();
-      const std::string text = ReadTextFile(op);
+      const std::string text = lt::ReadFileBytes(op);
       double v = 0.0;
-      if (ParseDouble(text, &v) != NumberStatus::kOk) {
+      if (lt::ParseNumber(text, &v) != lt::NumberStatus::kOk) {
         throw InputError(op, 1, "offset", "expected one number (the time offset in s)");
       }
       t.offset_s += spec.time.offset_sign * v;
@@ -956,12 +957,12 @@ class ColumnsReader {
   // of the origin.
   static bool ParseTime(std::string_view cell, long double* out) {
     std::int64_t i = 0;
-    if (ParseInt64(cell, &i) == NumberStatus::kOk) {
+    if (lt::ParseInteger(cell, &i) == lt::NumberStatus::kOk) {
       *out = static_cast<long double>(i);
       return true;
     }
     double d = 0.0;
-    if (ParseDouble(cell, &d) == NumberStatus::kOk) {
+    if (lt::ParseNumber(cell, &d) == lt::NumberStatus::kOk) {
       *out = d;
       return true;
     }
@@ -969,7 +970,7 @@ class ColumnsReader {
   }
 
   bool IsMissing(const TableSpec& spec, std::string_view cell) const {
-    cell = Trim(cell);
+    cell = lt::Trim(cell);
     for (const std::string& m : spec.missing) {
       if (cell == m) return true;
     }
@@ -1062,13 +1063,13 @@ class ColumnsReader {
         const std::string_view cell = row.cells[time_col];
         if (!ParseTime(cell, &v)) {
           double d = 0.0;
-          const NumberStatus st = ParseDouble(cell, &d);
+          const lt::NumberStatus st = lt::ParseNumber(cell, &d);
           row.Report(time_col,
-                     st == NumberStatus::kEmpty       ? "missing"
-                     : st == NumberStatus::kNotFinite ? "nan"
+                     st == lt::NumberStatus::kEmpty       ? "missing"
+                     : st == lt::NumberStatus::kNotFinite ? "nan"
                                                       : "malformed",
-                     st == NumberStatus::kEmpty ? "the time is empty"
-                                                : "time is not a number: " + Quote(cell));
+                     st == lt::NumberStatus::kEmpty ? "the time is empty"
+                                                : "time is not a number: " + lt::Quote(cell));
           continue;
         }
         t_s = static_cast<double>(v * spec.time.scale_to_s + t.offset_s - origin_s_);
@@ -1123,22 +1124,22 @@ class ColumnsReader {
     for (std::size_t k = 0; k < cols.size(); ++k) {
       const int c = cols[k];
       double v = 0.0;
-      const NumberStatus st = ParseDouble(f[c], &v);
-      if (st == NumberStatus::kOk) {
+      const lt::NumberStatus st = lt::ParseNumber(f[c], &v);
+      if (st == lt::NumberStatus::kOk) {
         values->push_back(v);
         continue;
       }
       // Not a number. Absent when every cell of the sample is empty or a
       // declared missing token; an optional temperature may be absent alone.
       const bool is_temperature = s.resolved_temperature >= 0 && k + 1 == cols.size();
-      const bool absent_cell = st == NumberStatus::kEmpty || IsMissing(spec, f[c]);
+      const bool absent_cell = st == lt::NumberStatus::kEmpty || IsMissing(spec, f[c]);
       if (is_temperature && absent_cell) {
         values->push_back(NAN);
         continue;
       }
       std::size_t empty = 0, missing = 0;
       for (int cc : s.resolved) {
-        const std::string_view cell = Trim(f[cc]);
+        const std::string_view cell = lt::Trim(f[cc]);
         if (cell.empty()) {
           ++empty;
         } else if (IsMissing(spec, cell)) {
@@ -1152,10 +1153,10 @@ class ColumnsReader {
       if (absent_cell) {
         row.Report(c, "missing",
                    std::string(StreamName(s.kind)) + " sample with a missing component");
-      } else if (st == NumberStatus::kNotFinite) {
-        row.Report(c, "nan", "NaN or infinite value " + Quote(f[c]));
+      } else if (st == lt::NumberStatus::kNotFinite) {
+        row.Report(c, "nan", "NaN or infinite value " + lt::Quote(f[c]));
       } else {
-        row.Report(c, "malformed", "not a number: " + Quote(f[c]));
+        row.Report(c, "malformed", "not a number: " + lt::Quote(f[c]));
       }
       return;
     }
@@ -1263,15 +1264,15 @@ class ColumnsReader {
     } else if (!st.properties_file.empty()) {
       const std::string p =
           (ctx_.data_dir / Substitute(st.properties_file, ctx_, map_.path, st.map_line)).lexically_normal().string();
-      const std::string text = ReadTextFile(p);
-      LineCursor cur(text);
+      const std::string text = lt::ReadFileBytes(p);
+      lt::LineCursor cur(text);
       std::string_view line;
       bool found = false;
       while (cur.Next(&line)) {
         const std::size_t eq = line.find('=');
-        if (eq == std::string_view::npos || Trim(line.substr(0, eq)) != st.key) continue;
+        if (eq == std::string_view::npos || lt::Trim(line.substr(0, eq)) != st.key) continue;
         if (!ParseTime(line.substr(eq + 1), &value)) {
-          throw InputError(p, cur.line_number(), st.key, "not a number: " + Quote(line.substr(eq + 1)));
+          throw InputError(p, cur.line_number(), st.key, "not a number: " + lt::Quote(line.substr(eq + 1)));
         }
         found = true;
         break;

@@ -41,9 +41,10 @@
 #include "magmap/navcore/time.h"
 #include "log_text.h"
 #include "readers.h"
-#include "text_scan.h"
 
 namespace magmap::internal {
+
+namespace lt = logtext;
 namespace {
 
 constexpr char kNsSeparator = '\x1f';  // between namespace URI and local name
@@ -64,7 +65,7 @@ struct ParsedPoint {
 // Parses an xsd:dateTime "YYYY-MM-DDThh:mm:ss[.f][Z|+hh:mm|-hh:mm]" (no zone
 // means UTC, as GPX requires) into Unix seconds; false when malformed.
 bool ParseIsoDateTime(std::string_view s, double* unix_s) {
-  s = Trim(s);
+  s = lt::Trim(s);
   auto digits = [&](std::size_t pos, std::size_t n, int* out) {
     if (pos + n > s.size()) return false;
     int v = 0;
@@ -274,13 +275,13 @@ class GpxParser {
       if (key != "lat" && key != "lon") continue;
       const bool is_lat = key == "lat";
       double v = 0.0;
-      const NumberStatus s = ParseDouble(atts[i + 1], &v);
+      const lt::NumberStatus s = lt::ParseNumber(atts[i + 1], &v);
       const double limit = is_lat ? 90.0 : 180.0;
-      if (s != NumberStatus::kOk) {
-        Bad(point_line_, std::string(key), s == NumberStatus::kNotFinite ? "nan" : "malformed",
-            "not a number: " + Quote(atts[i + 1]));
+      if (s != lt::NumberStatus::kOk) {
+        Bad(point_line_, std::string(key), s == lt::NumberStatus::kNotFinite ? "nan" : "malformed",
+            "not a number: " + lt::Quote(atts[i + 1]));
       } else if (std::fabs(v) > limit) {
-        Bad(point_line_, std::string(key), "range", "out of range: " + Quote(atts[i + 1]));
+        Bad(point_line_, std::string(key), "range", "out of range: " + lt::Quote(atts[i + 1]));
       }
       (is_lat ? fix_.lat_deg : fix_.lon_deg) = v;
       (is_lat ? have_lat : have_lon) = true;
@@ -300,29 +301,29 @@ class GpxParser {
   void Leaf(std::string_view local) {
     const std::string name(local);
     if (local == "name") {
-      name_ = std::string(Trim(text_));
+      name_ = std::string(lt::Trim(text_));
       return;
     }
     if (local == "time") {
       if (!ParseIsoDateTime(text_, &time_unix_s_)) {
-        Bad(leaf_line_, "time", "malformed", "not an ISO 8601 UTC time: " + Quote(text_));
+        Bad(leaf_line_, "time", "malformed", "not an ISO 8601 UTC time: " + lt::Quote(text_));
       }
       have_time_ = true;
       return;
     }
     if (local == "sat") {
       std::int64_t n = 0;
-      if (ParseInt64(text_, &n) != NumberStatus::kOk || n < 0 || n > 255) {
-        Bad(leaf_line_, name, "malformed", "not a satellite count: " + Quote(text_));
+      if (lt::ParseInteger(text_, &n) != lt::NumberStatus::kOk || n < 0 || n > 255) {
+        Bad(leaf_line_, name, "malformed", "not a satellite count: " + lt::Quote(text_));
       }
       fix_.satellites = static_cast<int>(n);
       return;
     }
     double v = 0.0;
-    const NumberStatus s = ParseDouble(text_, &v);
-    if (s != NumberStatus::kOk) {
-      Bad(leaf_line_, name, s == NumberStatus::kNotFinite ? "nan" : "malformed",
-          "not a number: " + Quote(text_));
+    const lt::NumberStatus s = lt::ParseNumber(text_, &v);
+    if (s != lt::NumberStatus::kOk) {
+      Bad(leaf_line_, name, s == lt::NumberStatus::kNotFinite ? "nan" : "malformed",
+          "not a number: " + lt::Quote(text_));
       return;
     }
     if (local == "ele") {
@@ -382,7 +383,7 @@ class GpxParser {
 
 void ReadGpx(const std::string& path, const ReadOptions& options, ProblemSink& sink,
              SensorLog& log) {
-  const std::string text = ReadTextFile(path);
+  const std::string text = lt::ReadFileBytes(path);
   log.source_path = path;
   log.format = "gpx";
   GpxParser parser(sink.strict());

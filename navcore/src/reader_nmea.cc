@@ -37,9 +37,10 @@
 #include "magmap/navcore/time.h"
 #include "log_text.h"
 #include "readers.h"
-#include "text_scan.h"
 
 namespace magmap::internal {
+
+namespace lt = logtext;
 namespace {
 
 constexpr double kKnotToMps = 1852.0 / 3600.0;  // international knot, exact
@@ -71,26 +72,26 @@ class NmeaParser {
   NmeaParser(ProblemSink& sink, SensorLog& log) : sink_(sink), log_(log) {}
 
   void Line(std::size_t line_no, bool unterminated, std::string_view line) {
-    line = Trim(line);
+    line = lt::Trim(line);
     if (line.empty()) return;
     line_ = line_no;
     unterminated_ = unterminated;
     if (line.front() != '$') {
       Report("sentence", "malformed",
-                   "not an NMEA sentence (no leading '$'): " + Quote(line));
+                   "not an NMEA sentence (no leading '$'): " + lt::Quote(line));
       return;
     }
     const std::size_t star = line.rfind('*');
     if (star == std::string_view::npos) {
       Report("checksum", "checksum",
-                   "sentence has no checksum (truncated?): " + Quote(line));
+                   "sentence has no checksum (truncated?): " + lt::Quote(line));
       return;
     }
     const std::string_view body = line.substr(1, star - 1);
     const std::string_view sum_text = line.substr(star + 1);
     if (sum_text.size() != 2 || HexDigit(sum_text[0]) < 0 || HexDigit(sum_text[1]) < 0) {
       Report("checksum", "checksum",
-                   "checksum is not two hex digits: " + Quote(sum_text));
+                   "checksum is not two hex digits: " + lt::Quote(sum_text));
       return;
     }
     unsigned computed = 0;
@@ -123,7 +124,7 @@ class NmeaParser {
       return;
     }
     if (address.size() != 5) {
-      Report("address", "malformed", "bad sentence address " + Quote(address));
+      Report("address", "malformed", "bad sentence address " + lt::Quote(address));
       return;
     }
     const std::string_view type = address.substr(2);
@@ -177,18 +178,18 @@ class NmeaParser {
   // report) when the field is bad.
   bool Number(std::size_t i, const char* type, const char* name, bool allow_empty,
               double* out) {
-    const NumberStatus s = ParseDouble(f_[i], out);
-    if (s == NumberStatus::kOk) return true;
-    if (s == NumberStatus::kEmpty && allow_empty) {
+    const lt::NumberStatus s = lt::ParseNumber(f_[i], out);
+    if (s == lt::NumberStatus::kOk) return true;
+    if (s == lt::NumberStatus::kEmpty && allow_empty) {
       *out = NAN;
       return true;
     }
-    if (s == NumberStatus::kEmpty) {
+    if (s == lt::NumberStatus::kEmpty) {
       Report(FieldName(type, name), "missing", "the field is empty");
-    } else if (s == NumberStatus::kNotFinite) {
-      Report(FieldName(type, name), "nan", "NaN or infinite value " + Quote(f_[i]));
+    } else if (s == lt::NumberStatus::kNotFinite) {
+      Report(FieldName(type, name), "nan", "NaN or infinite value " + lt::Quote(f_[i]));
     } else {
-      Report(FieldName(type, name), "malformed", "not a number: " + Quote(f_[i]));
+      Report(FieldName(type, name), "malformed", "not a number: " + lt::Quote(f_[i]));
     }
     return false;
   }
@@ -197,7 +198,7 @@ class NmeaParser {
   bool TimeOfDay(std::size_t i, const char* type, double* sod_s) {
     const std::string_view t = f_[i];
     double v = 0.0;
-    bool ok = t.size() >= 6 && ParseDouble(t, &v) == NumberStatus::kOk && v >= 0.0;
+    bool ok = t.size() >= 6 && lt::ParseNumber(t, &v) == lt::NumberStatus::kOk && v >= 0.0;
     if (ok) {
       for (std::size_t k = 0; k < 6; ++k) ok = ok && t[k] >= '0' && t[k] <= '9';
     }
@@ -205,13 +206,13 @@ class NmeaParser {
       const int hh = (t[0] - '0') * 10 + (t[1] - '0');
       const int mm = (t[2] - '0') * 10 + (t[3] - '0');
       double ss = 0.0;
-      ParseDouble(t.substr(4), &ss);
+      lt::ParseNumber(t.substr(4), &ss);
       ok = hh < 24 && mm < 60 && ss < 61.0;  // 60.x is a leap second
       *sod_s = hh * 3600.0 + mm * 60.0 + ss;
     }
     if (!ok) {
       Report(FieldName(type, "time"), t.empty() ? "missing" : "malformed",
-                   "time of day is not hhmmss.ss: " + Quote(t));
+                   "time of day is not hhmmss.ss: " + lt::Quote(t));
     }
     return ok;
   }
@@ -226,15 +227,15 @@ class NmeaParser {
     const std::size_t int_digits = dot == std::string_view::npos ? v.size() : dot;
     const std::size_t deg_digits = latitude ? 2 : 3;
     double value = 0.0;
-    const NumberStatus s = ParseDouble(v, &value);
-    if (s == NumberStatus::kEmpty) {
+    const lt::NumberStatus s = lt::ParseNumber(v, &value);
+    if (s == lt::NumberStatus::kEmpty) {
       Report(FieldName(type, name), "missing", "the field is empty");
       return false;
     }
-    if (s != NumberStatus::kOk || int_digits != deg_digits + 2 || value < 0.0) {
-      Report(FieldName(type, name), s == NumberStatus::kNotFinite ? "nan" : "malformed",
+    if (s != lt::NumberStatus::kOk || int_digits != deg_digits + 2 || value < 0.0) {
+      Report(FieldName(type, name), s == lt::NumberStatus::kNotFinite ? "nan" : "malformed",
                    std::string("not a ") + (latitude ? "ddmm.mmmm" : "dddmm.mmmm") +
-                       " coordinate: " + Quote(v));
+                       " coordinate: " + lt::Quote(v));
       return false;
     }
     const double whole_deg = std::floor(value / 100.0);
@@ -243,13 +244,13 @@ class NmeaParser {
     *deg = whole_deg + minutes / 60.0;
     if (minutes >= 60.0 || *deg > limit) {
       Report(FieldName(type, name), "range",
-                   "coordinate out of range: " + Quote(v));
+                   "coordinate out of range: " + lt::Quote(v));
       return false;
     }
     const char pos = latitude ? 'N' : 'E', neg = latitude ? 'S' : 'W';
     if (h.size() != 1 || (h[0] != pos && h[0] != neg)) {
       Report(FieldName(type, latitude ? "ns" : "ew"), "malformed",
-                   std::string("hemisphere must be ") + pos + " or " + neg + ": " + Quote(h));
+                   std::string("hemisphere must be ") + pos + " or " + neg + ": " + lt::Quote(h));
       return false;
     }
     if (h[0] == neg) *deg = -*deg;
@@ -270,8 +271,8 @@ class NmeaParser {
     double sod = 0.0;
     if (!TimeOfDay(1, "GGA", &sod)) return;
     std::int64_t quality = 0;
-    if (ParseInt64(f_[6], &quality) != NumberStatus::kOk || quality < 0 || quality > 9) {
-      Report("GGA.quality", "malformed", "fix quality is not 0..9: " + Quote(f_[6]));
+    if (lt::ParseInteger(f_[6], &quality) != lt::NumberStatus::kOk || quality < 0 || quality > 9) {
+      Report("GGA.quality", "malformed", "fix quality is not 0..9: " + lt::Quote(f_[6]));
       return;
     }
     if (quality == 0) {
@@ -281,11 +282,11 @@ class NmeaParser {
     double lat = 0.0, lon = 0.0, hdop = NAN, alt = NAN, sep = NAN;
     if (!Coordinate(2, 3, "GGA", true, &lat) || !Coordinate(4, 5, "GGA", false, &lon)) return;
     std::int64_t sats = -1;
-    const NumberStatus ss = ParseInt64(f_[7], &sats);
-    if (ss == NumberStatus::kEmpty) {
+    const lt::NumberStatus ss = lt::ParseInteger(f_[7], &sats);
+    if (ss == lt::NumberStatus::kEmpty) {
       sats = -1;
-    } else if (ss != NumberStatus::kOk || sats < 0 || sats > 255) {
-      Report("GGA.satellites", "malformed", "not a satellite count: " + Quote(f_[7]));
+    } else if (ss != lt::NumberStatus::kOk || sats < 0 || sats > 255) {
+      Report("GGA.satellites", "malformed", "not a satellite count: " + lt::Quote(f_[7]));
       return;
     }
     if (!Number(8, "GGA", "hdop", true, &hdop) || !Number(9, "GGA", "altitude", true, &alt) ||
@@ -316,7 +317,7 @@ class NmeaParser {
       return;
     }
     if (f_[2] != "A") {
-      Report("RMC.status", "malformed", "status is not A or V: " + Quote(f_[2]));
+      Report("RMC.status", "malformed", "status is not A or V: " + lt::Quote(f_[2]));
       return;
     }
     double lat = 0.0, lon = 0.0, speed_kn = NAN, course = NAN;
@@ -325,11 +326,11 @@ class NmeaParser {
       return;
     }
     if (course < 0.0 || course >= 360.0) {
-      Report("RMC.course", "range", "course is not in [0, 360): " + Quote(f_[8]));
+      Report("RMC.course", "range", "course is not in [0, 360): " + lt::Quote(f_[8]));
       return;
     }
     if (speed_kn < 0.0) {
-      Report("RMC.speed", "range", "negative speed: " + Quote(f_[7]));
+      Report("RMC.speed", "range", "negative speed: " + lt::Quote(f_[7]));
       return;
     }
     // Date ddmmyy; two-digit years 80..99 are 1980..1999 (GPS began in 1980).
@@ -349,7 +350,7 @@ class NmeaParser {
     }
     if (!date_ok) {
       Report("RMC.date", d.empty() ? "missing" : "malformed",
-                   "date is not ddmmyy: " + Quote(d));
+                   "date is not ddmmyy: " + lt::Quote(d));
       return;
     }
     const long day = DaysFromCivil(date);
@@ -438,11 +439,11 @@ class NmeaParser {
 
 void ReadNmea(const std::string& path, const ReadOptions& /*options*/, ProblemSink& sink,
               SensorLog& log) {
-  const std::string text = ReadTextFile(path);
+  const std::string text = lt::ReadFileBytes(path);
   log.source_path = path;
   log.format = "nmea";
   NmeaParser parser(sink, log);
-  LineCursor cursor(text);
+  lt::LineCursor cursor(text);
   std::string_view line;
   while (cursor.Next(&line)) parser.Line(cursor.line_number(), cursor.unterminated(), line);
   parser.Finish();

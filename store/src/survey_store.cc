@@ -16,6 +16,8 @@
 // flags) are exact in a double.
 #include <algorithm>
 #include <cstring>
+#include <string_view>
+#include <type_traits>
 
 #include <fmt/core.h>
 #include <nlohmann/json.hpp>
@@ -32,16 +34,128 @@ using internal::Transaction;
 
 namespace {
 
-constexpr const char* kVec3Columns = "t_s,x,y,z";
-constexpr const char* kPressureColumns = "t_s,pressure_hPa,temperature_C";
-constexpr const char* kGnssColumns =
-    "t_s,lat_deg,lon_deg,height_m,h_accuracy_m,speed_mps,course_deg,satellites,hdop";
-constexpr const char* kReferenceColumns = "t_s,flags,lat_deg,lon_deg,east_m,north_m,up_m,floor";
-constexpr const char* kOrientationColumns = "t_s,w,x,y,z";
 constexpr const char* kReferenceLabel = "reference_label";
 
 int ColumnCount(const std::string& columns) {
   return static_cast<int>(std::count(columns.begin(), columns.end(), ',')) + 1;
+}
+
+// The row coding of each sample type: its columns (the header comment's
+// table) and the two directions between a sample and its row of doubles.
+// One place per type, so the writer and the reader cannot drift apart.
+template <typename T>
+struct RowCodec;
+
+template <>
+struct RowCodec<Vec3Sample> {
+  static constexpr const char* kColumns = "t_s,x,y,z";
+  static void Encode(const Vec3Sample& s, double* r) {
+    r[0] = s.t_s;
+    for (int k = 0; k < 3; ++k) r[1 + k] = s.v[k];
+  }
+  static void Decode(const double* r, Vec3Sample* s) {
+    s->t_s = r[0];
+    s->v = Eigen::Vector3d(r[1], r[2], r[3]);
+  }
+};
+
+template <>
+struct RowCodec<PressureSample> {
+  static constexpr const char* kColumns = "t_s,pressure_hPa,temperature_C";
+  static void Encode(const PressureSample& s, double* r) {
+    r[0] = s.t_s;
+    r[1] = s.pressure_hPa;
+    r[2] = s.temperature_C;
+  }
+  static void Decode(const double* r, PressureSample* p) {
+    p->t_s = r[0];
+    p->pressure_hPa = r[1];
+    p->temperature_C = r[2];
+  }
+};
+
+template <>
+struct RowCodec<GnssFix> {
+  static constexpr const char* kColumns =
+      "t_s,lat_deg,lon_deg,height_m,h_accuracy_m,speed_mps,course_deg,satellites,hdop";
+  static void Encode(const GnssFix& s, double* r) {
+    r[0] = s.t_s;
+    r[1] = s.lat_deg;
+    r[2] = s.lon_deg;
+    r[3] = s.height_m;
+    r[4] = s.h_accuracy_m;
+    r[5] = s.speed_mps;
+    r[6] = s.course_deg;
+    r[7] = s.satellites;
+    r[8] = s.hdop;
+  }
+  static void Decode(const double* r, GnssFix* g) {
+    g->t_s = r[0];
+    g->lat_deg = r[1];
+    g->lon_deg = r[2];
+    g->height_m = r[3];
+    g->h_accuracy_m = r[4];
+    g->speed_mps = r[5];
+    g->course_deg = r[6];
+    g->satellites = static_cast<int>(r[7]);
+    g->hdop = r[8];
+  }
+};
+
+template <>
+struct RowCodec<ReferencePoint> {
+  static constexpr const char* kColumns = "t_s,flags,lat_deg,lon_deg,east_m,north_m,up_m,floor";
+  static void Encode(const ReferencePoint& s, double* r) {
+    r[0] = s.t_s;
+    r[1] = (s.has_latlon ? 1 : 0) | (s.has_local ? 2 : 0) | (s.has_floor ? 4 : 0);
+    r[2] = s.lat_deg;
+    r[3] = s.lon_deg;
+    r[4] = s.east_m;
+    r[5] = s.north_m;
+    r[6] = s.up_m;
+    r[7] = s.floor;
+  }
+  static void Decode(const double* r, ReferencePoint* p) {
+    const int flags = static_cast<int>(r[1]);
+    p->t_s = r[0];
+    p->has_latlon = (flags & 1) != 0;
+    p->has_local = (flags & 2) != 0;
+    p->has_floor = (flags & 4) != 0;
+    p->lat_deg = r[2];
+    p->lon_deg = r[3];
+    p->east_m = r[4];
+    p->north_m = r[5];
+    p->up_m = r[6];
+    p->floor = static_cast<int>(r[7]);
+  }
+};
+
+template <>
+struct RowCodec<OrientationSample> {
+  static constexpr const char* kColumns = "t_s,w,x,y,z";
+  static void Encode(const OrientationSample& s, double* r) {
+    r[0] = s.t_s;
+    for (int k = 0; k < 4; ++k) r[1 + k] = s.q_wxyz[k];
+  }
+  static void Decode(const double* r, OrientationSample* o) {
+    o->t_s = r[0];
+    o->q_wxyz = Eigen::Vector4d(r[1], r[2], r[3], r[4]);
+  }
+};
+
+// The stored streams of a log, in storage order: fn(name, stream vector)
+// for each (Log is SensorLog or const SensorLog). The one list of names.
+template <typename Log, typename Fn>
+void ForEachStream(Log& log, Fn&& fn) {
+  fn("acc_mps2", log.acc_mps2);
+  fn("gyro_radps", log.gyro_radps);
+  fn("mag_uT", log.mag_uT);
+  fn("mag_raw_uT", log.mag_raw_uT);
+  fn("mag_bias_uT", log.mag_bias_uT);
+  fn("pressure", log.pressure);
+  fn("gnss", log.gnss);
+  fn("reference", log.reference);
+  fn("orientation", log.orientation);
 }
 
 // One encoded stream ready to insert.
@@ -53,75 +167,30 @@ struct EncodedStream {
   std::vector<unsigned char> bytes;
 };
 
-template <typename T, typename Fill>
-EncodedStream EncodeRows(const std::string& name, const char* columns, const std::vector<T>& v,
-                         Fill fill) {
-  const int cols = ColumnCount(columns);
+template <typename T>
+EncodedStream EncodeRows(const std::string& name, const std::vector<T>& v) {
+  const int cols = ColumnCount(RowCodec<T>::kColumns);
   std::vector<double> table(v.size() * static_cast<std::size_t>(cols));
-  for (std::size_t i = 0; i < v.size(); ++i) fill(v[i], &table[i * cols]);
-  return EncodedStream{name, internal::kDtypeF8, static_cast<std::int64_t>(v.size()), columns,
-                       internal::EncodeF8(table)};
-}
-
-void FillVec3(const Vec3Sample& s, double* r) {
-  r[0] = s.t_s;
-  r[1] = s.v.x();
-  r[2] = s.v.y();
-  r[3] = s.v.z();
+  for (std::size_t i = 0; i < v.size(); ++i) RowCodec<T>::Encode(v[i], &table[i * cols]);
+  return EncodedStream{name, internal::kDtypeF8, static_cast<std::int64_t>(v.size()),
+                       RowCodec<T>::kColumns, internal::EncodeF8(table)};
 }
 
 std::vector<EncodedStream> EncodeLog(const SensorLog& log) {
   std::vector<EncodedStream> out;
-  const auto add = [&](EncodedStream e) {
-    if (e.rows > 0) out.push_back(std::move(e));
-  };
-  add(EncodeRows("acc_mps2", kVec3Columns, log.acc_mps2, FillVec3));
-  add(EncodeRows("gyro_radps", kVec3Columns, log.gyro_radps, FillVec3));
-  add(EncodeRows("mag_uT", kVec3Columns, log.mag_uT, FillVec3));
-  add(EncodeRows("mag_raw_uT", kVec3Columns, log.mag_raw_uT, FillVec3));
-  add(EncodeRows("mag_bias_uT", kVec3Columns, log.mag_bias_uT, FillVec3));
-  add(EncodeRows("pressure", kPressureColumns, log.pressure,
-                 [](const PressureSample& s, double* r) {
-                   r[0] = s.t_s;
-                   r[1] = s.pressure_hPa;
-                   r[2] = s.temperature_C;
-                 }));
-  add(EncodeRows("gnss", kGnssColumns, log.gnss, [](const GnssFix& s, double* r) {
-    r[0] = s.t_s;
-    r[1] = s.lat_deg;
-    r[2] = s.lon_deg;
-    r[3] = s.height_m;
-    r[4] = s.h_accuracy_m;
-    r[5] = s.speed_mps;
-    r[6] = s.course_deg;
-    r[7] = s.satellites;
-    r[8] = s.hdop;
-  }));
-  add(EncodeRows("reference", kReferenceColumns, log.reference,
-                 [](const ReferencePoint& s, double* r) {
-                   r[0] = s.t_s;
-                   r[1] = (s.has_latlon ? 1 : 0) | (s.has_local ? 2 : 0) | (s.has_floor ? 4 : 0);
-                   r[2] = s.lat_deg;
-                   r[3] = s.lon_deg;
-                   r[4] = s.east_m;
-                   r[5] = s.north_m;
-                   r[6] = s.up_m;
-                   r[7] = s.floor;
-                 }));
-  const bool any_label = std::any_of(log.reference.begin(), log.reference.end(),
-                                     [](const ReferencePoint& p) { return !p.label.empty(); });
-  if (any_label) {
+  ForEachStream(log, [&](const char* name, const auto& stream) {
+    if (!stream.empty()) out.push_back(EncodeRows(name, stream));
+    if (std::string_view(name) != "reference") return;
+    // The labels follow the reference points as their own utf8z stream.
+    const bool any_label = std::any_of(log.reference.begin(), log.reference.end(),
+                                       [](const ReferencePoint& p) { return !p.label.empty(); });
+    if (!any_label) return;
     std::vector<std::string> labels;
     for (const ReferencePoint& p : log.reference) labels.push_back(p.label);
     out.push_back(EncodedStream{kReferenceLabel, internal::kDtypeUtf8z,
                                 static_cast<std::int64_t>(labels.size()), "label",
                                 internal::EncodeUtf8z(labels)});
-  }
-  add(EncodeRows("orientation", kOrientationColumns, log.orientation,
-                 [](const OrientationSample& s, double* r) {
-                   r[0] = s.t_s;
-                   for (int k = 0; k < 4; ++k) r[1 + k] = s.q_wxyz[k];
-                 }));
+  });
   return out;
 }
 
@@ -147,26 +216,22 @@ struct Table {
   const double* Row(std::size_t i) const { return values.data() + i * cols; }
 };
 
-template <typename T, typename Read>
-void DecodeRows(const Table& t, std::vector<T>* out, Read read) {
+template <typename T>
+void DecodeRows(const Table& t, std::vector<T>* out) {
   out->resize(t.rows);
-  for (std::size_t i = 0; i < t.rows; ++i) read(t.Row(i), &(*out)[i]);
+  for (std::size_t i = 0; i < t.rows; ++i) RowCodec<T>::Decode(t.Row(i), &(*out)[i]);
 }
 
-void ReadVec3(const double* r, Vec3Sample* s) {
-  s->t_s = r[0];
-  s->v = Eigen::Vector3d(r[1], r[2], r[3]);
-}
-
+// The columns a stored stream must have; nullptr for a stream this magmap
+// does not know.
 const char* ExpectedColumns(const std::string& stream) {
-  if (stream == "acc_mps2" || stream == "gyro_radps" || stream == "mag_uT" ||
-      stream == "mag_raw_uT" || stream == "mag_bias_uT")
-    return kVec3Columns;
-  if (stream == "pressure") return kPressureColumns;
-  if (stream == "gnss") return kGnssColumns;
-  if (stream == "reference") return kReferenceColumns;
-  if (stream == "orientation") return kOrientationColumns;
-  return nullptr;
+  const char* columns = nullptr;
+  const SensorLog none;
+  ForEachStream(none, [&](const char* name, const auto& v) {
+    using T = typename std::decay_t<decltype(v)>::value_type;
+    if (stream == name) columns = RowCodec<T>::kColumns;
+  });
+  return columns;
 }
 
 SurveyRecord ReadSurveyRow(Statement& s) {
@@ -353,48 +418,9 @@ SensorLog SiteDatabase::LoadSurvey(std::int64_t id) const {
     internal::ReadBlobInto(db, path, "survey_streams", "data", rowid, tab.values.size() * 8, crc,
                            what, tab.values.data());
     internal::F8FromLittleEndianInPlace(&tab.values);
-    if (stream == "acc_mps2") DecodeRows(tab, &log.acc_mps2, ReadVec3);
-    if (stream == "gyro_radps") DecodeRows(tab, &log.gyro_radps, ReadVec3);
-    if (stream == "mag_uT") DecodeRows(tab, &log.mag_uT, ReadVec3);
-    if (stream == "mag_raw_uT") DecodeRows(tab, &log.mag_raw_uT, ReadVec3);
-    if (stream == "mag_bias_uT") DecodeRows(tab, &log.mag_bias_uT, ReadVec3);
-    if (stream == "pressure")
-      DecodeRows(tab, &log.pressure, [](const double* r, PressureSample* p) {
-        p->t_s = r[0];
-        p->pressure_hPa = r[1];
-        p->temperature_C = r[2];
-      });
-    if (stream == "gnss")
-      DecodeRows(tab, &log.gnss, [](const double* r, GnssFix* g) {
-        g->t_s = r[0];
-        g->lat_deg = r[1];
-        g->lon_deg = r[2];
-        g->height_m = r[3];
-        g->h_accuracy_m = r[4];
-        g->speed_mps = r[5];
-        g->course_deg = r[6];
-        g->satellites = static_cast<int>(r[7]);
-        g->hdop = r[8];
-      });
-    if (stream == "reference")
-      DecodeRows(tab, &log.reference, [](const double* r, ReferencePoint* p) {
-        const int flags = static_cast<int>(r[1]);
-        p->t_s = r[0];
-        p->has_latlon = (flags & 1) != 0;
-        p->has_local = (flags & 2) != 0;
-        p->has_floor = (flags & 4) != 0;
-        p->lat_deg = r[2];
-        p->lon_deg = r[3];
-        p->east_m = r[4];
-        p->north_m = r[5];
-        p->up_m = r[6];
-        p->floor = static_cast<int>(r[7]);
-      });
-    if (stream == "orientation")
-      DecodeRows(tab, &log.orientation, [](const double* r, OrientationSample* o) {
-        o->t_s = r[0];
-        o->q_wxyz = Eigen::Vector4d(r[1], r[2], r[3], r[4]);
-      });
+    ForEachStream(log, [&](const char* name, auto& v) {
+      if (stream == name) DecodeRows(tab, &v);
+    });
   }
   if (!labels.empty()) {
     if (labels.size() != log.reference.size())

@@ -156,6 +156,35 @@ TEST(MagCalibrationTest, ExplicitModelIsFittedAsAsked) {
   EXPECT_FALSE(s.model_reduced);
 }
 
+// The spread split on a dance in time order (calib_synth.h: mag at 50 Hz,
+// 1.5 rad/s): an exact calibration leaves only noise; a hard-iron error of
+// |dh| adds a slow part of |dh| / sqrt(3) (|mag| ~ F + u . dh, u uniform).
+TEST(MagCalibrationTest, SpreadSplitTellsNoiseFromACalibrationError) {
+  const test::SynthDevice dev;
+  const SensorLog log =
+      test::SimulateLog(test::DanceMotion(120, 71), Eigen::Matrix3d::Identity(), dev, 100.0, 72);
+  const double f = dev.field_enu_uT.norm();
+  auto corrected = [&](const Eigen::Vector3d& dh) {
+    MagCalibration c = dev.distortion;
+    c.hard_iron_uT += dh;
+    std::vector<Eigen::Vector3d> out;
+    for (const auto& m : log.mag_uT) out.push_back(c.Correct(m.v));
+    return out;
+  };
+  const MagnitudeSpreadSplit exact = SplitMagnitudeSpread(corrected(Eigen::Vector3d::Zero()));
+  // 6000 samples: the autocovariance estimates are good to ~2 % of C(0).
+  constexpr double kNoiseTol_pct = 0.1 * 100.0 * 0.3 / 47.7;  // 10 % of the noise figure
+  EXPECT_NEAR(exact.noise_pct, 100.0 * dev.mag_noise_uT / f, kNoiseTol_pct);
+  EXPECT_LT(exact.slow_pct, 0.3 * exact.noise_pct);
+  const Eigen::Vector3d dh(1.5, -1.0, 1.2);  // |dh| = 2.2 uT
+  const MagnitudeSpreadSplit wrong = SplitMagnitudeSpread(corrected(dh));
+  // The dance is not a uniform sphere and the slow part decorrelates a
+  // little over 15 samples (0.45 rad): 25 %.
+  EXPECT_NEAR(wrong.slow_pct, 100.0 * dh.norm() / std::sqrt(3.0) / f,
+              0.25 * 100.0 * dh.norm() / std::sqrt(3.0) / f);
+  EXPECT_NEAR(wrong.noise_pct, exact.noise_pct, 0.2 * exact.noise_pct);
+}
+
 TEST(MagCalibrationTest, TooFewSamplesIsARuntimeError) {
   const std::vector<Eigen::Vector3d> mag(5, Eigen::Vector3d(1, 2, 3));
   EXPECT_THROW(CalibrateMagnetometer(mag), RuntimeError);

@@ -18,14 +18,14 @@ std::string Quote(const std::string& s) {
   return q + "'";
 }
 
+}  // namespace
+
 std::string Slurp(const std::string& path) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
 }
-
-}  // namespace
 
 RunResult Run(const std::string& binary, const std::vector<std::string>& args,
               const std::vector<std::string>& env) {

@@ -22,4 +22,8 @@ RunResult RunMagmap(const std::vector<std::string>& args);
 // Number of lines in a text.
 int CountLines(const std::string& text);
 
+// The whole content of a file (bytes as stored); empty when it cannot be
+// read.
+std::string Slurp(const std::string& path);
+
 }  // namespace magmap::test

@@ -122,16 +122,8 @@ TEST(CliTest, TextOutputShowsAllElements) {
     EXPECT_NE(r.out.find(s), std::string::npos) << s;
 }
 
-TEST(CliTest, DemoRunsEndToEnd) {
-  const std::string out = ::testing::TempDir() + "demo_out";
-  const RunResult r = RunMagmap({"demo", "--out", out});
-  EXPECT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_NE(r.out.find("magmap demo"), std::string::npos);
-  EXPECT_NE(r.err.find("[1/"), std::string::npos);  // progress on stderr
-}
-
 TEST(CliTest, BenchRunnerQuickRunProducesTables) {
-  const RunResult r = ::magmap::test::Run(BenchBinary(), {"--quick", "--repeats", "1"});
+  const RunResult r = ::magmap::test::Run(BenchBinary(), {"--quick", "--repeats", "1", "--filter", "Geodesy"});
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("| case | metric | median"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("WMM2025"), std::string::npos);

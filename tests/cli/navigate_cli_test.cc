@@ -51,13 +51,6 @@ class NavigateCliTest : public ::testing::Test {
 std::string* NavigateCliTest::dir_ = nullptr;
 double NavigateCliTest::distance_m_ = 0.0;
 
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 TEST_F(NavigateCliTest, WritesTheTrajectoryCsvWithTheDocumentedHeader) {
   const std::string out = *dir_ + "/traj.csv";
   const RunResult r = RunMagmap({"navigate", *dir_ + "/walk.csv", "--out", out, "--json"});

@@ -19,13 +19,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 std::string TempDir(const std::string& name) {
   const fs::path d = fs::path(::testing::TempDir()) / ("magmap_sim_" + name);
   fs::remove_all(d);

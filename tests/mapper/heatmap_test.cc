@@ -7,8 +7,6 @@
 // written and the errors.
 #include "magmap/mapper/heatmap.h"
 
-#include <unistd.h>
-
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -19,6 +17,7 @@
 
 #include "magmap/mapper/colormap.h"
 #include "magmap/navcore/errors.h"
+#include "scratch_dir.h"
 
 namespace magmap {
 namespace {
@@ -29,24 +28,7 @@ constexpr int kLevelTol = 1;
 // viridis: within 1.7 levels (colormap.h), plus one level of rounding.
 constexpr int kPublishedTol = 3;
 
-class ScratchDir {
- public:
-  ScratchDir() {
-    char tmpl[] = "/tmp/magmap_heatmap_XXXXXX";
-    const char* d = mkdtemp(tmpl);
-    if (d == nullptr) std::abort();
-    path_ = d;
-  }
-  ~ScratchDir() {
-    const std::string cmd = "rm -rf '" + path_ + "'";
-    if (std::system(cmd.c_str()) != 0) {
-    }
-  }
-  std::string File(const std::string& name) const { return path_ + "/" + name; }
-
- private:
-  std::string path_;
-};
+using test::ScratchDir;
 
 bool Exists(const std::string& path) { return std::ifstream(path).good(); }
 
@@ -412,7 +394,7 @@ TEST(HeatmapTest, WritesThePngAndWorldFilesOrNothing) {
   FloorMap f = TestFloor();
   SetRamp(&f, layer::kIntensity, 0.1, 0.0, 45.0);
   const Heatmap hm = RenderHeatmap(f, HeatmapLayer::kIntensity, Options(900, 700));
-  ScratchDir dir;
+  ScratchDir dir("magmap_heatmap");
   const LocalEnu enu(46.5191, 6.5668, 400.0);
   HeatmapWriteOptions wo;
   wo.enu = &enu;

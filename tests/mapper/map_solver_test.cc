@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <random>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -148,6 +150,117 @@ TEST(MapSolverTest, MapsWorldFrameSamplesWithoutAttitude) {
   }
   // Noise-free samples: what is left is the bilinear grid's own error.
   EXPECT_LT(Median(err), 0.2);
+}
+
+// ---- The tiled solve (field_tiles.h) against the joint one -----------------
+
+// World-frame windows of the synthetic dipole field (survey_synth.h) on
+// lanes 1 m apart over 40 x 30 m, 0.3 uT noise, 2 % of the windows off by
+// 30 uT (outliers for the Cauchy loss).
+SurveyTrack WorldLanes(const SynthOptions& so) {
+  SurveyTrack t;
+  t.frame = MagFrame::kWorld;
+  t.mag_noise_uT = 0.3;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g(0.0, 0.3 / std::sqrt(8.0));
+  for (int k = 0; k <= 30; ++k)
+    for (double x = 0.0; x <= 40.0; x += 0.1) {
+      TrackSample s;
+      s.p_en_m = Eigen::Vector2d(x, k);
+      s.t_s = 0.1 * static_cast<double>(t.samples.size());
+      s.count = 8;
+      s.sigma_pos_m = 0.05;
+      // The four dipoles of the synthetic survey repeated every 20 m.
+      const Eigen::Vector3d p(std::fmod(x, 20.0), std::fmod(static_cast<double>(k), 10.0), 0.0);
+      s.mag_uT = SynthField(so, p) + Eigen::Vector3d(g(rng), g(rng), g(rng));
+      if (t.samples.size() % 50 == 17) s.mag_uT += Eigen::Vector3d(30.0, -20.0, 10.0);
+      t.samples.push_back(s);
+    }
+  t.t_end_s = t.samples.back().t_s;
+  return t;
+}
+
+struct FieldDifference {
+  double rms_uT = 0.0, max_uT = 0.0;
+};
+
+FieldDifference Difference(const FloorMap& a, const FloorMap& b) {
+  FieldDifference d;
+  std::size_t n = 0;
+  for (const char* l : {layer::kFieldEast, layer::kFieldNorth, layer::kFieldUp}) {
+    const std::vector<double>& va = a.FindLayer(l)->values;
+    const std::vector<double>& vb = b.FindLayer(l)->values;
+    for (std::size_t k = 0; k < va.size(); ++k) {
+      d.rms_uT += (va[k] - vb[k]) * (va[k] - vb[k]);
+      d.max_uT = std::max(d.max_uT, std::abs(va[k] - vb[k]));
+      ++n;
+    }
+  }
+  d.rms_uT = std::sqrt(d.rms_uT / static_cast<double>(n));
+  return d;
+}
+
+// Tiles of 30 x 30 nodes with 16-node (8 m) margins on a 81 x 61 grid: the
+// smoothness truncated at a tile's edge has decayed across the margin, so
+// the blended field is the joint one far below the 0.3 uT noise of a sample
+// (measured: RMS 0.0006 uT, largest 0.009 uT; the bounds leave a factor of
+// 5-8 for other compilers and BLAS).
+constexpr double kTiledRms_uT = 0.005;
+constexpr double kTiledMax_uT = 0.05;
+
+TEST(MapSolverTest, TiledSolveMatchesTheJointSolveOnWorldFrameSamples) {
+  const SynthOptions so;
+  const SurveyTrack t = WorldLanes(so);
+  const GridSpec grid = GridSpec::FromExtent(0.0, 0.0, 40.0, 30.0, 0.5);
+  MapSolverOptions opt;
+  opt.linear_solver = LinearSolver::kSparseCholesky;
+  const MapSolution joint = SolveSurveyMap({t}, {{0, 0.0, grid}}, so.earth_enu_uT, opt);
+  // Automatic choice above tile_above_nodes.
+  opt.linear_solver = LinearSolver::kAuto;
+  opt.tile_above_nodes = 1000;
+  opt.tile_core_nodes = 30;
+  const MapSolution tiled = SolveSurveyMap({t}, {{0, 0.0, grid}}, so.earth_enu_uT, opt);
+  ASSERT_TRUE(tiled.summary.success);
+  EXPECT_EQ(tiled.summary.linear_solver.rfind("tiled: 9 tiles", 0), 0u) << tiled.summary.linear_solver;
+  const FieldDifference d = Difference(joint.map.floors.front(), tiled.map.floors.front());
+  std::printf("tiled vs joint: RMS %.4f uT, max %.4f uT; outliers %.3f / %.3f\n", d.rms_uT,
+              d.max_uT, joint.summary.outlier_share, tiled.summary.outlier_share);
+  EXPECT_LT(d.rms_uT, kTiledRms_uT);
+  EXPECT_LT(d.max_uT, kTiledMax_uT);
+  // The robust loss still finds the 2 % of corrupted windows.
+  EXPECT_NEAR(tiled.summary.outlier_share, 0.02, 0.005);
+  // Every layer is there, as from the joint solve.
+  EXPECT_EQ(tiled.map.floors.front().layers.size(), joint.map.floors.front().layers.size());
+}
+
+// A body track: the headings and the hard iron come from the coarse global
+// solve (1 m here), the field from the tiles; the map matches the joint
+// one within a fraction of the sample noise (the headings differ by the
+// coarse grid's resolution error; measured RMS 0.026 uT, largest 0.09 uT),
+// and both recover the truth.
+constexpr double kTiledBodyRms_uT = 0.08;
+
+TEST(MapSolverTest, TiledSolveOfABodyTrackTakesHeadingsFromTheCoarseSolve) {
+  const SynthOptions so;
+  MapSolverOptions opt;
+  opt.linear_solver = LinearSolver::kSparseCholesky;
+  const SynthErrors joint = SolveSynth(so, opt);
+  opt.linear_solver = LinearSolver::kTiled;
+  opt.tile_core_nodes = 16;
+  opt.tile_coarse_nodes = 400;
+  const SynthErrors tiled = SolveSynth(so, opt);
+  ASSERT_TRUE(tiled.solution.summary.success);
+  EXPECT_NE(tiled.solution.summary.linear_solver.find("global solve at 1 m"), std::string::npos)
+      << tiled.solution.summary.linear_solver;
+  const FieldDifference d =
+      Difference(joint.solution.map.floors.front(), tiled.solution.map.floors.front());
+  std::printf("body, tiled vs joint: RMS %.4f uT, max %.4f uT; deviation %.3f / %.3f deg\n",
+              d.rms_uT, d.max_uT, joint.deviation_median_deg, tiled.deviation_median_deg);
+  EXPECT_LT(d.rms_uT, kTiledBodyRms_uT);
+  EXPECT_LT(tiled.deviation_median_deg, kDeviationTol_deg);
+  EXPECT_LT(tiled.horizontal_median_uT, kHorizontalTol_uT);
+  EXPECT_NEAR(tiled.solution.summary.tracks.front().mean_gyro_bias_deg_s,
+              RadToDeg(so.gyro_bias_z_radps), kGyroBiasTol_deg_s);
 }
 
 TEST(MapSolverTest, RejectsGridsAndSurveysThatCannotBeSolved) {

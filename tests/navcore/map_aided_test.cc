@@ -181,6 +181,7 @@ TEST(MapAidedTest, GateUsesTheMapsExpectedMagnitude) {
   test::WalkTruth truth;
   const SensorLog log = test::SimulateWalk({{90.0, 150}}, c, &truth);
   NavigatorOptions plain = Options();
+  plain.compass_gate.adaptive_field = false;  // the model alone, no running local field
   const NavResult without = Navigate(log, plain);
   MapFieldReferenceOptions mo;
   const MapFieldReference ref(fx.map, mo);

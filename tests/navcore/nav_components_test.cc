@@ -2,6 +2,7 @@
 // gaits, the motion-direction classifier, the step-length models, the
 // attitude filter and the compass gate.
 #include <cmath>
+#include <map>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -206,6 +207,207 @@ TEST(CompassGateTest, RejectsBadFieldSpreadAndChangeThenRecovers) {
   EXPECT_NEAR(t - 3.0, gate.options().recovery_s + 1.0, 1.01);
   // Accepted at the new offset from now on.
   EXPECT_EQ(gate.Decide(t + 1.0, bad, true), CompassDecision::kFuse);
+}
+
+TEST(AttitudeTest, IntegralTermRemovesTheTiltErrorOfAHorizontalGyroBias) {
+  // At rest, tilted 10 degrees, with a 0.5 deg/s bias about the body x axis
+  // (horizontal): without the integral term the tilt stays off by about
+  // b (1/k_p + tau_g) = 1.5 degrees; with it the bias is learnt.
+  const double bias_radps = DegToRad(0.5);
+  const Eigen::Matrix3d R_true =
+      Eigen::AngleAxisd(DegToRad(10.0), Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const Eigen::Vector3d up_body = R_true.transpose() * Eigen::Vector3d::UnitZ();
+  const auto tilt_error_after = [&](double k_i, double seconds, Eigen::Vector3d* bias) {
+    AttitudeOptions o;
+    o.bias_gain_per_s2 = k_i;
+    AttitudeEstimator att(o);
+    att.InitializeFromAccel(up_body * kStandardGravity_mps2);
+    for (int i = 0; i < static_cast<int>(seconds * 100); ++i)
+      att.Update(Eigen::Vector3d(bias_radps, 0, 0), up_body * kStandardGravity_mps2, 0.01);
+    *bias = att.gyro_bias_body_radps();
+    const Eigen::Vector3d up_est = att.R_lvl_body().transpose() * Eigen::Vector3d::UnitZ();
+    return RadToDeg(std::acos(std::min(1.0, up_est.dot(up_body))));
+  };
+  Eigen::Vector3d b;
+  const double without = tilt_error_after(0.0, 300.0, &b);
+  EXPECT_GT(without, 1.0);  // the error the integral term exists for
+  const double with = tilt_error_after(AttitudeOptions{}.bias_gain_per_s2, 300.0, &b);
+  constexpr double kTiltTol_deg = 0.1;       // 300 s = 6 slow time constants
+  constexpr double kBiasTol_radps = DegToRad(0.02);
+  EXPECT_LT(with, kTiltTol_deg);
+  EXPECT_NEAR(b.x(), bias_radps, kBiasTol_radps);
+}
+
+TEST(MotionDirectionTest, ClassifiesStepsWhoseHorizontalAccelerationIsInQuadrature) {
+  // An inverted-pendulum trunk: the along-travel acceleration is a quarter
+  // period from the vertical one, so their plain covariance is zero.
+  MotionDirectionClassifier c;
+  const double f = 1.8, dt = 0.01;
+  const auto window = [&](double fwd_gain, double left_gain, std::vector<double>* v,
+                          std::vector<double>* h_f, std::vector<double>* h_l) {
+    v->clear();
+    h_f->clear();
+    h_l->clear();
+    for (int i = 0; i < 110; ++i) {
+      const double ph = 2.0 * kPi * f * i * dt;
+      v->push_back(2.0 * std::cos(ph));
+      const double along = 1.2 * std::sin(ph);
+      h_f->push_back(fwd_gain * along + 0.3 * std::sin(0.5 * ph));  // plus lateral sway
+      h_l->push_back(left_gain * along + 0.3 * std::cos(0.5 * ph));
+    }
+  };
+  std::vector<double> v, hf, hl;
+  for (int k = 0; k < 8; ++k) {
+    window(1.0, 0.0, &v, &hf, &hl);
+    EXPECT_EQ(c.Classify(v, hf, hl), MotionDirection::kForward);
+  }
+  window(-1.0, 0.0, &v, &hf, &hl);
+  EXPECT_EQ(c.Classify(v, hf, hl), MotionDirection::kBackward);
+  window(0.0, 0.8, &v, &hf, &hl);
+  EXPECT_EQ(c.Classify(v, hf, hl), MotionDirection::kLeft);
+  window(0.0, -0.8, &v, &hf, &hl);
+  EXPECT_EQ(c.Classify(v, hf, hl), MotionDirection::kRight);
+  window(1.0, 0.0, &v, &hf, &hl);
+  EXPECT_EQ(c.Classify(v, hf, hl), MotionDirection::kForward);
+}
+
+// A two-step window of a hand-held phone's level-frame accelerations (a
+// model independent of tools/sim): the vertical bounce with its second
+// harmonic, the push along the travel, a body-locked fore-aft term (trunk
+// pitch swinging the phone about the hip, the same whichever way the
+// walker goes) and the hip sway toward the stance leg, which reverses
+// every step when walking forward or backward and is gone when
+// side-stepping (the weight then shifts along the travel). `rotate_deg`
+// turns the phone in the hand (about the vertical).
+struct GaitWindow {
+  double along = 0.0, left = 0.0;  // travel direction in the body axes (unit)
+  double push_mps2 = 1.2;          // along the travel, a quarter period from v
+  double body_fore_aft_mps2 = -0.6;
+  double sway_mps2 = 0.6;          // stride rate, lateral
+  double rotate_deg = 0.0;
+};
+
+void MakeGaitWindow(const GaitWindow& g, int index, std::mt19937* rng, std::vector<double>* v,
+                    std::vector<double>* f, std::vector<double>* l) {
+  constexpr double kStepHz = 1.5, kDt = 0.01, kNoise = 0.1;
+  std::normal_distribution<double> n01(0.0, 1.0);
+  v->clear();
+  f->clear();
+  l->clear();
+  const int n = static_cast<int>(2.0 / kStepHz / kDt);  // two steps
+  const double sway_sign = index % 2 ? 1.0 : -1.0;       // the stance leg alternates
+  const double c = std::cos(DegToRad(g.rotate_deg)), s = std::sin(DegToRad(g.rotate_deg));
+  for (int i = 0; i < n; ++i) {
+    const double ph = 2.0 * kPi * kStepHz * i * kDt;
+    v->push_back(2.0 * std::cos(ph) + 0.8 * std::cos(2.0 * ph) + kNoise * n01(*rng));
+    const double push = g.push_mps2 * std::sin(ph);
+    const double fwd = g.along * push + g.body_fore_aft_mps2 * std::sin(ph) + kNoise * n01(*rng);
+    const double lat = g.left * push + sway_sign * g.sway_mps2 * std::sin(0.5 * ph) + kNoise * n01(*rng);
+    f->push_back(c * fwd - s * lat);
+    l->push_back(s * fwd + c * lat);
+  }
+}
+
+TEST(MotionDirectionTest, SideStepsAreNotTakenForBackwardStepsByABodyLockedForeAftMotion) {
+  // The body-locked term turns a side step's signature to 135 degrees from
+  // forward, where a sector test on the angle alone calls it backward.
+  std::mt19937 rng(7);
+  GaitWindow forward{1.0, 0.0}, backward{-0.8, 0.0}, left{0.0, 0.5}, right{0.0, -0.5};
+  left.sway_mps2 = right.sway_mps2 = 0.1;  // no hip swing reversal
+  left.push_mps2 = right.push_mps2 = 1.2;
+  const std::vector<std::pair<const GaitWindow*, int>> route = {
+      {&forward, 20}, {&backward, 10}, {&forward, 10}, {&left, 10},
+      {&forward, 10}, {&right, 10},    {&forward, 10}};
+  const MotionDirection want_of[] = {MotionDirection::kForward, MotionDirection::kBackward,
+                                     MotionDirection::kForward, MotionDirection::kLeft,
+                                     MotionDirection::kForward, MotionDirection::kRight,
+                                     MotionDirection::kForward};
+  MotionDirectionClassifier c;
+  std::vector<double> v, f, l;
+  int index = 0;
+  std::map<MotionDirection, std::pair<int, int>> tally;  // class -> (right, total)
+  for (std::size_t k = 0; k < route.size(); ++k) {
+    for (int i = 0; i < route[k].second; ++i, ++index) {
+      MakeGaitWindow(*route[k].first, index, &rng, &v, &f, &l);
+      const MotionDirection got = c.Classify(v, f, l);
+      if (index < MotionDirectionOptions{}.learn_steps) continue;  // learning: forward by definition
+      auto& t = tally[want_of[k]];
+      t.first += got == want_of[k];
+      ++t.second;
+    }
+  }
+  constexpr double kMinCorrectFrac = 0.9;  // the target
+  for (const auto& [dir, t] : tally)
+    EXPECT_GE(t.first, kMinCorrectFrac * t.second) << MotionDirectionName(dir) << ": " << t.first << " of " << t.second;
+}
+
+TEST(MotionDirectionTest, LearnsTheForwardDirectionAgainWhenThePhoneTurnsInTheHand) {
+  std::mt19937 rng(11);
+  MotionDirectionClassifier c;
+  GaitWindow g{1.0, 0.0};
+  std::vector<double> v, f, l;
+  int index = 0;
+  for (; index < 30; ++index) {
+    MakeGaitWindow(g, index, &rng, &v, &f, &l);
+    c.Classify(v, f, l);
+  }
+  g.rotate_deg = 90.0;  // held sideways now: forward steps appear on the left axis
+  const MotionDirectionOptions o;
+  const int settle = o.relearn_after_steps + 3 * o.learn_steps;  // worst case
+  for (int i = 0; i < settle; ++i, ++index) {
+    MakeGaitWindow(g, index, &rng, &v, &f, &l);
+    c.Classify(v, f, l);
+  }
+  int forward = 0;
+  constexpr int kAfter = 20;
+  for (int i = 0; i < kAfter; ++i, ++index) {
+    MakeGaitWindow(g, index, &rng, &v, &f, &l);
+    forward += c.Classify(v, f, l) == MotionDirection::kForward;
+  }
+  EXPECT_EQ(forward, kAfter);
+  EXPECT_GT(std::abs(c.reference().y()), 0.9);  // r along the left axis now (r, rho up to a common sign)
+}
+
+TEST(CompassGateTest, AdaptsToAWeakerIndoorFieldButRejectsATransientDisturbance) {
+  // Indoors the steel of the building holds |F| at 31 uT against the
+  // model's 48 uT (IPIN 2023 Trial01), steady from window to window.
+  CompassWindowStats w;
+  w.n = 20;
+  w.expected_magnitude_uT = 48.0;
+  w.expected_inclination_rad = 1.09;
+  w.magnitude_uT = 31.0;
+  w.inclination_rad = 1.02;
+  CompassGateOptions fixed_options;
+  fixed_options.adaptive_field = false;
+  CompassGate fixed(fixed_options), adaptive;
+  const double window_s = 0.6;  // one step
+  double t = 0.0;
+  int fused_fixed = 0, fused_adaptive = 0;
+  for (; t < 30.0; t += window_s) {
+    w.magnitude_uT = 31.0 + 0.3 * std::sin(t);  // the small variation of a walk
+    fused_fixed += IsFused(fixed.Decide(t, w, true));
+    const CompassDecision d = adaptive.Decide(t, w, true);
+    fused_adaptive += IsFused(d);
+    if (t < adaptive.options().local_min_time_s) {
+      EXPECT_EQ(d, CompassDecision::kField) << t;
+    }
+  }
+  EXPECT_EQ(fused_fixed, 0);  // the model alone rejects everything
+  const int after_learning = static_cast<int>((30.0 - adaptive.options().local_min_time_s) / window_s);
+  EXPECT_GE(fused_adaptive, after_learning - 1);
+  EXPECT_TRUE(adaptive.local_field_trusted());
+  EXPECT_NEAR(adaptive.local_magnitude_uT(), 31.0, 0.5);
+  // Walking past a steel column: |F| jumps by 20 % for two steps.
+  CompassWindowStats column = w;
+  column.magnitude_uT = 37.5;
+  EXPECT_EQ(adaptive.Decide(t, column, true), CompassDecision::kField);
+  EXPECT_EQ(adaptive.Decide(t + window_s, column, true), CompassDecision::kField);
+  // Past it, the local field is still the building's: fused again.
+  EXPECT_EQ(adaptive.Decide(t + 2 * window_s, w, true), CompassDecision::kFuse);
+  // An inclination off by 10 degrees from the local field is rejected too.
+  CompassWindowStats tilted = w;
+  tilted.inclination_rad = w.inclination_rad + DegToRad(10.0);
+  EXPECT_EQ(adaptive.Decide(t + 3 * window_s, tilted, true), CompassDecision::kField);
 }
 
 }  // namespace

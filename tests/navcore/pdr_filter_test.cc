@@ -180,6 +180,9 @@ TEST(PdrFilterTest, CovarianceIsConsistentOverMonteCarloRuns) {
     test::WalkTruth truth;
     const SensorLog log = test::SimulateWalk(Square(60, 2), c, &truth);
     NavigatorOptions o = BaseOptions();
+    // The synthetic walker's GNSS errors are white: the filter's model of
+    // them must be too for its covariance to be consistent.
+    o.gnss_correlated_var_frac = 0.0;
     const NavResult r = Navigate(log, o);
     const TrajectoryPoint& p = r.points.back();
     const std::size_t i = std::min(truth.t_s.size() - 1, static_cast<std::size_t>(std::lround(p.t_s * c.rate_hz)));

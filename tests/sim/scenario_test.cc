@@ -75,9 +75,12 @@ TEST(ScenarioTest, DemoSiteBlockKeepsTheKeysMagmapDemoReads) {
   EXPECT_NEAR(sc.site.origin.lat_deg, 46.5191, 1e-9);
   EXPECT_NEAR(sc.site.origin.lon_deg, 6.5668, 1e-9);
   EXPECT_NEAR(sc.site.origin.height_m, 400.0, 1e-9);
-  ASSERT_EQ(sc.routes.size(), 2u);
-  EXPECT_EQ(sc.routes[0].name, "survey");
-  EXPECT_EQ(sc.routes[1].name, "navigation");
+  // `magmap demo` runs these three routes by name.
+  ASSERT_EQ(sc.routes.size(), 3u);
+  EXPECT_EQ(sc.routes[0].name, "calibration");
+  EXPECT_EQ(sc.routes[1].name, "survey");
+  EXPECT_EQ(sc.routes[2].name, "navigation");
+  EXPECT_GT(sc.site.grid.spacing_m, 0.0);
 }
 
 std::string ErrorOf(const std::string& yaml) {

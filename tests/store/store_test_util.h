@@ -20,31 +20,9 @@
 #include "magmap/navcore/sensor_log.h"
 #include "magmap/navcore/site_map.h"
 #include "magmap/store/site_database.h"
+#include "scratch_dir.h"
 
 namespace magmap::test {
-
-// A fresh directory under /tmp, removed (with its files) on destruction.
-class ScratchDir {
- public:
-  ScratchDir() {
-    char tmpl[] = "/tmp/magmap_store_XXXXXX";
-    const char* d = mkdtemp(tmpl);
-    if (d == nullptr) std::abort();
-    path_ = d;
-  }
-  ~ScratchDir() {
-    const std::string cmd = "rm -rf '" + path_ + "'";
-    if (std::system(cmd.c_str()) != 0) {
-    }
-  }
-  ScratchDir(const ScratchDir&) = delete;
-  ScratchDir& operator=(const ScratchDir&) = delete;
-  std::string File(const std::string& name) const { return path_ + "/" + name; }
-  const std::string& path() const { return path_; }
-
- private:
-  std::string path_;
-};
 
 inline store::SiteInfo TestSite() {
   store::SiteInfo s;

@@ -13,6 +13,7 @@
 #include <Eigen/Geometry>
 
 #include "bench_registry.h"
+#include "magmap/calib/calibration_gates.h"
 #include "magmap/calib/compass_swing.h"
 #include "magmap/calib/mag_calibration.h"
 #include "magmap/navcore/data_paths.h"
@@ -136,40 +137,117 @@ std::vector<Measurement> BenchSimulatedDances(const BenchContext& ctx) {
            [](double v) { return v < 0.5; }}};
 }
 
-std::vector<Eigen::Vector3d> RealMag(const std::string& rel, const std::string& map) {
+SensorLog RealLog(const std::string& rel, const std::string& map) {
   ReadOptions ro;
   ro.format = LogFormat::kColumns;
   ro.column_map_path = FindDataFile("columns/" + map);
-  const SensorLog log = ReadLog(SharedDataDir() + "/" + rel, ro);
+  return ReadLog(SharedDataDir() + "/" + rel, ro);
+}
+
+std::vector<Eigen::Vector3d> Values(const std::vector<Vec3Sample>& s) {
   std::vector<Eigen::Vector3d> m;
-  for (const auto& s : CalibrationMagStream(log)) m.push_back(s.v);
+  m.reserve(s.size());
+  for (const auto& x : s) m.push_back(x.v);
   return m;
 }
 
+std::vector<Eigen::Vector3d> Corrected(const MagCalibration& c,
+                                       const std::vector<Eigen::Vector3d>& raw) {
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(raw.size());
+  for (const auto& m : raw) out.push_back(c.Correct(m));
+  return out;
+}
+
+const char* kNexus5Calib = "real/tyrex_attitude/datasets/android/calib_mag_Nexus5_d3/magnetometer.txt";
+
+// The issue's target, "field-magnitude spread after calibration < 1 % of
+// the field", is judged on the per-sample figure as the issue states it.
+// That figure cannot fall below the sensor's noise along the field (an exact
+// calibration leaves |mag| = F + noise): on the Nexus 5 the noise alone is
+// 1.49 % of the field (0.70 uT), so the target is out of reach for this
+// phone. The split (SplitMagnitudeSpread) shows how much of the spread is
+// noise and how much a calibration error; Android's own calibrated stream
+// of the same capture is the comparison.
 std::vector<Measurement> BenchNexus5(const BenchContext&) {
-  const auto mag = RealMag("real/tyrex_attitude/datasets/android/calib_mag_Nexus5_d3/magnetometer.txt",
-                           "tyrex_attitude.yaml");
+  const SensorLog log = RealLog(kNexus5Calib, "tyrex_attitude.yaml");
+  const auto mag = Values(CalibrationMagStream(log));
   MagCalibrationOptions options;
   // WMM at the authors' site (45.187778 N, 5.726945 E, 200 m) in 2016 is
   // outside WMM2025's validity; the field is estimated instead.
   const MagCalibrationSummary s = CalibrateMagnetometer(mag, options);
-  const Eigen::Vector3d android(58.98, -56.18, 409.82);  // README: Android's final bias
+  const MagnitudeSpreadSplit android = SplitMagnitudeSpread(Values(log.mag_uT));
+  const Eigen::Vector3d android_bias(58.98, -56.18, 409.82);  // README: Android's final bias
   return {{"field magnitude spread before", s.raw_magnitude_spread_pct, "%", "", {}},
-          {"field magnitude spread after, per sample", s.calibrated_magnitude_spread_pct, "%", "", {}},
-          {"field magnitude spread after, means of 10 samples", s.calibrated_magnitude_spread_block_pct,
-           "%", "< 1 %", [](double v) { return v < 1.0; }},
-          {"distance to Android's bias", (s.calibration.hard_iron_uT - android).norm(), "uT", "",
-           {}}};
+          {"spread after, per sample (the target's figure)", s.calibrated_magnitude_spread_pct,
+           "%", "< 1 % (issue; unreachable: noise alone is ~1.5 %)",
+           [](double v) { return v < 1.0; }},
+          {"  of which sensor noise (fast part)", s.magnitude_noise_floor_pct, "%", "", {}},
+          {"  of which slow part (calibration error, field gradient)",
+           s.calibrated_spread_above_noise_pct, "%", "", {}},
+          {"spread after, means of 10 samples", s.calibrated_magnitude_spread_block_pct, "%", "",
+           {}},
+          {"Android's calibrated stream, per sample", android.total_pct, "%", "", {}},
+          {"Android's calibrated stream, slow part", android.slow_pct, "%", "", {}},
+          {"distance to Android's bias", (s.calibration.hard_iron_uT - android_bias).norm(), "uT",
+           "", {}}};
 }
 
 std::vector<Measurement> BenchPlanar(const BenchContext&) {
-  const auto mag = RealMag("real/nliaudat_magcal/mag_out_sample.txt", "nliaudat_magcal.yaml");
+  const auto mag = Values(CalibrationMagStream(
+      RealLog("real/nliaudat_magcal/mag_out_sample.txt", "nliaudat_magcal.yaml")));
   const MagCalibrationSummary s = CalibrateMagnetometer(mag);
   return {{"field magnitude spread before", s.raw_magnitude_spread_pct, "%", "", {}},
           {"field magnitude spread after", s.calibrated_magnitude_spread_pct, "%", "", {}},
           {"model chosen (0 offset, 1 diagonal, 2 full)",
            static_cast<double>(static_cast<int>(s.calibration.model)), "", "offset (coverage)",
            [](double v) { return v == 0.0; }}};
+}
+
+// The other real magnetometer recordings are not calibration captures: the
+// device was walked or moved in a room, so the spread holds the building's
+// field as well as the sensor's errors, and the orientation coverage gate
+// refuses a fit (which is the right answer). Before: the stream as
+// recorded; after: with a calibration that passes its gates (the Nexus 5
+// walk uses the same phone's calibration capture, which the authors pair
+// with it), else the recording's own fit, marked by the coverage figure.
+std::vector<Measurement> BenchOtherCaptures(const BenchContext&) {
+  std::vector<Measurement> out;
+  // Nexus 5 texting walk with deliberate magnetic perturbations.
+  {
+    const MagCalibrationSummary cal =
+        CalibrateMagnetometer(Values(CalibrationMagStream(RealLog(kNexus5Calib, "tyrex_attitude.yaml"))));
+    const SensorLog log = RealLog(
+        "real/tyrex_attitude/datasets/android/Guillaume_Nexus5_Dist_Texting/magnetometer.txt",
+        "tyrex_attitude.yaml");
+    const auto walk = Values(CalibrationMagStream(log));
+    // Before: Android's calibrated stream (the raw |mag| is dominated by the
+    // 417-uT hard iron, so its relative spread means nothing).
+    out.push_back({"Nexus 5 texting walk (perturbed): before (Android's calibration)",
+                   MagnitudeSpreadPct(Values(log.mag_uT)), "%", "", {}});
+    out.push_back({"Nexus 5 texting walk: after (calibration capture's h, S)",
+                   MagnitudeSpreadPct(Corrected(cal.calibration, walk)), "%", "", {}});
+  }
+  // x-io Fusion example: already roughly calibrated, desk motion.
+  {
+    const SensorLog log = RealLog("real/xio_fusion/sensor_data.csv", "xio_fusion.yaml");
+    const auto mag = Values(CalibrationMagStream(log));
+    const MagCalibrationSummary s = CalibrateMagnetometer(mag);
+    std::vector<Eigen::Vector3d> corrected = Corrected(s.calibration, mag);
+    const CoverageSummary cov = SphereCoverage(corrected, log.axes);
+    out.push_back({"x-io Fusion: spread before", s.raw_magnitude_spread_pct, "%", "", {}});
+    out.push_back({"x-io Fusion: after (own fit; gate refuses it)",
+                   s.calibrated_magnitude_spread_pct, "%", "", {}});
+    out.push_back({"x-io Fusion: orientation coverage", cov.coverage_pct, "%", "", {}});
+  }
+  // Kok & Solin iPad walks: iOS-calibrated stream, indoors.
+  for (const char* walk : {"square", "eight", "library", "mall"}) {
+    const SensorLog log = RealLog(std::string("real/kok_solin_1d_magslam/csv/") + walk + ".csv",
+                                  "kok_solin_1d_magslam.yaml");
+    out.push_back({std::string("iPad walk '") + walk + "' (iOS-calibrated): spread",
+                   MagnitudeSpreadPct(Values(log.mag_uT)), "%", "", {}});
+  }
+  return out;
 }
 
 std::vector<Measurement> BenchSpeed(const BenchContext& ctx) {
@@ -190,8 +268,12 @@ MAGMAP_BENCH_CASE({"Calibration", "Simulated calibration dance, 3 devices",
                    "error on noise-free tilted samples",
                    BenchSimulatedDances});
 MAGMAP_BENCH_CASE({"Calibration", "Nexus 5 capture (tyrex_attitude)",
-                   "1362 raw samples, field estimated; README reference bias",
+                   "1362 raw samples, field estimated; README reference bias; the spread split "
+                   "into noise and slow part (SplitMagnitudeSpread)",
                    BenchNexus5});
+MAGMAP_BENCH_CASE({"Calibration", "Other real magnetometer recordings",
+                   "walks and desk motion, not calibration captures: spread before/after",
+                   BenchOtherCaptures});
 MAGMAP_BENCH_CASE({"Calibration", "Planar HMC5883L capture (nliaudat)",
                    "243 samples of mostly flat turns: a negative coverage case",
                    BenchPlanar});

@@ -1,49 +1,153 @@
-// Benchmarks of the navigation filter (issue #5) on the simulator's
-// scenarios: accuracy against the simulator's truth, and speed.
+// Benchmarks of the navigation filter (issue #5): accuracy on the
+// simulator's scenarios against the simulator's truth (positions, steps and
+// their classes, the gyro bias), on the real logs in ../shared/data against
+// their ground truth, and speed.
 //
-// The device is taken as calibrated (the truth hard/soft iron and the
-// turn-on gyro bias left for the filter to find): `magmap calibrate`
+// The simulated device is taken as calibrated (the truth hard/soft iron and
+// the turn-on gyro bias left for the filter to find): `magmap calibrate`
 // recovers them to 0.1 uT (see the Calibration section), and this table
 // judges the filter, not the calibration.
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
 
 #include "bench_registry.h"
 #include "magmap/navcore/accuracy.h"
 #include "magmap/navcore/data_paths.h"
+#include "magmap/navcore/frames.h"
+#include "magmap/navcore/log_io.h"
 #include "magmap/navcore/navigator.h"
+#include "magmap/navcore/step_detector.h"
 #include "magmap/sim/scenario_yaml.h"
 #include "magmap/sim/simulator.h"
 
 namespace magmap::bench {
 namespace {
 
+constexpr char kSimSection[] = "Navigation (simulated scenarios)";
+constexpr char kRealSection[] = "Navigation (real logs)";
+
+// Detected steps against the simulator's heel strikes: each truth step is
+// matched to the nearest unmatched detected step within kMatchWindow_s.
+struct StepStats {
+  int truth = 0, detected = 0, matched = 0;
+  int forward = 0, forward_ok = 0, backward = 0, backward_ok = 0, side = 0, side_ok = 0;
+  double CountErrorPct() const { return truth > 0 ? 100.0 * (detected - truth) / truth : 0.0; }
+  static double Pct(int ok, int n) { return n > 0 ? 100.0 * ok / n : 100.0; }
+};
+
+constexpr double kMatchWindow_s = 0.25;  // well under a step interval (>= 0.45 s)
+
+MotionDirection FromSim(sim::StepMode m) {
+  switch (m) {
+    case sim::StepMode::kForward: return MotionDirection::kForward;
+    case sim::StepMode::kBackward: return MotionDirection::kBackward;
+    case sim::StepMode::kLeft: return MotionDirection::kLeft;
+    case sim::StepMode::kRight: return MotionDirection::kRight;
+  }
+  return MotionDirection::kForward;
+}
+
+StepStats CompareSteps(const std::vector<sim::StepEvent>& truth,
+                       const std::vector<TrajectoryPoint>& points) {
+  std::vector<const TrajectoryPoint*> est;
+  for (const auto& p : points)
+    if (p.step) est.push_back(&p);
+  StepStats s;
+  s.truth = static_cast<int>(truth.size());
+  s.detected = static_cast<int>(est.size());
+  std::vector<bool> used(est.size(), false);
+  std::size_t j0 = 0;
+  for (const auto& t : truth) {
+    while (j0 < est.size() && est[j0]->t_s < t.t_s - kMatchWindow_s) ++j0;
+    int best = -1;
+    for (std::size_t j = j0; j < est.size() && est[j]->t_s <= t.t_s + kMatchWindow_s; ++j)
+      if (!used[j] && (best < 0 || std::abs(est[j]->t_s - t.t_s) < std::abs(est[best]->t_s - t.t_s)))
+        best = static_cast<int>(j);
+    const MotionDirection want = FromSim(t.mode);
+    int* n = want == MotionDirection::kForward    ? &s.forward
+             : want == MotionDirection::kBackward ? &s.backward
+                                                  : &s.side;
+    int* ok = want == MotionDirection::kForward    ? &s.forward_ok
+              : want == MotionDirection::kBackward ? &s.backward_ok
+                                                   : &s.side_ok;
+    ++*n;
+    if (best < 0) continue;  // a missed step counts as misclassified
+    used[best] = true;
+    ++s.matched;
+    if (est[best]->direction == want) ++*ok;
+  }
+  return s;
+}
+
 struct NavRun {
   AccuracyReport acc;
   NavSummary summary;
+  StepStats steps;
   double nav_s = 0.0;
   std::size_t imu_samples = 0;
-  double final_gap_m = 0.0;  // |last estimate - first estimate| for closed loops
+  double gnss_only_max_m = 0.0;  // the GNSS fixes alone against the truth
+  std::vector<double> gnss_only_pcts;  // p50, p75, p95, max
+  std::vector<double> nav_pcts;
+  double bias_error_at_400m_deg_s = NAN;
 };
 
-NavRun RunScenario(const std::string& name, double duration_s, bool use_gnss) {
+Track TruthTrack(const sim::RouteSimulation& rs) {
+  Track truth;
+  for (std::size_t i = 0; i < rs.truth.size(); i += 10) {
+    TrackPoint q;
+    q.t_s = rs.truth[i].t_s;
+    q.has_latlon = true;
+    q.lat_deg = rs.truth[i].geo.lat_deg;
+    q.lon_deg = rs.truth[i].geo.lon_deg;
+    q.heading_rad = rs.truth[i].pose.facing_azimuth_rad;
+    truth.points.push_back(q);
+  }
+  return truth;
+}
+
+// The vertical gyro bias the filter's kGyroBias slot estimates at time t:
+// the bias of the measured azimuth rate -(R_enu_body y).z, i.e.
+// -(R_enu_body b_body + omega_ie_enu).z (the earth rate is in the readings).
+double TruthAzimuthRateBias(const sim::RouteSimulation& rs, double t_s) {
+  std::size_t kb = 0;
+  while (kb + 1 < rs.biases.size() && rs.biases[kb + 1].t_s <= t_s) ++kb;
+  std::size_t kt = 0;
+  while (kt + 1 < rs.truth.size() && rs.truth[kt + 1].t_s <= t_s) ++kt;
+  const Eigen::Vector3d w =
+      rs.truth[kt].pose.R_enu_body * rs.biases[kb].gyro_bias_radps + rs.earth_rate_enu_radps;
+  return -w.z();
+}
+
+// route: the route's name, or "" for the scenario's first route.
+NavRun RunScenario(const std::string& name, const std::string& route, std::uint64_t seed,
+                   double duration_s, bool use_gnss) {
   static const GeomagneticModel model = GeomagneticModel::LoadDefault();
   const sim::Scenario sc = sim::LoadScenario(FindDataFile(name + ".yaml"));
   const sim::MagneticScene scene = sim::BuildScene(sc, model);
-  const sim::RouteSimulation rs = sim::SimulateScenarioRoute(sc, scene, sc.routes.front(), 1, duration_s);
+  const sim::RouteSpec* spec = &sc.routes.front();
+  for (const auto& r : sc.routes)
+    if (r.name == route) spec = &r;
+  const sim::RouteSimulation rs = sim::SimulateScenarioRoute(sc, scene, *spec, seed, duration_s);
   NavigatorOptions o;
   o.model = &model;
   o.mag_soft_iron = rs.device.mag_soft_iron;
   o.mag_hard_iron_uT = rs.device.mag_hard_iron_uT;
-  o.use_gnss = use_gnss;
-  if (!use_gnss) {
+  o.use_gnss = use_gnss && !rs.log.gnss.empty();
+  if (!o.use_gnss) {
+    // No GNSS (indoors): start at the route's first checkpoint, facing as
+    // the walker does (as POSI and --start-azimuth give it on a real log).
     o.start_lat_deg = rs.truth.front().geo.lat_deg;
     o.start_lon_deg = rs.truth.front().geo.lon_deg;
+    o.start_azimuth_deg = RadToDeg(rs.truth.front().pose.facing_azimuth_rad);
   }
   NavRun run;
   NavResult r;
   run.nav_s = TimeSeconds([&] { r = Navigate(rs.log, o); });
   run.imu_samples = rs.log.gyro_radps.size() + rs.log.acc_mps2.size() + rs.log.mag_uT.size();
-  Track est, truth;
+  Track est;
   for (const auto& p : r.points) {
     TrackPoint q;
     q.t_s = p.t_s;
@@ -54,64 +158,325 @@ NavRun RunScenario(const std::string& name, double duration_s, bool use_gnss) {
     q.step_length_m = p.step_length_m;
     est.points.push_back(q);
   }
-  for (std::size_t i = 0; i < rs.truth.size(); i += 10) {
-    TrackPoint q;
-    q.t_s = rs.truth[i].t_s;
-    q.has_latlon = true;
-    q.lat_deg = rs.truth[i].geo.lat_deg;
-    q.lon_deg = rs.truth[i].geo.lon_deg;
-    q.heading_rad = rs.truth[i].pose.facing_azimuth_rad;
-    truth.points.push_back(q);
-  }
+  const Track truth = TruthTrack(rs);
   run.acc = EvaluateTrack(est, truth);
   run.summary = r.summary;
+  run.steps = CompareSteps(rs.steps, r.points);
+  run.nav_pcts = {run.acc.p50_m, run.acc.p75_m, run.acc.p95_m, run.acc.max_m};
+  if (!rs.log.gnss.empty()) {
+    // GNSS alone: the fixes as a trajectory (between fixes and in outages
+    // the last fix holds, as a receiver's output would).
+    Track g;
+    for (const auto& f : rs.log.gnss) {
+      if (!std::isfinite(f.lat_deg)) continue;
+      TrackPoint q;
+      q.t_s = f.t_s;
+      q.has_latlon = true;
+      q.lat_deg = f.lat_deg;
+      q.lon_deg = f.lon_deg;
+      if (!g.points.empty()) {
+        TrackPoint hold = g.points.back();
+        hold.t_s = f.t_s - 1e-3;
+        g.points.push_back(hold);
+      }
+      g.points.push_back(q);
+    }
+    if (g.points.size() > 2) {
+      const AccuracyReport ga = EvaluateTrack(g, truth);
+      run.gnss_only_max_m = ga.max_m;
+      run.gnss_only_pcts = {ga.p50_m, ga.p75_m, ga.p95_m, ga.max_m};
+    }
+  }
+  // Gyro bias error once 400 m have been walked.
+  double walked = 0.0;
+  for (const auto& s : rs.steps) {
+    walked += s.length_m;
+    if (walked < 400.0) continue;
+    for (const auto& p : r.points)
+      if (p.t_s >= s.t_s) {
+        run.bias_error_at_400m_deg_s =
+            RadToDeg(std::abs(p.gyro_bias_radps - TruthAzimuthRateBias(rs, p.t_s)));
+        break;
+      }
+    break;
+  }
   return run;
 }
 
+std::vector<Measurement> StepRows(const StepStats& s, bool with_classes) {
+  std::vector<Measurement> m = {
+      {"step count error", std::abs(s.CountErrorPct()), "%", "<= 1 %", [](double v) { return v <= 1.0; }},
+      {"steps detected / truth", static_cast<double>(s.detected) / std::max(1, s.truth), "", "", {}}};
+  if (with_classes) {
+    m.push_back({"forward steps classified forward", StepStats::Pct(s.forward_ok, s.forward), "%", "", {}});
+    m.push_back({"backward steps classified backward", StepStats::Pct(s.backward_ok, s.backward), "%",
+                 ">= 90 %", [](double v) { return v >= 90.0; }});
+    m.push_back({"side steps classified left/right", StepStats::Pct(s.side_ok, s.side), "%", ">= 90 %",
+                 [](double v) { return v >= 90.0; }});
+  }
+  return m;
+}
+
+std::vector<Measurement> Concat(std::vector<Measurement> a, const std::vector<Measurement>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
 std::vector<Measurement> BenchAthleticTrack(const BenchContext& ctx) {
-  const NavRun r = RunScenario("athletic-track", ctx.quick ? 60.0 : 0.0, true);
-  return {{"travelled distance error", std::abs(r.acc.distance_error_pct), "%", "<= 1 % (classic: 1 %)",
-           [](double v) { return v <= 1.0; }},
-          {"max horizontal error", r.acc.max_m, "m", "", {}},
-          {"heading RMS", r.acc.heading_rms_deg, "deg", "", {}}};
+  const NavRun r = RunScenario("athletic-track", "", 1, ctx.quick ? 60.0 : 0.0, true);
+  return Concat({{"travelled distance error", std::abs(r.acc.distance_error_pct), "%",
+                  "<= 1 % (classic: 1 %)", [](double v) { return v <= 1.0; }},
+                 {"max horizontal error", r.acc.max_m, "m", "", {}},
+                 {"heading RMS", r.acc.heading_rms_deg, "deg", "", {}}},
+                StepRows(r.steps, false));
 }
 
 std::vector<Measurement> BenchResidential(const BenchContext& ctx) {
-  const NavRun r = RunScenario("residential-loop", ctx.quick ? 60.0 : 0.0, true);
-  return {{"max horizontal error (GNSS + compass)", r.acc.max_m, "m", "<= 4 m (classic: 5.2 m)",
-           [](double v) { return v <= 4.0; }},
-          {"p95 horizontal error", r.acc.p95_m, "m", "", {}},
-          {"mean horizontal error", r.acc.mean_m, "m", "", {}},
-          {"time without GNSS", r.summary.time_dr_s, "s", "", {}}};
+  const NavRun r = RunScenario("residential-loop", "", 1, ctx.quick ? 60.0 : 0.0, true);
+  // "Better than GNSS alone at every percentile": the largest ratio of the
+  // navigator's percentile (50, 75, 95, max) to the GNSS fixes' one.
+  double worst_ratio = 0.0;
+  for (std::size_t k = 0; k < r.gnss_only_pcts.size(); ++k)
+    worst_ratio = std::max(worst_ratio, r.nav_pcts[k] / std::max(1e-9, r.gnss_only_pcts[k]));
+  return Concat({{"max horizontal error (GNSS + compass)", r.acc.max_m, "m", "<= 4 m (classic: 5.2 m)",
+                  [](double v) { return v <= 4.0; }},
+                 {"p95 horizontal error", r.acc.p95_m, "m", "", {}},
+                 {"mean horizontal error", r.acc.mean_m, "m", "", {}},
+                 {"max error of GNSS alone", r.gnss_only_max_m, "m", "", {}},
+                 {"worst ratio to GNSS alone over p50/p75/p95/max", worst_ratio, "", "< 1",
+                  [](double v) { return v < 1.0; }},
+                 {"time without GNSS", r.summary.time_dr_s, "s", "", {}}},
+                StepRows(r.steps, false));
 }
 
 std::vector<Measurement> BenchDrLoop(const BenchContext& ctx) {
-  const NavRun r = RunScenario("dr-loop", ctx.quick ? 60.0 : 0.0, true);
-  return {{"travelled distance error", std::abs(r.acc.distance_error_pct), "%", "<= 1 % (classic: 1.3 %)",
-           [](double v) { return v <= 1.0; }},
-          {"final error (loop closure) / distance", r.acc.final_error_pct_of_distance, "%",
-           "<= 0.15 % (classic: 0.2 %)", [](double v) { return v <= 0.15; }},
-          {"final error", r.acc.final_m, "m", "", {}},
-          {"final gyro bias estimate", r.summary.final_gyro_bias_deg_s, "deg/s", "", {}},
-          {"time in dead reckoning", r.summary.time_dr_s, "s", "", {}}};
+  const NavRun r = RunScenario("dr-loop", "", 1, ctx.quick ? 60.0 : 0.0, true);
+  return Concat({{"travelled distance error", std::abs(r.acc.distance_error_pct), "%", "<= 1 % (classic: 1.3 %)",
+                  [](double v) { return v <= 1.0; }},
+                 {"final error (loop closure) / distance", r.acc.final_error_pct_of_distance, "%",
+                  "<= 0.15 % (classic: 0.2 %)", [](double v) { return v <= 0.15; }},
+                 {"final error", r.acc.final_m, "m", "", {}},
+                 {"final gyro bias estimate", r.summary.final_gyro_bias_deg_s, "deg/s", "", {}},
+                 {"final step scale", r.summary.final_step_scale, "", "", {}},
+                 {"time in dead reckoning", r.summary.time_dr_s, "s", "", {}}},
+                StepRows(r.steps, false));
+}
+
+// The demo building's navigation route: indoors (no GNSS), forward legs,
+// a backward stretch and a side-step stretch.
+std::vector<Measurement> BenchDemoBuildingSteps(const BenchContext& ctx) {
+  const NavRun r = RunScenario("demo-building", "navigation", 1, ctx.quick ? 60.0 : 0.0, false);
+  std::vector<Measurement> m =
+      Concat(StepRows(r.steps, true), {{"mean horizontal error (PDR, compass, no map)", r.acc.mean_m, "m", "", {}},
+                                       {"final error", r.acc.final_m, "m", "", {}}});
+  // The classes over seeds 1-3 (new walker, noise and device each): the
+  // worst seed, so the figure does not rest on one lucky walk.
+  if (!ctx.quick) {
+    double back = StepStats::Pct(r.steps.backward_ok, r.steps.backward);
+    double side = StepStats::Pct(r.steps.side_ok, r.steps.side);
+    double fwd = StepStats::Pct(r.steps.forward_ok, r.steps.forward);
+    for (std::uint64_t seed = 2; seed <= 3; ++seed) {
+      const StepStats s = RunScenario("demo-building", "navigation", seed, 0.0, false).steps;
+      back = std::min(back, StepStats::Pct(s.backward_ok, s.backward));
+      side = std::min(side, StepStats::Pct(s.side_ok, s.side));
+      fwd = std::min(fwd, StepStats::Pct(s.forward_ok, s.forward));
+    }
+    m.push_back({"forward steps classified forward (worst of seeds 1-3)", fwd, "%", "", {}});
+    m.push_back({"backward steps classified backward (worst of seeds 1-3)", back, "%", ">= 90 %",
+                 [](double v) { return v >= 90.0; }});
+    m.push_back({"side steps classified left/right (worst of seeds 1-3)", side, "%", ">= 90 %",
+                 [](double v) { return v >= 90.0; }});
+  }
+  return m;
+}
+
+// Gyro bias after 400 m of walking with GNSS: the worst of three runs
+// (seeds 1-3: new turn-on biases, walker and noise) on the dr-loop's
+// GNSS-calibration rectangle.
+std::vector<Measurement> BenchGyroBias400m(const BenchContext& ctx) {
+  double worst = 0.0;
+  for (std::uint64_t seed = 1; seed <= (ctx.quick ? 1u : 3u); ++seed) {
+    const NavRun r = RunScenario("dr-loop", "", seed, ctx.quick ? 330.0 : 400.0, true);
+    worst = std::max(worst, std::isfinite(r.bias_error_at_400m_deg_s) ? r.bias_error_at_400m_deg_s : 1e9);
+  }
+  return {{"|gyro bias error| after 400 m (worst of 3 seeds)", worst, "deg/s", "< 0.1 deg/s (classic)",
+           [](double v) { return v < 0.1; }}};
 }
 
 std::vector<Measurement> BenchSpeed(const BenchContext& ctx) {
   // One hour of 100 Hz 9-axis data (dr-loop's walk), parsing excluded.
-  const NavRun r = RunScenario("dr-loop", ctx.quick ? 60.0 : 3600.0, true);
+  const NavRun r = RunScenario("dr-loop", "", 1, ctx.quick ? 60.0 : 3600.0, true);
   const double per_hour = r.nav_s * 3600.0 / std::max(1.0, r.summary.duration_s);
   return {{"navigate 1 h of 100 Hz data", per_hour, "s", "< 1 s", [](double v) { return v < 1.0; }},
           {"IMU samples per second", r.imu_samples / r.nav_s, "1/s", ">= 1e6", [](double v) { return v >= 1e6; }}};
 }
 
-MAGMAP_BENCH_CASE({"Navigation (simulated scenarios)", "athletic-track (400 m oval, GPS)",
+MAGMAP_BENCH_CASE({kSimSection, "athletic-track (400 m oval, GPS)",
                    "the simulator's athletic-track route, GNSS throughout, calibrated device", BenchAthleticTrack});
-MAGMAP_BENCH_CASE({"Navigation (simulated scenarios)", "residential-loop (1.8 km, outages)",
-                   "GNSS with outages and street disturbance, compass on", BenchResidential});
-MAGMAP_BENCH_CASE({"Navigation (simulated scenarios)", "dr-loop (3 km, DR after calibration)",
+MAGMAP_BENCH_CASE({kSimSection, "residential-loop (1.8 km, outages)",
+                   "GNSS with outages and street disturbance, compass on; GNSS alone = the fixes held "
+                   "between epochs and through outages",
+                   BenchResidential});
+MAGMAP_BENCH_CASE({kSimSection, "dr-loop (3 km, DR after calibration)",
                    "GNSS for the first few hundred metres, then pure dead reckoning", BenchDrLoop});
-MAGMAP_BENCH_CASE({"Navigation (simulated scenarios)", "speed",
+MAGMAP_BENCH_CASE({kSimSection, "demo-building navigation (steps, classes)",
+                   "indoor route with a backward and a side-step stretch, no GNSS, start from the first "
+                   "checkpoint; a missed step counts as misclassified",
+                   BenchDemoBuildingSteps});
+MAGMAP_BENCH_CASE({kSimSection, "gyro bias within 400 m (GNSS)",
+                   "dr-loop's first 400 s, error of the vertical gyro bias state against the simulator's "
+                   "bias (earth rate included) once 400 m are walked",
+                   BenchGyroBias400m});
+MAGMAP_BENCH_CASE({kSimSection, "speed",
                    "Navigate() alone over the dr-loop log (simulation and parsing excluded)", BenchSpeed});
+
+// ---- real logs ---------------------------------------------------------
+
+bool Exists(const std::string& path) { return std::ifstream(path).good(); }
+
+// Error at the log's reference points (POSI): navigate from the first one
+// without GNSS-free help, the later ones are the truth only.
+struct RealRun {
+  AccuracyReport acc;
+  NavSummary summary;
+};
+
+RealRun NavigateReal(const SensorLog& log, const NavigatorOptions& o) {
+  const NavResult r = Navigate(log, o);
+  Track est, truth;
+  for (const auto& p : r.points) {
+    TrackPoint q;
+    q.t_s = p.t_s;
+    q.has_latlon = true;
+    q.lat_deg = p.lat_deg;
+    q.lon_deg = p.lon_deg;
+    q.has_en = true;
+    q.east_m = p.east_m;
+    q.north_m = p.north_m;
+    q.has_floor = true;
+    q.floor = p.floor;
+    q.heading_rad = p.heading_rad;
+    est.points.push_back(q);
+  }
+  for (std::size_t i = 1; i < log.reference.size(); ++i) {
+    const ReferencePoint& ref = log.reference[i];
+    TrackPoint q;
+    q.t_s = ref.t_s;
+    q.has_latlon = ref.has_latlon;
+    q.lat_deg = ref.lat_deg;
+    q.lon_deg = ref.lon_deg;
+    q.has_en = ref.has_local;
+    q.east_m = ref.east_m;
+    q.north_m = ref.north_m;
+    q.has_floor = ref.has_floor;
+    q.floor = ref.floor;
+    q.checkpoint = true;
+    truth.points.push_back(q);
+  }
+  RealRun run;
+  run.acc = EvaluateTrack(est, truth);
+  run.summary = r.summary;
+  return run;
+}
+
+double CompassRejectedPct(const NavSummary& s) {
+  const int n = s.compass_fused + s.compass_rejected + s.compass_recovered;
+  return n > 0 ? 100.0 * s.compass_rejected / n : 0.0;
+}
+
+std::vector<Measurement> IpinCase(const std::string& file) {
+  const std::string path = SharedDataDir() + "/real/ipin2023_t3/logfiles/" + file;
+  if (!Exists(path)) {
+    std::fprintf(stderr, "\nskipped: %s not found (../shared/data is missing)\n", path.c_str());
+    return {};
+  }
+  static const GeomagneticModel model = GeomagneticModel::LoadDefault();
+  const SensorLog log = ReadLog(path);
+  NavigatorOptions o;
+  o.model = &model;
+  if (!log.reference.empty() && log.reference.front().has_floor)
+    o.start_floor = log.reference.front().floor;
+  // The indoor GNSS of these logs is the phone's network/fused location
+  // (tens of metres off); the start is the first POSI, as the competition
+  // gives it.
+  o.use_gnss = false;
+  const RealRun r = NavigateReal(log, o);
+  return {{"IPIN score (P75 at POSI, +15 m per floor)", r.acc.ipin_score_m, "m",
+           "organisers' samples: 4.35-6.35 m (scoring trials)", {}},
+          {"mean error at POSI", r.acc.checkpoint_mean_m, "m", "", {}},
+          {"max error at POSI", r.acc.checkpoint_max_m, "m", "", {}},
+          {"POSI on a wrong floor", static_cast<double>(r.acc.wrong_floors), "", "", {}},
+          {"compass windows rejected", CompassRejectedPct(r.summary), "%", "", {}}};
+}
+
+std::vector<Measurement> BenchIpin01(const BenchContext&) {
+  return IpinCase("IPIN2023_T3_TrainingTrial01_repetition01.txt");
+}
+std::vector<Measurement> BenchIpin21(const BenchContext&) {
+  return IpinCase("IPIN2023_T3_TrainingTrial21_repetition01.txt");
+}
+std::vector<Measurement> BenchIpin51(const BenchContext&) {
+  return IpinCase("IPIN2023_T3_TrainingTrial51_repetition02.txt");
+}
+
+// Oxford step counter: detected steps against the file's cumulative
+// ground-truth count (column 6), next to the Oxford algorithm's (column 5).
+std::vector<Measurement> OxfordCase(const std::string& file) {
+  const std::string path = SharedDataDir() + "/real/oxford_stepcounter/validation/" + file;
+  if (!Exists(path)) {
+    std::fprintf(stderr, "\nskipped: %s not found (../shared/data is missing)\n", path.c_str());
+    return {};
+  }
+  ReadOptions ro;
+  ro.format = LogFormat::kColumns;
+  ro.column_map_path = FindDataFile("columns/oxford_stepcounter.yaml");
+  const SensorLog log = ReadLog(path, ro);
+  std::vector<double> t, a;
+  for (const auto& s : log.acc_mps2) {
+    if (s.v.squaredNorm() == 0.0) continue;  // the all-zero first row of one file
+    t.push_back(s.t_s);
+    a.push_back(s.v.norm());
+  }
+  const std::size_t detected = StepDetector::DetectAll(t, a).size();
+  double gt = 0.0, algo = 0.0;
+  std::ifstream in(path);
+  std::string line, last;
+  while (std::getline(in, line))
+    if (!line.empty()) last = line;
+  std::stringstream ss(last);
+  std::string cell;
+  for (int c = 0; std::getline(ss, cell, ','); ++c) {
+    if (c == 4) algo = std::stod(cell);
+    if (c == 5) gt = std::stod(cell);
+  }
+  const double err = gt > 0 ? 100.0 * (static_cast<double>(detected) - gt) / gt : 0.0;
+  const double algo_err = gt > 0 ? 100.0 * (algo - gt) / gt : 0.0;
+  return {{"step count error", err, "%", "", {}},
+          {"Oxford algorithm's error (README)", algo_err, "%", "", {}},
+          {"ground-truth steps", gt, "", "", {}}};
+}
+
+std::vector<Measurement> BenchOxfordHand(const BenchContext&) {
+  return OxfordCase("user1_hand_1506421989895.csv");
+}
+std::vector<Measurement> BenchOxfordPocket(const BenchContext&) {
+  return OxfordCase("user2_frontpocket_1506422217391.csv");
+}
+
+MAGMAP_BENCH_CASE({kRealSection, "IPIN 2023 T3 Trial01 (floor 0, 101 m loop)",
+                   "start at the first POSI, no GNSS (indoor network fixes), compass on, no map; the "
+                   "later POSI are the truth; no published per-file figure exists (README)",
+                   BenchIpin01});
+MAGMAP_BENCH_CASE({kRealSection, "IPIN 2023 T3 Trial21 (basement, 51 m loop)",
+                   "as Trial01, floor -2", BenchIpin21});
+MAGMAP_BENCH_CASE({kRealSection, "IPIN 2023 T3 Trial51 (floors 0/-1/-2, 74 m)",
+                   "as Trial01, with stairs: floors from the barometer", BenchIpin51});
+MAGMAP_BENCH_CASE({kRealSection, "Oxford step counter, hand",
+                   "StepDetector over |a| of the 100 Hz accelerometer, default options",
+                   BenchOxfordHand});
+MAGMAP_BENCH_CASE({kRealSection, "Oxford step counter, front pocket",
+                   "StepDetector over |a| of the 100 Hz accelerometer, default options",
+                   BenchOxfordPocket});
 
 }  // namespace
 }  // namespace magmap::bench

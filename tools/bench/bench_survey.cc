@@ -5,12 +5,16 @@
 //     along the separate navigation route and at the nodes within 1 m of the
 //     survey path, the uncertainty calibration, the recovered gyro bias, and
 //     the same with 5 % of the samples corrupted;
-//   - speed: a 60 x 40 m floor at 0.5 m from a 20-minute 50 Hz survey, and
-//     the scaling curve of world-frame solves against nodes and samples;
+//   - speed: a 60 x 40 m floor at 0.5 m from a 20-minute 50 Hz survey;
 //   - real data: aalto_magnetic_data (fit sequences 1-2, predict 3, beside a
 //     Gaussian-process baseline) and ilc2020_msft (map from one trace,
-//     predict |F| along the other).
+//     predict |F| along the other), with the times of both.
+// Section "Survey map scaling": time and peak RSS against nodes and
+// samples, joint (Ceres) and tiled solves. Section "Survey map 1M nodes":
+// the 1M-node, 10M-sample case run for real (minutes; `--repeats 1`).
 #include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -351,29 +355,34 @@ MAGMAP_BENCH_CASE({"Survey map solve", "speed: 60 x 40 m at 0.5 m, 20 min at 50 
 
 // ---- Scaling: world-frame samples on square grids ----------------------------
 
-// A smooth synthetic field on lanes 1 m apart (two node rows), 10 samples per
-// node averaged 8 to a window, solved on an n x n grid at 0.5 m.
+// A smooth synthetic field on lanes 1 m apart (two node rows), samples
+// averaged 8 to a window, solved on an n x n grid at 0.5 m. Each point runs
+// in a child process (fork) so that its peak RSS (getrusage ru_maxrss) is
+// its own, not the largest of the points before it.
 struct ScalePoint {
   double nodes = 0, samples = 0, seconds = 0, cpu = 0, rss_mb = 0;
+  int tiles = 0;
+  bool ok = false;
 };
 
-ScalePoint SolveScale(int n) {
+ScalePoint SolveScaleHere(int n, double samples_per_node, LinearSolver solver) {
   const GridSpec grid = GridSpec::FromExtent(0.0, 0.0, 0.5 * (n - 1), 0.5 * (n - 1), 0.5);
   SurveyTrack t;
   t.frame = MagFrame::kWorld;
   t.mag_noise_uT = 0.5;
   const double extent = 0.5 * (n - 1);
-  const double samples_per_node = 10.0, per_window = 8.0;
+  const double per_window = 8.0;
   const double total_samples = samples_per_node * static_cast<double>(grid.NodeCount());
   const double lane_len = extent, lanes = std::floor(extent) + 1.0;
   const double step = lanes * lane_len / (total_samples / per_window);  // metres per window
   std::mt19937 rng(1);
   std::normal_distribution<double> g(0.0, 0.5 / std::sqrt(per_window));
+  t.samples.reserve(static_cast<std::size_t>(total_samples / per_window * 1.01) + 16);
   for (int k = 0; k < static_cast<int>(lanes); ++k)
     for (double x = 0.0; x <= lane_len; x += step) {
       TrackSample s;
       s.p_en_m = Eigen::Vector2d(x, k);
-      s.t_s = t.samples.size() * 0.16;
+      s.t_s = static_cast<double>(t.samples.size()) * 0.16;
       s.count = static_cast<int>(per_window);
       s.sigma_pos_m = 0.05;
       s.mag_uT = Eigen::Vector3d(2.0 + 5.0 * std::sin(0.7 * x) * std::cos(0.5 * k),
@@ -387,48 +396,117 @@ ScalePoint SolveScale(int n) {
   ScalePoint p;
   p.nodes = static_cast<double>(grid.NodeCount());
   p.samples = static_cast<double>(t.samples.size()) * per_window;
+  MapSolverOptions opt;
+  opt.linear_solver = solver;
   const std::clock_t c0 = std::clock();
+  MapSolution sol;
   p.seconds = TimeSeconds([&] {
-    SolveSurveyMap({t}, {{0, 0.0, grid}}, Eigen::Vector3d(2.0, 22.0, -42.0), MapSolverOptions{});
+    sol = SolveSurveyMap({t}, {{0, 0.0, grid}}, Eigen::Vector3d(2.0, 22.0, -42.0), opt);
   });
   p.cpu = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
   p.rss_mb = PeakRssMb();
+  p.tiles = sol.summary.linear_solver.rfind("tiled", 0) == 0 ? 1 : 0;
+  p.ok = sol.summary.success;
   return p;
 }
 
-std::vector<Measurement> BenchScaling(const BenchContext& ctx) {
-  const std::vector<int> sizes = ctx.quick ? std::vector<int>{50, 100}
-                                           : std::vector<int>{100, 200, 400};
-  std::vector<ScalePoint> pts;
-  for (int n : sizes) pts.push_back(SolveScale(n));
-  std::vector<Measurement> m;
-  for (const ScalePoint& p : pts) {
-    char name[96];
-    std::snprintf(name, sizeof name, "%.0fk nodes, %.1fM samples: wall time", p.nodes / 1e3,
-                  p.samples / 1e6);
-    m.push_back(Info(name, p.seconds, "s"));
-    std::snprintf(name, sizeof name, "%.0fk nodes: peak RSS so far", p.nodes / 1e3);
-    m.push_back(Info(name, p.rss_mb, "MB"));
+ScalePoint SolveScale(int n, double samples_per_node, LinearSolver solver) {
+  int fd[2];
+  if (pipe(fd) != 0) return SolveScaleHere(n, samples_per_node, solver);
+  const pid_t pid = fork();
+  if (pid < 0) {
+    close(fd[0]);
+    close(fd[1]);
+    return SolveScaleHere(n, samples_per_node, solver);
   }
-  // Power law through the two largest sizes, extrapolated to 1M nodes and
-  // 10M samples (the samples grow with the nodes here, 10 per node).
-  const ScalePoint& a = pts[pts.size() - 2];
-  const ScalePoint& b = pts.back();
-  const double k = std::log(b.seconds / a.seconds) / std::log(b.nodes / a.nodes);
-  const double t1m = b.seconds * std::pow(1e6 / b.nodes, k);
-  const double km = std::log(b.rss_mb / a.rss_mb) / std::log(b.nodes / a.nodes);
-  const double m1m = b.rss_mb * std::pow(1e6 / b.nodes, km);
-  m.push_back(Info("time exponent (time ~ nodes^k)", k, ""));
-  m.push_back(AtMost("1M nodes, 10M samples: extrapolated wall time", t1m, "s", 600.0));
-  m.push_back(AtMost("1M nodes, 10M samples: extrapolated peak RSS", m1m / 1024.0, "GB", 8.0));
+  if (pid == 0) {
+    close(fd[0]);
+    ScalePoint p;
+    try {
+      p = SolveScaleHere(n, samples_per_node, solver);
+    } catch (const std::exception&) {
+      p.ok = false;
+    }
+    const ssize_t w = write(fd[1], &p, sizeof p);
+    _exit(w == static_cast<ssize_t>(sizeof p) ? 0 : 1);
+  }
+  close(fd[1]);
+  ScalePoint p;
+  const ssize_t r = read(fd[0], &p, sizeof p);
+  close(fd[0]);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (r != static_cast<ssize_t>(sizeof p)) p.ok = false;
+  return p;
+}
+
+void AddPoint(const ScalePoint& p, const char* solver, std::vector<Measurement>* m) {
+  char name[128];
+  std::snprintf(name, sizeof name, "%s, %.0fk nodes, %.2gM samples: wall time", solver,
+                p.nodes / 1e3, p.samples / 1e6);
+  m->push_back(Info(name, p.ok ? p.seconds : NAN, "s"));
+  std::snprintf(name, sizeof name, "%s, %.0fk nodes, %.2gM samples: CPU time", solver,
+                p.nodes / 1e3, p.samples / 1e6);
+  m->push_back(Info(name, p.ok ? p.cpu : NAN, "s"));
+  std::snprintf(name, sizeof name, "%s, %.0fk nodes, %.2gM samples: peak RSS", solver,
+                p.nodes / 1e3, p.samples / 1e6);
+  m->push_back(Info(name, p.ok ? p.rss_mb : NAN, "MB"));
+}
+
+// The scaling curve: time and peak RSS against nodes (10 samples per node)
+// and against samples (at 40k nodes), for the joint Ceres solve (sparse
+// normal Cholesky, the automatic choice up to tile_above_nodes) and the
+// tiled solve (the automatic choice above).
+std::vector<Measurement> BenchScaling(const BenchContext& ctx) {
+  std::vector<Measurement> m;
+  const std::vector<int> ceres_sizes = ctx.quick ? std::vector<int>{50} : std::vector<int>{100, 200};
+  const std::vector<int> tiled_sizes =
+      ctx.quick ? std::vector<int>{100} : std::vector<int>{100, 200, 400, 600};
+  for (int n : ceres_sizes)
+    AddPoint(SolveScale(n, 10.0, LinearSolver::kSparseCholesky), "joint (Ceres)", &m);
+  std::vector<ScalePoint> tiled;
+  for (int n : tiled_sizes) {
+    tiled.push_back(SolveScale(n, 10.0, LinearSolver::kTiled));
+    AddPoint(tiled.back(), "tiled", &m);
+  }
+  for (double spn : ctx.quick ? std::vector<double>{40.0} : std::vector<double>{40.0, 160.0})
+    AddPoint(SolveScale(ctx.quick ? 100 : 200, spn, LinearSolver::kTiled), "tiled", &m);
+  // Power law through the two largest tiled sizes (time ~ nodes^k).
+  const ScalePoint& a = tiled[tiled.size() >= 2 ? tiled.size() - 2 : 0];
+  const ScalePoint& b = tiled.back();
+  if (tiled.size() >= 2 && a.ok && b.ok)
+    m.push_back(Info("tiled: time exponent (time ~ nodes^k, two largest sizes)",
+                     std::log(b.seconds / a.seconds) / std::log(b.nodes / a.nodes), ""));
   return m;
 }
 
-MAGMAP_BENCH_CASE({"Survey map solve", "scaling: world-frame samples",
-                   "square grids at 0.5 m, lanes 1 m apart, 10 samples per node averaged 8 "
-                   "per window, sparse normal Cholesky; the 1M-node figures are extrapolated "
-                   "from the two largest sizes by a power law",
+MAGMAP_BENCH_CASE({"Survey map scaling", "world-frame samples, square grids",
+                   "grids at 0.5 m, lanes 1 m apart, samples averaged 8 per window; each point "
+                   "in its own process (peak RSS by getrusage ru_maxrss of that process); "
+                   "joint: one Ceres problem, sparse normal Cholesky; tiled: 160 x 160-node "
+                   "tiles with 16-node margins, supernodal Cholesky per tile, Cauchy loss by "
+                   "reweighting",
                    BenchScaling});
+
+// The issue's large case, run for real: 1M nodes (1000 x 1000 at 0.5 m, a
+// 500 x 500 m campus floor) from 10M samples. Minutes of work: run it with
+// `--filter "Survey map 1M" --repeats 1`; --quick solves 100k nodes instead.
+std::vector<Measurement> BenchMillion(const BenchContext& ctx) {
+  const int n = ctx.quick ? 316 : 1000;
+  const ScalePoint p = SolveScale(n, 10.0, LinearSolver::kAuto);
+  const std::string what = ctx.quick ? "100k nodes, 1M samples" : "1M nodes, 10M samples";
+  return {AtMost(what + ": wall time (automatic choice: tiled)", p.ok ? p.seconds : NAN, "s",
+                 600.0),
+          Info(what + ": CPU time", p.ok ? p.cpu : NAN, "s"),
+          AtMost(what + ": peak RSS", p.ok ? p.rss_mb / 1024.0 : NAN, "GB", 8.0),
+          Info("nodes", p.nodes, ""), Info("samples", p.samples, "")};
+}
+
+MAGMAP_BENCH_CASE({"Survey map 1M nodes", "1M nodes, 10M samples",
+                   "world-frame samples on a 1000 x 1000 grid at 0.5 m (lanes 1 m apart, "
+                   "averaged 8 per window: 1.25M windows), solver chosen automatically (tiled "
+                   "above 250k nodes), in a child process; peak RSS of that process",
+                   BenchMillion});
 
 // ---- Real data: aalto_magnetic_data ------------------------------------------
 
@@ -527,6 +605,8 @@ std::vector<Measurement> BenchAalto(const BenchContext& ctx) {
   opt.wmm_prior_sigma_uT = 50.0;
   MapSolution sol;
   double best_rho = 3.0;
+  double t_map_final = 0.0;
+  const std::clock_t c_map0 = std::clock();
   const double t_map = TimeSeconds([&] {
     double best = 1e300;
     for (double rho : {3.0, 10.0, 30.0, 100.0}) {
@@ -542,8 +622,9 @@ std::vector<Measurement> BenchAalto(const BenchContext& ctx) {
       }
     }
     opt.curvature_roughness_uT_per_m = best_rho;
-    sol = SolveSurveyMap(fit, {{0, 0.0, grid}}, mean, opt);
+    t_map_final = TimeSeconds([&] { sol = SolveSurveyMap(fit, {{0, 0.0, grid}}, mean, opt); });
   });
+  const double cpu_map = static_cast<double>(std::clock() - c_map0) / CLOCKS_PER_SEC;
   const FloorMap& f = sol.map.floors.front();
   std::vector<double> e_map, e_mag_map, e_gp, e_mag_gp, e_mean;
   // GP: hyperparameters on a subsample, fit on a larger one.
@@ -560,6 +641,8 @@ std::vector<Measurement> BenchAalto(const BenchContext& ctx) {
   };
   Gp gp;
   const std::size_t n_hyp = ctx.quick ? 300 : 800, n_fit = ctx.quick ? 600 : 3000;
+  double t_gp_fit = 0.0;
+  const std::clock_t c_gp0 = std::clock();
   const double t_gp = TimeSeconds([&] {
     std::vector<Eigen::Vector2d> hx;
     std::vector<Eigen::Vector3d> hy;
@@ -585,8 +668,9 @@ std::vector<Measurement> BenchAalto(const BenchContext& ctx) {
     std::vector<Eigen::Vector2d> fx;
     std::vector<Eigen::Vector3d> fy;
     subsample(n_fit, &fx, &fy);
-    gp.Fit(fx, fy);
+    t_gp_fit = TimeSeconds([&] { gp.Fit(fx, fy); });
   });
+  const double cpu_gp = static_cast<double>(std::clock() - c_gp0) / CLOCKS_PER_SEC;
   double t_gp_predict = 0.0;
   for (std::size_t k = 0; k < test.mag_uT.size(); k += 10) {
     const Eigen::Vector2d p(test.reference[k].east_m, test.reference[k].north_m);
@@ -603,11 +687,21 @@ std::vector<Measurement> BenchAalto(const BenchContext& ctx) {
   return {Info("magmap map: RMS field vector error on sequence 3", Rms(e_map), "uT"),
           Info("magmap map: RMS |B| error", Rms(e_mag_map), "uT"),
           Info("magmap map: fit time (roughness by hold-out + final fit, all samples)", t_map, "s"),
+          Info("magmap map: final fit alone (all samples, roughness chosen)", t_map_final, "s"),
+          Info("magmap map: CPU time of the whole fit", cpu_map, "s"),
           Info("magmap map: chosen curvature roughness", best_rho, "uT/m"),
           Info("GP baseline: RMS field vector error", Rms(e_gp), "uT"),
           Info("GP baseline: RMS |B| error", Rms(e_mag_gp), "uT"),
           Info("GP baseline: hyperparameters + fit time (subsamples)", t_gp, "s"),
           Info("GP baseline: prediction time", t_gp_predict, "s"),
+          Info("GP baseline: CPU time of hyperparameters + fit", cpu_gp, "s"),
+          // The GP's Cholesky grows as n^3: on all the samples magmap fits
+          // it would take (n_all / n_fit)^3 times its fit on the subsample.
+          Info("GP baseline: fit alone (subsample)", t_gp_fit, "s"),
+          Info("GP baseline: fit on all samples, extrapolated (n^3)",
+               t_gp_fit * std::pow(static_cast<double>(xs.size()) / static_cast<double>(n_fit), 3.0),
+               "s"),
+          Info("time ratio magmap / GP (whole fits, wall)", t_map / (t_gp + t_gp_predict), ""),
           Info("GP baseline: length scale", gp.l, "m"),
           Info("mean-field predictor: RMS field vector error", Rms(e_mean), "uT")};
 }
@@ -615,7 +709,8 @@ std::vector<Measurement> BenchAalto(const BenchContext& ctx) {
 MAGMAP_BENCH_CASE({"Survey map solve", "real: aalto_magnetic_data (nexus)",
                    "world-frame samples with Vicon positions: fit sequences 1-2 (18k samples) "
                    "on a 0.1-m grid, predict sequence 3; baseline: squared-exponential GP, "
-                   "hyperparameters by marginal likelihood on 800 samples, fit on 3000",
+                   "hyperparameters by marginal likelihood on 800 samples, fit on 3000; "
+                   "times of both (wall and CPU; the GP on all samples extrapolated as n^3)",
                    BenchAalto});
 
 // ---- Real data: ilc2020_msft ---------------------------------------------------

@@ -3,7 +3,9 @@
 // the quality gates with what to do when one fails, and the device profile.
 #include <cmath>
 #include <cstdio>
+#include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include <fmt/core.h>
@@ -36,6 +38,7 @@ struct CalibrateArgs {
   std::string device_name;
   std::string model = "auto";
   bool two_d = false;
+  bool align_gyro = false;
   bool json = false;
 };
 
@@ -58,6 +61,8 @@ nlohmann::json ReportJson(const DeviceCalibrationResult& r, double expected_fiel
         {"block_samples", kSpreadBlockSamples},
         {"before", Num(r.mag.raw_magnitude_spread_block_pct)},
         {"after", Num(r.mag.calibrated_magnitude_spread_block_pct)}};
+    j["magnitude_spread_split_pct"] = {{"noise", Num(r.mag.magnitude_noise_floor_pct)},
+                                       {"slow", Num(r.mag.calibrated_spread_above_noise_pct)}};
     j["mag_samples"] = r.mag.samples;
     nlohmann::json missing = nlohmann::json::array();
     for (const auto& m : r.coverage.missing_sides)
@@ -76,6 +81,17 @@ nlohmann::json ReportJson(const DeviceCalibrationResult& r, double expected_fiel
   j["gyro_still_intervals"] = r.gyro.still.size();
   j["gyro_still_time_s"] = r.gyro.still_time_s;
   j["gyro_message"] = r.gyro.message;
+  if (!r.alignment.message.empty()) {
+    const MagAlignmentSummary& al = r.alignment;
+    j["alignment"] = {{"ok", al.ok},
+                      {"message", al.message},
+                      {"pairs", al.pairs},
+                      {"angle_deg", Num(RadToDeg(al.angle_rad))},
+                      {"std_deg", {Num(RadToDeg(al.std_rad.x())), Num(RadToDeg(al.std_rad.y())),
+                                   Num(RadToDeg(al.std_rad.z()))}},
+                      {"residual_rms_uT", Num(al.residual_rms_uT)},
+                      {"residual_rms_unaligned_uT", Num(al.residual_rms_unaligned_uT)}};
+  }
   if (r.has_swing) {
     j["swing_residual_rms_deg"] = RadToDeg(r.swing.residual_rms_rad);
     j["swing_max_deviation_deg"] = RadToDeg(r.swing.max_deviation_rad);
@@ -113,6 +129,11 @@ void PrintReport(const CalibrateArgs& a, const DeviceCalibrationResult& r,
     fmt::print("  |mag| spread  {:.2f} % before, {:.2f} % after ({:.2f} % on means of {} samples)\n",
                r.mag.raw_magnitude_spread_pct, r.mag.calibrated_magnitude_spread_pct,
                r.mag.calibrated_magnitude_spread_block_pct, kSpreadBlockSamples);
+    if (std::isfinite(r.mag.magnitude_noise_floor_pct)) {
+      fmt::print("                of which sensor noise {:.2f} %, slow (orientation-dependent) "
+                 "{:.2f} %\n",
+                 r.mag.magnitude_noise_floor_pct, r.mag.calibrated_spread_above_noise_pct);
+    }
     if (!a.two_d) {
       fmt::print("  coverage      {}/{} sphere regions ({:.0f} %)\n", r.coverage.regions_visited,
                  r.coverage.regions_total, r.coverage.coverage_pct);
@@ -126,6 +147,16 @@ void PrintReport(const CalibrateArgs& a, const DeviceCalibrationResult& r,
                RadToDeg(d.e_rad));
     fmt::print("  residual {:.2f} deg RMS, max deviation {:.1f} deg\n",
                RadToDeg(r.swing.residual_rms_rad), RadToDeg(r.swing.max_deviation_rad));
+  }
+  if (!r.alignment.message.empty()) {
+    fmt::print("Alignment to the gyro: {}\n", r.alignment.message);
+    if (r.has_alignment) {
+      const Eigen::Matrix3d& m = r.alignment.r_body_mag;
+      for (int i = 0; i < 3; ++i) {
+        fmt::print("  {} [{:9.6f} {:9.6f} {:9.6f}]\n", i == 0 ? "R_body_mag" : "          ",
+                   m(i, 0), m(i, 1), m(i, 2));
+      }
+    }
   }
   fmt::print("Gyro: {}\n", r.gyro.message);
   if (r.gyro.ok) {
@@ -150,19 +181,21 @@ void PrintReport(const CalibrateArgs& a, const DeviceCalibrationResult& r,
   fmt::print("Result: {}\n", r.passed ? "calibration passed" : "calibration FAILED");
 }
 
-void WriteToSite(const std::string& path, const DeviceProfile& p) {
-  store::SiteDatabase db = store::SiteDatabase::Open(path);
+// Stores the profile as the device of that name (the profile's device),
+// replacing the profile of an existing device of the same name.
+void WriteToSite(store::SiteDatabase& db, const DeviceProfile& p) {
   const std::string name = p.device.empty() ? "device" : p.device;
   for (const auto& d : db.ListDevices()) {
     if (d.name == name) {
       db.UpdateDeviceProfile(d.id, DeviceProfileToJson(p));
-      std::fprintf(stderr, "magmap: updated the profile of device '%s' in %s\n", name.c_str(),
-                   path.c_str());
+      std::fprintf(stderr, "magmap: updated the profile of device '%s' (id %lld) in %s\n",
+                   name.c_str(), static_cast<long long>(d.id), db.path().c_str());
       return;
     }
   }
-  db.AddDevice({name, p.device, DeviceProfileToJson(p)});
-  std::fprintf(stderr, "magmap: added device '%s' to %s\n", name.c_str(), path.c_str());
+  const std::int64_t id = db.AddDevice({name, p.device, DeviceProfileToJson(p)});
+  std::fprintf(stderr, "magmap: added device '%s' (id %lld) to %s\n", name.c_str(),
+               static_cast<long long>(id), db.path().c_str());
 }
 
 void RunCalibrate(const CalibrateArgs& a) {
@@ -180,6 +213,25 @@ void RunCalibrate(const CalibrateArgs& a) {
     throw InputError("", 0, has_lat ? "--lon" : "--lat", "give both --lat and --lon");
   if (std::isfinite(a.distance_m) && !(a.distance_m > 0.0))
     throw InputError("", 0, "--distance-m", "must be a positive distance in metres");
+  if (a.align_gyro && a.two_d)
+    throw InputError("", 0, "--align-gyro", "cannot be combined with --2d (flat turns do not "
+                                            "determine the alignment)");
+
+  // The site database is opened first so that a wrong path fails before
+  // the work; without --lat/--lon its origin gives the WMM field.
+  std::optional<store::SiteDatabase> site;
+  double lat_deg = a.lat_deg, lon_deg = a.lon_deg, height_m = a.height_m;
+  if (!a.site.empty()) {
+    site.emplace(store::SiteDatabase::Open(a.site));
+    if (!has_lat) {
+      const store::SiteInfo info = site->GetSite();
+      lat_deg = info.origin.lat_deg;
+      lon_deg = info.origin.lon_deg;
+      height_m = info.origin.height_m;
+      std::fprintf(stderr, "magmap: field check at the origin of site '%s' (%.6f, %.6f)\n",
+                   info.name.c_str(), lat_deg, lon_deg);
+    }
+  }
 
   ReadOptions ro;
   ro.format = ParseLogFormat(a.format, "--format");
@@ -199,18 +251,19 @@ void RunCalibrate(const CalibrateArgs& a) {
     date = TodayUtc();
   }
   double expected_field_uT = NAN, inclination_deg = NAN;
-  if (has_lat) {
-    CheckLatLon(a.lat_deg, a.lon_deg);
+  if (std::isfinite(lat_deg)) {
+    CheckLatLon(lat_deg, lon_deg);
     const GeomagneticModel model = LoadModel(a.geomag_model);
     const double year = DecimalYear(date);
     WarnIfOutsideValidity(model, year);
-    const GeomagElements e = model.Evaluate(a.lat_deg, a.lon_deg, a.height_m, year);
+    const GeomagElements e = model.Evaluate(lat_deg, lon_deg, height_m, year);
     expected_field_uT = e.total_nT * kUtPerNt;
     inclination_deg = e.inclination_deg;
   }
   options.mag.field_uT = expected_field_uT;
   options.inclination_deg = inclination_deg;
   options.two_d = a.two_d;
+  options.align_gyro = a.align_gyro;
   options.step.distance_m = a.distance_m;
   options.gyro.known_turns = a.turns;
   options.device_name = a.device_name;
@@ -244,7 +297,7 @@ void RunCalibrate(const CalibrateArgs& a) {
     SaveDeviceProfile(r.profile, a.out);
     std::fprintf(stderr, "magmap: wrote the device profile %s\n", a.out.c_str());
   }
-  if (!a.site.empty()) WriteToSite(a.site, r.profile);
+  if (site) WriteToSite(*site, r.profile);
 }
 
 }  // namespace
@@ -277,8 +330,13 @@ void AddCalibrateCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--2d", args->two_d,
                 "Units turned about the vertical only: compass-swing deviation model");
+  cmd->add_flag("--align-gyro", args->align_gyro,
+                "Also align the magnetometer axes to the gyro's (the rotation the 3-D fit cannot "
+                "see; needs turns about several axes)");
   cmd->add_option("--out", args->out, "Write the device profile (JSON) here when it passes");
-  cmd->add_option("--site", args->site, "Also store the profile in this site database");
+  cmd->add_option("--site", args->site,
+                  "Also store the profile in this site database (as the device of that name; "
+                  "its origin gives the field check when --lat/--lon are not given)");
   cmd->add_option("--device-name", args->device_name, "Device name (default: the log's)");
   cmd->add_flag("--json", args->json, "Print one JSON object");
   cmd->footer(

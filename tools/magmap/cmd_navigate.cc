@@ -1,8 +1,11 @@
 // `magmap navigate` and `magmap evaluate`: pedestrian dead reckoning over a
 // log, and the accuracy of a trajectory against ground truth.
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <memory>
+#include <optional>
 
 #include <fmt/core.h>
 
@@ -12,8 +15,11 @@
 #include "magmap/navcore/errors.h"
 #include "magmap/navcore/frames.h"
 #include "magmap/navcore/log_io.h"
+#include "magmap/navcore/map_field_reference.h"
+#include "magmap/navcore/map_matcher.h"
 #include "magmap/navcore/navigator.h"
 #include "magmap/navcore/trajectory_io.h"
+#include "magmap/store/site_database.h"
 #include "nav_config.h"
 
 namespace magmap::cli {
@@ -21,12 +27,59 @@ namespace {
 
 struct NavigateArgs {
   std::string log_path, out_path, format = "csv", input_format, columns, device, config, model;
-  bool no_compass = false, no_gnss = false, smooth = false, use_reference = false, json = false;
+  bool no_compass = false, no_gnss = false, profile_gyro_bias = false, smooth = false, use_reference = false, json = false;
   double no_gnss_after_s = NAN;
   double start_lat = NAN, start_lon = NAN, start_azimuth = NAN;
   int start_floor = 0;
   std::string date;
+  std::string site;
+  std::int64_t map_version = -1;  // -1: the latest
+  bool no_map_match = false;
+  int particles = 5000;  // 1500 left the demo walk seed-dependent (1.0-2.1 m mean)
+  std::uint64_t seed = 1;
 };
+
+// The site map a navigation run uses, and where it came from.
+struct SiteMapInput {
+  std::string db_path;
+  store::SiteInfo site;
+  std::int64_t version = 0;
+  SiteMap map;
+  std::vector<store::FloorInfo> floors;
+};
+
+SiteMapInput LoadSiteMap(const std::string& db_path, std::int64_t requested_version) {
+  store::OpenOptions oo;
+  oo.read_only = true;
+  const store::SiteDatabase db = store::SiteDatabase::Open(db_path, oo);
+  SiteMapInput in;
+  in.db_path = db_path;
+  in.site = db.GetSite();
+  in.floors = db.ListFloors();
+  if (requested_version < 0) {
+    const std::optional<std::int64_t> latest = db.LatestMapVersion();
+    if (!latest)
+      throw InputError(db_path, 0, "--site",
+                       "the site has no map yet (run 'magmap map solve' first)");
+    in.version = *latest;
+  } else {
+    db.GetMap(requested_version);  // InputError naming the version when absent
+    in.version = requested_version;
+  }
+  in.map = db.LoadMap(in.version);
+  return in;
+}
+
+// Floor spacing of a multi-floor site: the median height difference of
+// successive floors (the barometer's floor detector needs one figure).
+double SiteFloorHeight(const std::vector<store::FloorInfo>& floors, double fallback_m) {
+  std::vector<double> d;
+  for (std::size_t i = 1; i < floors.size(); ++i)
+    d.push_back(std::abs(floors[i].height_m - floors[i - 1].height_m));
+  if (d.empty()) return fallback_m;
+  std::sort(d.begin(), d.end());
+  return d[d.size() / 2] > 0.5 ? d[d.size() / 2] : fallback_m;
+}
 
 nlohmann::json SummaryJson(const NavSummary& s, std::size_t points) {
   return {{"duration_s", s.duration_s},
@@ -62,15 +115,38 @@ void RunNavigate(const NavigateArgs& a) {
   const TrajectoryFormat out_format = ParseTrajectoryFormat(a.format, "--format");
   NavigatorOptions o;
   if (!a.config.empty()) ApplyNavConfig(a.config, &o);
-  if (!a.device.empty()) ApplyDeviceProfile(a.device, &o);
+  if (!a.device.empty()) ApplyDeviceProfile(a.device, &o, a.profile_gyro_bias);
   ReadOptions ro;
   if (!a.input_format.empty()) ro.format = ParseLogFormat(a.input_format, "--input-format");
   ro.column_map_path = a.columns;
+  const GeomagneticModel model = LoadModel(a.model);
+  // The site map: its origin is the trajectory's ENU origin, its deviation
+  // corrects the compass, its field gates it (map_field_reference.h).
+  std::optional<SiteMapInput> site;
+  std::unique_ptr<MapFieldReference> map_reference;
+  if (!a.site.empty()) {
+    site = LoadSiteMap(a.site, a.map_version);
+    o.origin_lat_deg = site->site.origin.lat_deg;
+    o.origin_lon_deg = site->site.origin.lon_deg;
+    o.origin_height_m = site->site.origin.height_m;
+    o.floor_height_m = SiteFloorHeight(site->floors, o.floor_height_m);
+    MapFieldReferenceOptions mo;
+    // Maps without a deviation layer are relative to the WMM at the site's date.
+    const Eigen::Vector3d wmm =
+        model.Evaluate(site->site.origin.lat_deg, site->site.origin.lon_deg,
+                       site->site.origin.height_m, DecimalYear(site->site.date))
+            .FieldEnu_uT();
+    mo.wmm_declination_rad = std::atan2(wmm.x(), wmm.y());
+    map_reference = std::make_unique<MapFieldReference>(site->map, mo);
+    o.field_reference = map_reference.get();
+    std::fprintf(stderr, "magmap: site '%s': map version %lld, %zu floor(s)\n",
+                 site->site.name.c_str(), static_cast<long long>(site->version),
+                 site->map.floors.size());
+  }
   std::fprintf(stderr, "[1/3] reading %s\n", a.log_path.c_str());
   const SensorLog log = ReadLog(a.log_path, ro);
   if (!log.problems.empty())
     std::fprintf(stderr, "  %zu problem(s) in the log (see 'magmap log info')\n", log.problems.size());
-  const GeomagneticModel model = LoadModel(a.model);
   o.model = &model;
   if (!a.date.empty()) o.decimal_year = DecimalYear(ParseIsoDate(a.date, "--date"));
   o.use_compass = !a.no_compass;
@@ -87,7 +163,35 @@ void RunNavigate(const NavigateArgs& a) {
   o.start_floor = a.start_floor;
   std::fprintf(stderr, "[2/3] navigating %zu gyro / %zu acc / %zu mag samples\n",
                log.gyro_radps.size(), log.acc_mps2.size(), log.mag_uT.size());
-  const NavResult r = Navigate(log, o);
+  NavResult r = Navigate(log, o);
+  // Map matching: the map's |F| and vertical field as a position measurement
+  // over the dead-reckoned track (map_matcher.h).
+  std::optional<MapMatchSummary> match;
+  if (site && !a.no_map_match) {
+    MapMatcherOptions mo;
+    mo.particles = a.particles;
+    mo.seed = a.seed;
+    const std::string bad = mo.Validate();
+    if (!bad.empty()) throw InputError("", 0, "--particles", bad);
+    std::fprintf(stderr, "  map matching with %d particles\n", mo.particles);
+    MapMatchResult mm = MatchToMap(log, r, site->map, o, mo);
+    r.points = std::move(mm.points);
+    match = mm.summary;
+    std::fprintf(stderr,
+                 "  %d of %d updates on the map, mean correction %.2f m, heading offset %.2f "
+                 "deg, step scale %.3f\n",
+                 match->updates_fused, match->updates, match->mean_correction_m,
+                 match->final_heading_offset_deg, match->final_step_scale);
+  }
+  // Where the map served: the share of compass windows it corrected.
+  std::size_t map_used = 0, compass_windows = 0;
+  for (const TrajectoryPoint& p : r.points) {
+    if (p.compass == CompassDecision::kNone) continue;
+    ++compass_windows;
+    map_used += p.map_used ? 1 : 0;
+  }
+  const double map_share =
+      compass_windows > 0 ? static_cast<double>(map_used) / compass_windows : 0.0;
   std::fprintf(stderr, "[3/3] writing %s\n", a.out_path.c_str());
   WriteTrajectory(r.points, out_format, a.out_path, log.start_unix_s);
   const NavSummary& s = r.summary;
@@ -98,7 +202,38 @@ void RunNavigate(const NavigateArgs& a) {
                s.distance_m, s.steps, s.duration_s, s.time_dr_s,
                compass_total > 0 ? 100.0 * s.compass_rejected / compass_total : 0.0, compass_total,
                s.final_gyro_bias_deg_s, s.final_step_scale);
-  if (a.json) PrintJson(SummaryJson(s, r.points.size()));
+  if (site)
+    std::fprintf(stderr, "navigate: the site map served %.1f%% of %zu compass windows\n",
+                 100.0 * map_share, compass_windows);
+  if (a.json) {
+    nlohmann::json j = SummaryJson(s, r.points.size());
+    if (site) {
+      j["site"] = {{"db", site->db_path},
+                   {"name", site->site.name},
+                   {"map_version", site->version},
+                   {"map_used_windows", map_used},
+                   {"compass_windows", compass_windows},
+                   {"map_used_share", map_share}};
+    } else {
+      j["site"] = nullptr;
+    }
+    if (match) {
+      j["map_match"] = {{"particles", match->particles},
+                        {"updates", match->updates},
+                        {"updates_fused", match->updates_fused},
+                        {"resamples", match->resamples},
+                        {"mean_ess_fraction", match->mean_ess_fraction},
+                        {"mean_on_map_fraction", match->mean_on_map_fraction},
+                        {"magnitude_bias_uT", match->magnitude_bias_uT},
+                        {"up_bias_uT", match->up_bias_uT},
+                        {"final_heading_offset_deg", match->final_heading_offset_deg},
+                        {"final_step_scale", match->final_step_scale},
+                        {"mean_correction_m", match->mean_correction_m}};
+    } else {
+      j["map_match"] = nullptr;
+    }
+    PrintJson(j);
+  }
 }
 
 struct EvaluateArgs {
@@ -192,7 +327,22 @@ void AddNavigateCommand(CLI::App& app) {
   cmd->add_option("--input-format", a->input_format, "Log format (default: detected)");
   cmd->add_option("--columns", a->columns, "Column map (YAML) for --input-format columns");
   cmd->add_option("--device", a->device, "Device profile JSON from 'magmap calibrate'");
+  cmd->add_flag("--profile-gyro-bias", a->profile_gyro_bias,
+                "Start from the device profile's gyro bias (default: estimated in the run; a "
+                "MEMS gyro's bias changes between power-ons)");
   cmd->add_option("--config", a->config, "Navigation config YAML (see docs/navigation.md)");
+  cmd->add_option("--site", a->site,
+                  "Site database: its map corrects the compass (deviation, expected field), "
+                  "its origin is the trajectory's");
+  cmd->add_option("--map-version", a->map_version, "Map version of --site (default: the latest)");
+  cmd->add_flag("--no-map-match", a->no_map_match,
+                "With --site, use the map for the compass only: no map matching (the map's "
+                "field magnitude and vertical component as a position measurement, a particle "
+                "filter over the dead-reckoned track)");
+  cmd->add_option("--particles", a->particles, "Particles of the map matching")
+      ->capture_default_str();
+  cmd->add_option("--seed", a->seed, "Random seed of the map matching (same seed, same result)")
+      ->capture_default_str();
   cmd->add_option("--model", a->model, "Geomagnetic model COF file (default: WMM2025)");
   cmd->add_option("--date", a->date, "Date for the geomagnetic model (default: the log's)");
   cmd->add_flag("--no-compass", a->no_compass, "Do not use the magnetometer");

@@ -208,12 +208,19 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
           throw InputError(path, line, key, "expected none, huber or cauchy");
       } else if (key == "linear_solver") {
         if (!ParseLinearSolver(v.as<std::string>(), &s.linear_solver))
-          throw InputError(path, line, key, "expected auto, sparse_cholesky or cgnr");
+          throw InputError(path, line, key, "expected auto, sparse_cholesky, cgnr or tiled");
       } else if (key == "iron") {
         if (!ParseIronEstimation(v.as<std::string>(), &s.iron))
           throw InputError(path, line, key, "expected auto, none, hard or hard_soft");
       } else if (key == "cgnr_above_nodes") {
         s.cgnr_above_nodes = v.as<std::size_t>();
+      } else if (key == "tile_above_nodes") {
+        s.tile_above_nodes = v.as<std::size_t>();
+      } else if (key == "tile_core_nodes" || key == "tile_overlap_nodes") {
+        const int n = v.as<int>();
+        if (n < (key == "tile_core_nodes" ? 8 : 0))
+          throw InputError(path, line, key, "expected a node count (core >= 8, overlap >= 0)");
+        (key == "tile_core_nodes" ? s.tile_core_nodes : s.tile_overlap_nodes) = n;
       } else {
         throw InputError(path, line, key, "unknown option");
       }

@@ -6,6 +6,11 @@
 
 namespace magmap::cli {
 
+// Adds every subcommand below, in the order `magmap --help` lists them
+// (commands.cc). `magmap demo` builds its own application with it to run
+// the real subcommands step by step.
+void AddAllCommands(CLI::App& app);
+
 void AddDeclinationCommand(CLI::App& app);
 void AddDemoCommand(CLI::App& app);
 void AddSimulateCommand(CLI::App& app);

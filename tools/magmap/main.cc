@@ -28,19 +28,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.fallthrough(false);
 
-  magmap::cli::AddDeclinationCommand(app);
-  magmap::cli::AddDemoCommand(app);
-  magmap::cli::AddSimulateCommand(app);
-  magmap::cli::AddEvaluateCommand(app);
-  magmap::cli::AddNavigateCommand(app);
-  magmap::cli::AddLogCommand(app);
-  magmap::cli::AddSiteCommand(app);
-  magmap::cli::AddDeviceCommand(app);
-  magmap::cli::AddMapCommand(app);
-  magmap::cli::AddCalibrateCommand(app);
-  magmap::cli::AddRenderCommand(app);
-  magmap::cli::AddSurveyCommand(app);
-  magmap::cli::AddMapSolveCommand(app);
+  magmap::cli::AddAllCommands(app);
 
   // CLI11 reports an unknown command only as "a subcommand is required";
   // name it instead.

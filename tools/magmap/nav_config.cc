@@ -31,6 +31,7 @@ std::map<std::string, std::function<void(double, NavigatorOptions*)>> NumericKey
   m["attitude.tilt_gain_per_s"] = [](double v, NavigatorOptions* o) { o->attitude.tilt_gain_per_s = v; };
   m["attitude.gravity_tau_s"] = [](double v, NavigatorOptions* o) { o->attitude.gravity_tau_s = v; };
   m["attitude.gate_acc_mps2"] = [](double v, NavigatorOptions* o) { o->attitude.gate_acc_mps2 = v; };
+  m["attitude.bias_gain_per_s2"] = [](double v, NavigatorOptions* o) { o->attitude.bias_gain_per_s2 = v; };
   m["steps.cutoff_hz"] = [](double v, NavigatorOptions* o) { o->steps.cutoff_hz = v; };
   m["steps.min_peak_mps2"] = [](double v, NavigatorOptions* o) { o->steps.min_peak_mps2 = v; };
   m["steps.min_swing_mps2"] = [](double v, NavigatorOptions* o) { o->steps.min_swing_mps2 = v; };
@@ -46,6 +47,7 @@ std::map<std::string, std::function<void(double, NavigatorOptions*)>> NumericKey
   m["noise.compass_bias_rw_deg_sqrt_s"] = [](double v, NavigatorOptions* o) { o->noise.compass_bias_rw_rad_sqrt_s = DegToRad(v); };
   m["noise.step_length_sigma_frac"] = [](double v, NavigatorOptions* o) { o->noise.step_length_sigma_frac = v; };
   m["noise.step_azimuth_sigma_deg"] = [](double v, NavigatorOptions* o) { o->noise.step_azimuth_sigma_rad = DegToRad(v); };
+  m["noise.gnss_error_tau_s"] = [](double v, NavigatorOptions* o) { o->noise.gnss_error_tau_s = v; };
   m["compass.sigma_deg"] = [](double v, NavigatorOptions* o) { o->compass_sigma_rad = DegToRad(v); };
   m["compass.gate_chi2"] = [](double v, NavigatorOptions* o) { o->compass_gate_chi2 = v; };
   m["compass.magnitude_tol_frac"] = [](double v, NavigatorOptions* o) { o->compass_gate.magnitude_tol_frac = v; };
@@ -54,6 +56,11 @@ std::map<std::string, std::function<void(double, NavigatorOptions*)>> NumericKey
   m["compass.change_max_deg"] = [](double v, NavigatorOptions* o) { o->compass_gate.change_max_rad = DegToRad(v); };
   m["compass.change_rate_deg_per_s"] = [](double v, NavigatorOptions* o) { o->compass_gate.change_rate_rad_per_s = DegToRad(v); };
   m["compass.recovery_s"] = [](double v, NavigatorOptions* o) { o->compass_gate.recovery_s = v; };
+  m["compass.local_field_tau_s"] = [](double v, NavigatorOptions* o) { o->compass_gate.local_field_tau_s = v; };
+  m["compass.local_min_time_s"] = [](double v, NavigatorOptions* o) { o->compass_gate.local_min_time_s = v; };
+  m["compass.local_max_rel_std"] = [](double v, NavigatorOptions* o) { o->compass_gate.local_max_rel_std = v; };
+  m["compass.local_magnitude_tol_frac"] = [](double v, NavigatorOptions* o) { o->compass_gate.local_magnitude_tol_frac = v; };
+  m["compass.local_inclination_tol_deg"] = [](double v, NavigatorOptions* o) { o->compass_gate.local_inclination_tol_rad = DegToRad(v); };
   m["gnss.min_sigma_m"] = [](double v, NavigatorOptions* o) { o->gnss_min_sigma_m = v; };
   m["gnss.sigma_scale"] = [](double v, NavigatorOptions* o) { o->gnss_sigma_scale = v; };
   m["gnss.max_accuracy_m"] = [](double v, NavigatorOptions* o) { o->gnss_max_accuracy_m = v; };
@@ -62,6 +69,14 @@ std::map<std::string, std::function<void(double, NavigatorOptions*)>> NumericKey
   m["gnss.azimuth_min_distance_m"] = [](double v, NavigatorOptions* o) { o->gnss_azimuth_min_distance_m = v; };
   m["gnss.azimuth_max_turn_deg"] = [](double v, NavigatorOptions* o) { o->gnss_azimuth_max_turn_rad = DegToRad(v); };
   m["gnss.azimuth_sigma_inflation"] = [](double v, NavigatorOptions* o) { o->gnss_azimuth_sigma_inflation = v; };
+  m["gnss.correlated_var_frac"] = [](double v, NavigatorOptions* o) { o->gnss_correlated_var_frac = v; };
+  m["gnss.decorrelate_after_s"] = [](double v, NavigatorOptions* o) { o->gnss_decorrelate_after_s = v; };
+  m["gnss.velocity_min_speed_mps"] = [](double v, NavigatorOptions* o) { o->gnss_velocity_min_speed_mps = v; };
+  m["gnss.velocity_max_accuracy_m"] = [](double v, NavigatorOptions* o) { o->gnss_velocity_max_accuracy_m = v; };
+  m["gnss.velocity_max_turn_deg"] = [](double v, NavigatorOptions* o) { o->gnss_velocity_max_turn_rad = DegToRad(v); };
+  m["gnss.speed_sigma_mps"] = [](double v, NavigatorOptions* o) { o->gnss_speed_sigma_mps = v; };
+  m["gnss.speed_rel_sigma"] = [](double v, NavigatorOptions* o) { o->gnss_speed_rel_sigma = v; };
+  m["gnss.course_gait_sigma_deg"] = [](double v, NavigatorOptions* o) { o->gnss_course_gait_sigma_rad = DegToRad(v); };
   m["baro.floor_height_m"] = [](double v, NavigatorOptions* o) { o->floor_height_m = v; };
   m["baro.floor_hysteresis_frac"] = [](double v, NavigatorOptions* o) { o->floor_hysteresis_frac = v; };
   m["still.window_s"] = [](double v, NavigatorOptions* o) { o->still_window_s = v; };
@@ -108,6 +123,11 @@ void ApplyNavConfig(const std::string& path, NavigatorOptions* o) {
     for (const auto& kv : section.second) {
       const std::string key = s + "." + kv.first.as<std::string>();
       const std::size_t line = static_cast<std::size_t>(kv.first.Mark().line + 1);
+      if (key == "gnss.use_velocity" || key == "compass.adaptive_field") {
+        const bool b = As<bool>(kv.second, path, key);
+        (key == "gnss.use_velocity" ? o->use_gnss_velocity : o->compass_gate.adaptive_field) = b;
+        continue;
+      }
       if (key == "step_length.model") {
         if (!ParseStepLengthModel(As<std::string>(kv.second, path, key), &o->step_length.kind))
           throw InputError(path, line, key, "expected linear or weinberg");
@@ -120,7 +140,7 @@ void ApplyNavConfig(const std::string& path, NavigatorOptions* o) {
   }
 }
 
-void ApplyDeviceProfile(const std::string& path, NavigatorOptions* o) {
+void ApplyDeviceProfile(const std::string& path, NavigatorOptions* o, bool use_gyro_bias) {
   std::ifstream in(path);
   if (!in) throw InputError(path, 0, "", "cannot open the device profile");
   nlohmann::json j;
@@ -138,8 +158,10 @@ void ApplyDeviceProfile(const std::string& path, NavigatorOptions* o) {
       throw InputError(path, 0, "soft_iron", "the soft-iron matrix is singular");
   }
   const nlohmann::json* gyro = j.contains("gyro") ? &j["gyro"] : &j;
-  if (gyro->contains("bias_radps")) o->gyro_bias_body_radps = Vec3((*gyro)["bias_radps"], path, "gyro.bias_radps");
-  if (j.contains("gyro_bias_radps")) o->gyro_bias_body_radps = Vec3(j["gyro_bias_radps"], path, "gyro_bias_radps");
+  Eigen::Vector3d bias = Eigen::Vector3d::Zero();
+  if (gyro->contains("bias_radps")) bias = Vec3((*gyro)["bias_radps"], path, "gyro.bias_radps");
+  if (j.contains("gyro_bias_radps")) bias = Vec3(j["gyro_bias_radps"], path, "gyro_bias_radps");
+  if (use_gyro_bias) o->gyro_bias_body_radps = bias;
   if (j.contains("mounting_offset_deg") && j["mounting_offset_deg"].is_number())
     o->mounting_offset_rad = DegToRad(j["mounting_offset_deg"].get<double>());
   if (j.contains("step_model") && j["step_model"].is_object()) {

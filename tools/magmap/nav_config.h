@@ -14,8 +14,13 @@ namespace magmap::cli {
 void ApplyNavConfig(const std::string& path, NavigatorOptions* options);
 
 // Applies a device profile: hard_iron_uT (3), soft_iron (3x3 row-major, the
-// S of mag_raw = S mag_true + h), gyro_bias_radps (3) or gyro_bias_dps,
-// step_model {kind, a_m, b_m_per_hz, c, weinberg_k}, mounting_offset_deg.
-void ApplyDeviceProfile(const std::string& path, NavigatorOptions* options);
+// S of mag_raw = S mag_true + h), step_model {kind, a_m, b_m_per_hz, c,
+// weinberg_k}, mounting_offset_deg, and -- only with `use_gyro_bias` --
+// gyro.bias_radps (3). A MEMS gyro's bias changes from one power-on to the
+// next (turn-on repeatability of 0.1-1 deg/s is typical), so a bias
+// calibrated in another session is more often wrong than right; by default
+// the navigator finds it in the run itself (still intervals, compass, GNSS).
+void ApplyDeviceProfile(const std::string& path, NavigatorOptions* options,
+                        bool use_gyro_bias = false);
 
 }  // namespace magmap::cli

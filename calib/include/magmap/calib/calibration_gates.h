@@ -16,6 +16,11 @@
 //   soft_iron_condition    condition number of S (largest / smallest
 //                          eigenvalue)
 //   hard_iron_magnitude    |h|, uT
+//   alignment_uncertainty  largest 1-sigma of the magnetometer-to-gyro
+//                          rotation, deg, and alignment_consistency, its
+//                          pair residual over the expected noise (only when
+//                          the alignment was asked for; device_calibration.cc
+//                          adds them)
 // Orientation coverage uses the HEALPix partition of the sphere (Gorski et
 // al. 2005, ApJ 622:759, Sec. 4 and Eqs. 4-8, ring scheme): 12 N^2 regions
 // of exactly equal area; N = 2 gives 48 regions about 29 degrees across.
@@ -94,6 +99,14 @@ struct GateLimits {
   // 2-D (compass swing):
   double swing_residual_rms_deg = 2.0;  // <=
   double swing_heading_coverage_pct = 75.0;  // >= share of 30-degree heading sectors
+  // Magnetometer-to-gyro alignment (mag_alignment.h), when asked for: the
+  // largest 1-sigma of the rotation (deg). 0.5 deg is a tenth of a typical
+  // heading budget; a 60-s dance about several axes reaches ~0.05 deg.
+  double alignment_std_deg = 0.5;       // <=
+  // Pair residual of the alignment over the noise it should have (sqrt(2) x
+  // the magnetometer fit's residual): ~1 when the gyro predicts the field's
+  // rotation.
+  double alignment_residual_ratio = 2.0;  // <=
 };
 
 // The gates of a 3-D magnetometer calibration. expected_field_uT and

@@ -16,6 +16,7 @@
 #include "magmap/calib/compass_swing.h"
 #include "magmap/calib/device_profile.h"
 #include "magmap/calib/gyro_calibration.h"
+#include "magmap/calib/mag_alignment.h"
 #include "magmap/calib/mag_calibration.h"
 #include "magmap/calib/step_length_calibration.h"
 #include "magmap/navcore/sensor_log.h"
@@ -26,6 +27,10 @@ struct DeviceCalibrationOptions {
   MagCalibrationOptions mag;       // mag.field_uT: the WMM total intensity, NaN unknown
   double inclination_deg = NAN;    // WMM inclination at the site (for instructions)
   bool two_d = false;              // compass swing instead of the 3-D fit
+  // Align the magnetometer to the gyro frame after the 3-D fit
+  // (mag_alignment.h); align.gyro_* are taken from the gyro calibration.
+  bool align_gyro = false;
+  MagAlignmentOptions align;
   GateLimits limits;
   GyroCalibrationOptions gyro;
   StepLengthCalibrationOptions step;  // step.distance_m: the walk length, NaN unknown
@@ -41,6 +46,8 @@ struct DeviceCalibrationResult {
   bool has_swing = false;
   CompassSwingSummary swing;
   GyroCalibrationSummary gyro;
+  bool has_alignment = false;       // align_gyro was asked for and succeeded
+  MagAlignmentSummary alignment;
   bool has_step = false;
   StepLengthCalibrationSummary step;
   std::vector<Gate> gates;

@@ -7,13 +7,17 @@
 //   mag_model ("offset" | "diagonal" | "full" | null), hard_iron_uT [3],
 //   soft_iron [[3] x 3] (S row-major), field_uT, field_source ("wmm" |
 //   "estimated"), residual_rms_uT, coverage_pct,
+//   mag_alignment {r_body_mag [[3] x 3] (row-major), rotation_vector_deg [3],
+//                  angle_deg} | null (magnetometer to gyro axes,
+//                  mag_alignment.h; null: not aligned, R_body_mag = I),
 //   compass_swing {a_deg, b_deg, c_deg, d_deg, e_deg} | null,
 //   gyro {bias_radps [3], scale [3], scale_measured [3], temperature_C} | null,
 //   step_model {linear {a_m, b_m_per_hz, c_m_per_var, slope_observed},
 //               weinberg_k} | null,
 //   gates [{name, value, limit, unit, comparison, passed, advice}], passed,
 //   notes [text].
-// Magnetometer convention: mag_raw = S mag_true + h, mag = S^-1 (mag_raw - h).
+// Magnetometer convention: mag_raw = S mag_true + h, mag = S^-1 (mag_raw - h);
+// with mag_alignment, mag_body = R_body_mag S^-1 (mag_raw - h).
 #pragma once
 
 #include <cmath>

@@ -8,7 +8,11 @@
 // (3x3, symmetric positive definite, dimensionless). A rotation between the
 // magnetometer and the other sensors (the orthogonal factor of a general S)
 // cannot be seen from field magnitudes alone; aligning it needs the gyro
-// (Kok and Schoen 2016) and is not done here (docs/ARCHITECTURE.md).
+// (Kok and Schoen 2016; mag_alignment.h, a second stage after this fit). When
+// that alignment was made, MagCalibration::r_body_mag carries it and the
+// corrected field is expressed in the gyro's axes:
+//   mag_body = R_body_mag S^-1 (mag_raw - h)
+// (R_body_mag = I, the default, when no alignment was made).
 //
 // Estimation: while the device is turned through many orientations in a
 // steady field of magnitude F, every corrected sample has |mag| = F. The
@@ -61,10 +65,14 @@ struct MagCalibration {
   Eigen::Vector3d hard_iron_uT = Eigen::Vector3d::Zero();      // h, body frame
   Eigen::Matrix3d soft_iron = Eigen::Matrix3d::Identity();     // S, symmetric positive definite
   MagModel model = MagModel::kFull;
+  // Magnetometer axes to the gyro (body) frame (mag_alignment.h); identity
+  // unless `aligned`.
+  Eigen::Matrix3d r_body_mag = Eigen::Matrix3d::Identity();
+  bool aligned = false;
 
-  // mag = S^-1 (mag_raw - h), body frame, uT.
+  // mag = R_body_mag S^-1 (mag_raw - h), body frame, uT.
   Eigen::Vector3d Correct(const Eigen::Vector3d& mag_raw_uT) const;
-  // The inverse: mag_raw = S mag + h.
+  // The inverse: mag_raw = S R_body_mag^T mag + h.
   Eigen::Vector3d Distort(const Eigen::Vector3d& mag_uT) const;
 };
 
@@ -117,6 +125,10 @@ struct MagCalibrationSummary {
   // Nexus 5), the block means show the calibration's own error.
   double raw_magnitude_spread_block_pct = NAN;
   double calibrated_magnitude_spread_block_pct = NAN;
+  // The calibrated per-sample spread split into sensor noise and the slow
+  // part a better calibration could still remove (SplitMagnitudeSpread).
+  double magnitude_noise_floor_pct = NAN;
+  double calibrated_spread_above_noise_pct = NAN;
 
   Eigen::Vector3d initial_hard_iron_uT = Eigen::Vector3d::Zero();  // algebraic start
   Eigen::Matrix3d initial_soft_iron = Eigen::Matrix3d::Identity();
@@ -149,5 +161,32 @@ double MagObservability(const std::vector<Eigen::Vector3d>& mag_raw_uT,
 // samples (a trailing partial block is left out).
 double MagnitudeSpreadPct(const std::vector<Eigen::Vector3d>& mag_uT, int block = 1);
 inline constexpr int kSpreadBlockSamples = 10;
+
+// The per-sample magnitude spread split into a fast part (sensor noise)
+// and a slow part (what varies with orientation: a calibration error, or a
+// field that is not uniform where the device moved), all in % of the mean
+// |mag|, from the autocovariance C(k) of |mag_i| over consecutive samples:
+//   slow^2  = a of the least-squares fit C(k) = a + b k^2 over the lags
+//             k = kSlowLagFirst .. kSlowLagLast (clamped to [0, C(0)]): the
+//             slow part's own C(0), as a smooth process has C(k) ~ C(0) (1 -
+//             c k^2) near k = 0
+//   noise^2 = C(0) - slow^2
+// Sensor noise decorrelates within a few samples (a Nexus 5's |mag| has
+// autocorrelation 0.56, 0.18, 0.07 at lags 1-3, the sensor's own filter, and
+// ~0 beyond), while an error that depends on orientation stays correlated
+// over the 10-30 samples a dance takes to turn a few degrees. An exact
+// calibration leaves spread = noise (the noise component along the field
+// adds to |mag| one for one), so the per-sample spread cannot go below the
+// noise part; the slow part is what a better calibration could remove.
+// Samples must be in time order at a steady rate; fewer than 4 kSlowLagLast
+// give NaN parts.
+struct MagnitudeSpreadSplit {
+  double total_pct = NAN;  // = MagnitudeSpreadPct(mag)
+  double noise_pct = NAN;
+  double slow_pct = NAN;
+};
+inline constexpr int kSlowLagFirst = 5;
+inline constexpr int kSlowLagLast = 15;
+MagnitudeSpreadSplit SplitMagnitudeSpread(const std::vector<Eigen::Vector3d>& mag_uT);
 
 }  // namespace magmap

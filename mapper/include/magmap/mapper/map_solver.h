@@ -46,8 +46,11 @@ enum class RobustLoss { kNone, kHuber, kCauchy };
 const char* RobustLossName(RobustLoss l);  // "none", "huber", "cauchy"
 bool ParseRobustLoss(const std::string& text, RobustLoss* out);
 
-enum class LinearSolver { kAuto, kSparseCholesky, kCgnr };
-const char* LinearSolverName(LinearSolver s);  // "auto", "sparse_cholesky", "cgnr"
+// kTiled: the heading knots and iron from a global solve on a coarser grid,
+// then the field (linear once they are fixed) tile by tile, overlapping
+// tiles blended (docs/ARCHITECTURE.md, "Survey mode", large grids).
+enum class LinearSolver { kAuto, kSparseCholesky, kCgnr, kTiled };
+const char* LinearSolverName(LinearSolver s);  // "auto", "sparse_cholesky", "cgnr", "tiled"
 bool ParseLinearSolver(const std::string& text, LinearSolver* out);
 
 enum class IronEstimation {
@@ -61,7 +64,8 @@ bool ParseIronEstimation(const std::string& text, IronEstimation* out);
 
 // Progress of one solver iteration (for the stderr report).
 struct SolveIteration {
-  int stage = 1;        // 1: least squares start, 2: robust loss
+  int stage = 1;        // 1: least squares start, 2: robust loss, 3: a tile done
+                        // (tiled solve: iteration = tiles done)
   int iteration = 0;
   double cost = 0.0;
   double gradient_max_norm = 0.0;
@@ -108,6 +112,15 @@ struct MapSolverOptions {
   double function_tolerance = 1e-6;
   LinearSolver linear_solver = LinearSolver::kAuto;
   std::size_t cgnr_above_nodes = 400000;  // auto: CGNR above this many nodes
+  // auto: the tiled solve when a floor has more nodes than this (before
+  // CGNR is considered). Tiles: a core of tile_core_nodes^2 nodes solved
+  // with tile_overlap_nodes more on every side; the global solve that fixes
+  // the headings and iron of body tracks uses about tile_coarse_nodes per
+  // floor.
+  std::size_t tile_above_nodes = 250000;
+  int tile_core_nodes = 160;
+  int tile_overlap_nodes = 16;
+  std::size_t tile_coarse_nodes = 40000;
   int num_threads = 2;
 
   UncertaintyOptions uncertainty;

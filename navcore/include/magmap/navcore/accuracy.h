@@ -5,8 +5,11 @@
 //   - horizontal error: mean, RMS, 50/75/95th percentiles (nearest rank),
 //     max, and the error at the last truth point ("final");
 //   - error at checkpoints (truth points marked as such, or all points of a
-//     POSI set), and the IPIN competition score: the 75th percentile of the
-//     checkpoint errors with 15 m added per wrong floor (EvAAL/IPIN rules);
+//     POSI set), and the IPIN competition score as the organisers' evaluator
+//     computes it (evaluateCompetitor2023.m): per checkpoint the horizontal
+//     error plus 15 m per floor of difference (the floor of the latest
+//     estimate at or before the checkpoint), then the 75th percentile in
+//     MATLAB quantile() style;
 //   - distance: travelled distance of truth and estimate over the common
 //     span (the estimate's step lengths when it has them, else polylines),
 //     travelled-distance error % = (L_est - L_true) / L_true * 100;
@@ -26,7 +29,7 @@ struct AccuracyReport {
   double mean_m = 0, rms_m = 0, p50_m = 0, p75_m = 0, p95_m = 0, max_m = 0, final_m = 0;
   int checkpoints = 0;
   double checkpoint_mean_m = 0, checkpoint_p75_m = 0, checkpoint_max_m = 0;
-  int wrong_floors = 0;
+  int wrong_floors = 0;               // checkpoints on a wrong floor
   double ipin_score_m = 0;
   std::vector<double> checkpoint_errors_m;
   double truth_distance_m = 0, estimate_distance_m = 0;
@@ -43,5 +46,8 @@ AccuracyReport EvaluateTrack(const Track& estimate, const Track& truth);
 
 // Nearest-rank percentile (p in [0, 100]) of unsorted values; 0 if empty.
 double Percentile(std::vector<double> v, double p);
+// MATLAB-style quantile (p in [0, 100]): sorted sample k (1-based) at
+// (k - 0.5) / n, linear in between, clamped at the ends; 0 if empty.
+double MatlabQuantile(std::vector<double> v, double p);
 
 }  // namespace magmap

@@ -2,13 +2,24 @@
 //
 // A quaternion complementary filter (Mahony et al., "Nonlinear
 // complementary filters on the special orthogonal group", IEEE TAC 2008,
-// Eq. 32 without the integral term): the gyro is integrated,
-//   q <- q (x) exp(0.5 (omega_body + k_p e) dt),
+// Eq. 32 with its integral term): the gyro is integrated,
+//   q <- q (x) exp(0.5 (omega_body - b + k_p e) dt),   b <- b - k_i e dt,
 // and the tilt is pulled toward the accelerometer with the error
 //   e = (a_body / |a_body|) x (R_enu_body^T z_up),
 // so e has no component about the vertical: yaw is the gyro's alone
 // ("gyro-referenced yaw": it starts at zero and drifts with the gyro bias;
 // the heading filter turns it into an azimuth).
+//
+// The integral term b estimates the gyro bias about the horizontal axes
+// (e is horizontal, so b only learns the components perpendicular to the
+// vertical; the heading filter estimates the vertical one). Without it a
+// horizontal bias b_h holds the tilt off by about b_h (1/k_p + tau_g):
+// 1 deg/s, a phone gyro after some minutes, tilts the level frame by 3
+// degrees, which tilt compensation turns into up to 6 degrees of compass
+// error that changes with the heading (no constant compass bias absorbs
+// it). The loop (tilt error, bias error) is a second-order system with
+// omega_n = sqrt(k_i) and damping k_p / (2 sqrt(k_i)); the defaults give
+// a slow pole near k_i / k_p (~50 s), slow enough to average the gait.
 //
 // The accelerometer enters through a low-passed specific force g_body
 // (time constant `gravity_tau_s`) that is rotated with the gyro between
@@ -42,6 +53,10 @@ struct AttitudeOptions {
   // while walking (the first sample is not gravity) converges quickly.
   double initial_gain_per_s = 4.0;
   double initial_period_s = 2.0;
+  // Integral gain k_i (1/s^2) of the horizontal gyro-bias estimate; 0 turns
+  // it off. It does not run during the initial alignment.
+  double bias_gain_per_s2 = 0.01;
+  double max_gyro_bias_radps = 0.1;   // |b| bound: beyond any MEMS gyro's bias
 };
 
 class AttitudeEstimator {
@@ -70,11 +85,15 @@ class AttitudeEstimator {
 
   // Tilt only: R_lvl_body with its yaw removed (roll and pitch).
   Eigen::Matrix3d TiltOnly() const;
+  // The integral term's gyro-bias estimate (body frame, rad/s; its
+  // components are perpendicular to the vertical the filter has seen).
+  const Eigen::Vector3d& gyro_bias_body_radps() const { return bias_body_radps_; }
 
  private:
   AttitudeOptions options_;
   Eigen::Quaterniond q_lvl_body_ = Eigen::Quaterniond::Identity();
   Eigen::Vector3d g_body_ = Eigen::Vector3d::Zero();  // low-passed specific force
+  Eigen::Vector3d bias_body_radps_ = Eigen::Vector3d::Zero();
   bool initialized_ = false;
   double time_since_init_s_ = 0.0;
 };

@@ -92,11 +92,26 @@ struct NavigatorOptions {
   double gnss_sigma_scale = 1.0;          // reported accuracy * scale = 1 sigma
   double gnss_max_accuracy_m = 50.0;      // fixes worse than this are ignored
   double gnss_gate_chi2 = 13.8;           // 2 dof, 99.9 %
+  // Share of the fix's variance that is correlated in time (the filter's
+  // Gauss-Markov GNSS error state, correlation time noise.gnss_error_tau_s);
+  // the rest is white. An outage longer than gnss_decorrelate_after_s
+  // restarts the correlated error.
+  double gnss_correlated_var_frac = 0.8;
+  double gnss_decorrelate_after_s = 10.0;
   int gnss_recover_after = 5;             // consecutive rejections -> fuse anyway
   double gnss_azimuth_min_distance_m = 10.0;
   double gnss_azimuth_max_window_s = 20.0;
   double gnss_azimuth_max_turn_rad = 0.12;
   double gnss_azimuth_sigma_inflation = 2.0;  // GNSS errors are correlated in time
+  // Doppler speed (-> step scale) and course (-> azimuth) of accepted fixes
+  // while walking forward steadily.
+  bool use_gnss_velocity = true;
+  double gnss_velocity_min_speed_mps = 0.8;     // course is noise below
+  double gnss_velocity_max_accuracy_m = 15.0;   // worse fixes: velocity not trusted either
+  double gnss_velocity_max_turn_rad = 0.1;      // gyro turn over the last second
+  double gnss_speed_sigma_mps = 0.15;           // Doppler noise + gait swing of the velocity
+  double gnss_speed_rel_sigma = 0.04;           // step-to-step length variation
+  double gnss_course_gait_sigma_rad = 0.1;      // lateral sway of the device's velocity
   double reference_sigma_m = 0.5;
   // Zero-rate updates of the gyro bias while the device is still.
   bool zero_rate_updates = true;
@@ -143,6 +158,7 @@ struct NavSummary {
   double time_dr_s = 0.0;             // time without a GNSS fix in the last 3 s
   int compass_fused = 0, compass_rejected = 0, compass_recovered = 0;
   int gnss_fused = 0, gnss_rejected = 0, gnss_azimuth_fused = 0;
+  int gnss_speed_fused = 0, gnss_course_fused = 0;
   int zero_rate_updates = 0;
   int floor_changes = 0;
   double final_gyro_bias_deg_s = 0.0;

@@ -11,17 +11,29 @@
 //   kCompassBias   b_c: compass azimuth minus psi that is not magnetic
 //                  deviation the map knows (mounting offset, residual
 //                  deviation, device calibration error) (rad)
+//   kGnssEast, kGnssNorth
+//                  e: the time-correlated part of the GNSS position error
+//                  (m), a first-order Gauss-Markov process (Groves,
+//                  "Principles of GNSS, Inertial, and Multisensor Integrated
+//                  Navigation Systems", 2nd ed., Sec. 9.4 and 14.2.7: state
+//                  augmentation for correlated measurement noise)
 //
 // Gyro propagation over an interval T with integrated vertical rate dpsi:
 //   psi <- psi + dpsi - b_g T,   F(psi, b_g) = -T,
-//   Q: psi += q_arw T, b_g += q_bias T, s += q_scale T, b_c += q_cb T.
+//   e <- phi e,   phi = exp(-T / tau_gnss),
+//   Q: psi += q_arw T, b_g += q_bias T, s += q_scale T, b_c += q_cb T,
+//      e += sigma_e^2 (1 - phi^2) (the stationary variance stays sigma_e^2).
 // Step (length L from the model, walking azimuth a = psi + w, where w is
 // the swing correction, mounting offset and motion-direction offset):
 //   E <- E + s L sin a,  N <- N + s L cos a
 //   F: dE/dpsi = s L cos a, dN/dpsi = -s L sin a, dE/ds = L sin a, dN/ds = L cos a
 //   Q: along-track sigma_L^2, cross-track (s L sigma_a)^2.
-// Updates (Joseph form): position (H = [I2 0]), azimuth-type measurements
-// z = psi + c (+ b_c for the compass), with the innovation wrapped.
+// Updates (Joseph form): position (H = [I2 0]), GNSS position
+// z = p + e + w (H = [I2 0 0 0 0 I2], w the white part of the receiver's
+// error), azimuth-type measurements z = psi + c (+ b_c for the compass),
+// with the innovation wrapped. Treating the correlated GNSS error as white
+// would let a minute of drifting fixes calibrate the step scale and the
+// compass bias to that drift.
 //
 // Every prediction and update is recorded when recording is on, so the
 // Rauch-Tung-Striebel smoother (Rauch, Tung, Striebel, AIAA J. 1965;
@@ -36,8 +48,17 @@
 namespace magmap {
 
 struct PdrEkf {
-  enum Slot { kEast = 0, kNorth = 1, kAzimuth = 2, kGyroBias = 3, kStepScale = 4, kCompassBias = 5 };
-  static constexpr int kSize = 6;
+  enum Slot {
+    kEast = 0,
+    kNorth = 1,
+    kAzimuth = 2,
+    kGyroBias = 3,
+    kStepScale = 4,
+    kCompassBias = 5,
+    kGnssEast = 6,
+    kGnssNorth = 7
+  };
+  static constexpr int kSize = 8;
   static constexpr double kMinStepScale = 0.5;
   static constexpr double kMaxStepScale = 1.6;
   static constexpr double kMaxGyroBias_radps = 0.1;  // ~6 deg/s: beyond any MEMS gyro's bias
@@ -52,6 +73,10 @@ struct PdrNoise {
   double compass_bias_rw_rad_sqrt_s = 5e-4;
   double step_length_sigma_frac = 0.05;   // along-track, fraction of L
   double step_azimuth_sigma_rad = 0.03;   // cross-track per step
+  // Correlated GNSS error: stationary sigma per axis (m; the navigator sets
+  // it from the receiver's accuracy) and correlation time (s).
+  double gnss_error_sigma_m = 3.0;
+  double gnss_error_tau_s = 60.0;
 };
 
 // Result of one measurement update (PX4-style aid-source status).
@@ -79,9 +104,16 @@ class PdrFilter {
   // (2 dof). force = fuse even when the gate rejects (recovery).
   UpdateStatus UpdatePosition(const Eigen::Vector2d& z_en_m, const Eigen::Matrix2d& R,
                               double gate, bool force = false);
+  // GNSS position z = p + e + w: R is the covariance of the white part w
+  // alone (the correlated part is the state e).
+  UpdateStatus UpdateGnssPosition(const Eigen::Vector2d& z_en_m, const Eigen::Matrix2d& R,
+                                  double gate, bool force = false);
   // Azimuth-type measurement z = psi + offset_rad [+ b_c if with_compass_bias].
   UpdateStatus UpdateAzimuth(double z_rad, double offset_rad, double var_rad2,
                              bool with_compass_bias, double gate, bool force = false);
+  // Linear scalar measurement z = H x (e.g. a GNSS speed, H on the step
+  // scale); gate = chi^2 threshold (1 dof).
+  UpdateStatus UpdateLinear(const Vector& H, double z, double var, double gate);
   // Direct scalar measurement of one state slot (e.g. a zero-rate update of
   // the gyro bias when the device is still).
   UpdateStatus UpdateSlot(int slot, double z, double var, double gate);
@@ -124,6 +156,8 @@ class PdrFilter {
   void Constrain();
   UpdateStatus UpdateScalar(const Vector& H, double innovation, double var, double gate,
                             bool force);
+  UpdateStatus Update2(const Eigen::Matrix<double, 2, PdrEkf::kSize>& H, const Eigen::Vector2d& nu,
+                       const Eigen::Matrix2d& R, double gate, bool force);
 
   bool initialized_ = false;
   double t_ = 0.0;

@@ -26,9 +26,11 @@ namespace magmap {
 
 struct StepDetectorOptions {
   double cutoff_hz = 3.0;
-  double min_peak_mps2 = 0.6;      // above gravity
-  double min_swing_mps2 = 1.2;     // valley to peak
-  double hysteresis_mps2 = 0.3;
+  // Slow side and backward steps (0.5 m/s, 0.35 m) swing |a| by only
+  // ~1 m/s^2; the adaptive fraction below keeps double-support bumps out.
+  double min_peak_mps2 = 0.45;     // above gravity
+  double min_swing_mps2 = 0.6;     // valley to peak
+  double hysteresis_mps2 = 0.15;
   double min_interval_s = 0.3;
   double max_interval_s = 1.5;     // longer: the walker stopped; frequency not from it
   double adaptive_fraction = 0.4;  // of the median recent swing

@@ -1,0 +1,77 @@
+// The tiled field solve for large grids (docs/ARCHITECTURE.md, "Survey
+// mode", "Large grids"). Once the heading knots and the device iron are
+// fixed (by a coarse global solve), every magnetometer window is linear in
+// the field nodes:
+//   r = (A F(p) - y) / sigma,   A = S M^T Rz(theta)^T (body; I for world
+//   tracks),  y = m - h,  F(p) = sum_k w_k F_k (bilinear),
+// and so are the smoothness, curl-free and prior terms of map_costs.h. The
+// normal equations of one tile (its nodes, the windows whose cell lies in
+// it, the same terms restricted to it) are assembled directly and solved by
+// a sparse LDL^T factorisation; the robust loss by iteratively reweighted
+// least squares (the weight rho'(s) of each window at the last solution:
+// the same minimum as Ceres' loss function, Triggs et al. 2000, "Bundle
+// Adjustment - A Modern Synthesis", Sec. 3.3). Tiles overlap by a margin
+// so that the truncated smoothness at a tile's edge does not reach its core,
+// and are blended by a partition of unity across the core boundaries.
+// Private to the mapper.
+#pragma once
+
+#include <cstddef>
+#include <functional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "magmap/mapper/map_solver.h"
+#include "magmap/navcore/site_map.h"
+
+namespace magmap::mapper_internal {
+
+// One window, linear in the field once heading and iron are fixed.
+struct LinearWindow {
+  Eigen::Vector2d p_en_m = Eigen::Vector2d::Zero();
+  Eigen::Matrix3d A = Eigen::Matrix3d::Identity();  // prediction = A F(p) + (m - y)
+  Eigen::Vector3d y_uT = Eigen::Vector3d::Zero();   // m - h
+  double sigma_uT = 1.0;
+};
+
+// The map-prior terms (MapSolverOptions' meaning and units).
+struct FieldTerms {
+  double curvature_roughness_uT_per_m = 3.0;
+  double gradient_roughness_uT = 30.0;
+  double wmm_prior_sigma_uT = 25.0;
+  double curl_sigma_uT = 0.05;  // 0: no curl term
+  Eigen::Vector3d prior_enu_uT = Eigen::Vector3d::Zero();
+  RobustLoss loss = RobustLoss::kCauchy;
+  double loss_scale = 3.0;
+  int robust_iterations = 6;  // reweighted solves after the plain one
+};
+
+struct TileOptions {
+  int core_nodes = 160;    // core side of a tile (nodes)
+  int overlap_nodes = 16;  // margin solved around the core on each side
+  int num_threads = 2;     // tiles solved at once
+};
+
+struct TiledSolveStats {
+  int tiles = 0;
+  int max_iterations = 0;         // solves of the busiest tile (plain + reweighted)
+  std::size_t max_tile_nodes = 0;
+  double cost = 0.0;              // sum of the tiles' final costs (their cores overlap)
+};
+
+// Solves the field on `grid` (3 values per node, ENU uT) from the windows
+// (positions outside the grid are ignored). `progress(tile, tiles)` is called
+// after every tile (from the solving threads, serialised). Throws
+// RuntimeError when a tile's normal matrix cannot be factorised.
+std::vector<double> SolveFieldTiled(const GridSpec& grid, const std::vector<LinearWindow>& windows,
+                                    const FieldTerms& terms, const TileOptions& tiles,
+                                    const std::function<void(int, int, double)>& progress,
+                                    TiledSolveStats* stats);
+
+// One grid solved whole (a single tile without margins); the tiles use it.
+// `iterations` (may be null) gets the number of factorisations.
+std::vector<double> SolveFieldDirect(const GridSpec& grid, const std::vector<LinearWindow>& windows,
+                                     const FieldTerms& terms, int* iterations, double* cost);
+
+}  // namespace magmap::mapper_internal

@@ -1,0 +1,171 @@
+// Map matching: the site map's field magnitude and vertical component used
+// as a position measurement, so that indoor position drift stays bounded
+// (issue #9, "Beyond heading").
+//
+// A particle filter runs over a finished dead-reckoning trajectory (the
+// navigator's NavResult, with or without the map's heading aid). Each
+// particle i carries a position p_i (ENU of the map, m), a heading offset
+// theta_i (rad, clockwise) and a step-length scale s_i, and, marginalised
+// analytically per particle (Rao-Blackwellised, a scalar Kalman filter per
+// component), the offsets b_i = (b_|F|, b_up) between this device's
+// magnetometer and the map (a residual calibration error, a survey made
+// with another phone).
+//
+// Motion (between DR epochs k-1 and k, d_k the DR displacement):
+//   p_i <- p_i + s_i R(theta_i) d_k,
+// except for a step the DR classified as non-forward (its class and length
+// are the DR's weakest guess), where each particle carries a hypothesis
+// (a direction offset delta_i in {0, +-pi/2, pi}, a length factor lambda_i):
+//   p_i <- p_i + s_i lambda_i R(theta_i + delta_i) d_k,
+// a jump-Markov motion model: the map then tells the hypotheses apart.
+//   R(theta) d = (d_E cos theta + d_N sin theta, -d_E sin theta + d_N cos theta)
+// (an azimuth offset theta turns the walking direction clockwise), and after
+// each `update_distance_m` of DR travel L the random walks
+//   p_i += N(0, q_p^2 L I),  theta_i += N(0, q_theta^2 L),  s_i += N(0, q_s^2 L).
+// Measurement (at that epoch): the device-calibrated magnetometer
+//   m = S^-1 (m_raw - h)  (NavigatorOptions' calibration),
+// levelled with the attitude filter's tilt (attitude.h: R_lvl_body, yaw not
+// needed), averaged over a window centred on the epoch:
+//   z = ( |m|, (R_lvl_body m)_up ),
+// against the map at the particle (bilinear over per-node |F| and F_U):
+//   z = h(p_i) + b_i + v,   v ~ N(0, diag(sigma_map^2(p_i) + sigma_meas^2)).
+// Per component, with the bias prediction (b, P_b) of the particle, the
+// innovation r = z - h - b has variance S = P_b + sigma_map^2 + sigma_meas^2
+// and the robust likelihood is the Gaussian-uniform mixture
+//   l(r) = (1 - eps) N(r; 0, S) + eps / W
+// (a disturbance the map does not hold, a passing trolley, flattens the
+// weights instead of collapsing the cloud; Thrun, Burgard, Fox,
+// "Probabilistic Robotics", 2005, Sec. 6.3.1, the "random measurement"
+// mixture). A particle outside the grid, where a field node has no value, or
+// where the coverage layer says the nearest survey sample is farther than
+// `max_coverage_m`, gets the likelihood of a residual of `off_map_sigmas`
+// standard deviations: neutral information, slightly below a good match.
+// Weights multiply the likelihoods; when the effective sample size
+// N_eff = 1 / sum w_i^2 drops under `resample_ess_fraction` N, the cloud is
+// resampled systematically (Kitagawa 1996; Doucet & Johansen, "A tutorial
+// on particle filtering and smoothing", 2009, Sec. 3.4).
+//
+// Output: per DR epoch the weighted mean and covariance of the particles,
+// written into the DR's TrajectoryPoint (same type, same epochs: a caller
+// writes it as it would write the DR). With `smoothing_lag_m` > 0 an epoch's
+// estimate uses the weights `smoothing_lag_m` of travel later, through the
+// particles' ancestry (fixed-lag smoothing, Doucet & Johansen 2009,
+// Sec. 5.1): the walker's position at a place is judged also by the field
+// seen after it.
+//
+// Frames: the DR trajectory is in the navigator's ENU frame (origin
+// NavSummary::origin_*); the filter runs in the map's ENU frame
+// (SiteMap::origin); positions are converted exactly through geodetic
+// coordinates, and the output is in the DR's frame again.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "magmap/navcore/navigator.h"
+#include "magmap/navcore/sensor_log.h"
+#include "magmap/navcore/site_map.h"
+
+namespace magmap {
+
+struct MapMatcherOptions {
+  int particles = 1500;
+  std::uint64_t seed = 1;              // the same seed, the same result
+  double update_distance_m = 0.5;      // DR travel between two weightings
+  // Initial spread around the DR's first position. NaN: the DR's own first
+  // position sigma, but at least `min_init_sigma_pos_m`.
+  double init_sigma_pos_m = NAN;
+  double min_init_sigma_pos_m = 1.0;
+  double init_sigma_heading_rad = 0.05;
+  double init_sigma_step_scale = 0.05;
+  // Random walks per square root of metre travelled.
+  double pos_noise_m_per_sqrt_m = 0.05;
+  double heading_rw_rad_per_sqrt_m = 0.01;
+  double step_scale_rw_per_sqrt_m = 0.003;
+  // Measurement model: the windowed magnetometer (1 sigma of the window
+  // mean: tilt error, body fields, residual calibration) and the map's
+  // uncertainty (its sigma_F_* layers, else this default, per component).
+  double meas_sigma_magnitude_uT = 1.0;
+  double meas_sigma_up_uT = 1.0;
+  double default_map_sigma_uT = 1.0;
+  double max_coverage_m = 3.0;         // farther from the survey: off the map
+  bool single_floor_for_all = true;    // a one-floor map serves every floor
+  // Device-minus-map offset of each component: prior and random walk.
+  double bias_prior_sigma_uT = 3.0;
+  double bias_rw_uT_per_sqrt_m = 0.02;
+  // Robust likelihood: outlier share eps and the width W of its uniform part.
+  double outlier_probability = 0.05;
+  double outlier_width_uT = 60.0;
+  double off_map_sigmas = 1.0;
+  double resample_ess_fraction = 0.5;
+  // Magnetometer window around an update epoch: half the time since the
+  // previous update, clamped to these half-widths (s).
+  double min_half_window_s = 0.1;
+  double max_half_window_s = 0.75;
+  double smoothing_lag_m = 10.0;       // DR travel; 0: a causal filter
+  // Steps the DR classified as non-forward (backward, side steps) are the
+  // least reliable part of it: the class may be wrong and the step-length
+  // model is fitted to forward walking. For them each particle keeps the
+  // DR's direction with this probability, else turns it by +-90 or 180
+  // degrees, and scales the length by exp(N(0, sigma^2)).
+  double nonforward_keep_probability = 0.5;
+  double nonforward_switch_probability = 0.2;  // per step, within a stretch
+  double nonforward_length_sigma = 0.4;
+
+  // Empty when valid, else "field: problem" for the first bad option.
+  std::string Validate() const;
+};
+
+// One weighting of the cloud (PX4-style aid-source status).
+struct MapMatchUpdate {
+  double t_s = 0.0;
+  bool fused = false;                 // a measurement existed and particles were on the map
+  double magnitude_uT = NAN;          // measured |m| (window mean)
+  double up_uT = NAN;                 // measured levelled vertical component
+  double expected_magnitude_uT = NAN; // weighted mean of h(p_i) + b_i before the update
+  double expected_up_uT = NAN;
+  double on_map_fraction = 0.0;       // weight share of particles on the map
+  double ess_fraction = 1.0;          // N_eff / N after the weighting
+  bool resampled = false;
+  double sigma_pos_m = 0.0;           // sqrt(trace of the position covariance), after
+};
+
+struct MapMatchSummary {
+  bool success = false;
+  std::string message;
+  int particles = 0;
+  int updates = 0;                    // weightings attempted
+  int updates_fused = 0;
+  int resamples = 0;
+  double mean_ess_fraction = 0.0;     // over the fused updates
+  double mean_on_map_fraction = 0.0;  // over all updates
+  double magnitude_bias_uT = 0.0;     // final weighted mean of b_|F|
+  double up_bias_uT = 0.0;
+  double final_heading_offset_deg = 0.0;
+  double final_step_scale = 1.0;      // multiplies the DR's step scale
+  double mean_correction_m = 0.0;     // mean |output - DR| over the epochs
+};
+
+struct MapMatchResult {
+  std::vector<TrajectoryPoint> points;  // the DR's epochs, corrected
+  std::vector<MapMatchUpdate> updates;
+  MapMatchSummary summary;
+};
+
+// Matches the dead-reckoned trajectory `dr` (Navigate(log, nav_options)) to
+// the field of `map`. Uses from `nav_options`: the magnetometer calibration
+// (mag_soft_iron, mag_hard_iron_uT), the gyro bias, the attitude options and
+// origin_height_m (the ENU origin itself comes from dr.summary). Each output
+// point is the DR's point with position, its covariance, heading (DR +
+// heading offset), its sigma, step length and step scale replaced; the other
+// fields (time, floor, step flag, compass decision, map_used) are the DR's.
+// Throws InputError when the log has no accelerometer, gyroscope or
+// magnetometer samples, `dr` has no epochs or no steps, the map has no floor
+// with field layers, or an option is invalid.
+MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteMap& map,
+                          const NavigatorOptions& nav_options,
+                          const MapMatcherOptions& options = {});
+
+}  // namespace magmap

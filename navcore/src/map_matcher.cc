@@ -1,0 +1,643 @@
+// The particle filter of map_matcher.h: the measurement series (levelled
+// magnetometer), the map's per-node |F| and F_U, the motion and weighting of
+// the cloud, systematic resampling, and the fixed-lag output.
+#include "magmap/navcore/map_matcher.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <deque>
+#include <limits>
+#include <random>
+
+#include "magmap/navcore/attitude.h"
+#include "magmap/navcore/errors.h"
+#include "magmap/navcore/frames.h"
+#include "magmap/navcore/geodesy.h"
+
+namespace magmap {
+namespace {
+
+constexpr double kLog2Pi = 1.8378770664093453;  // log(2 pi)
+
+// The magnetometer as prefix sums over its samples, so that a window mean is
+// two look-ups: |m| for every sample, the levelled up component for the
+// samples after the attitude filter's initial alignment (before it the tilt
+// is not trustworthy).
+struct MagSeries {
+  std::vector<double> t_s;
+  std::vector<double> cum_mag_uT{0.0};
+  std::vector<double> cum_up_uT{0.0};
+  std::vector<double> cum_up_count{0.0};
+
+  // Window means over [t0, t1]; false when fewer than kMinSamples samples.
+  bool Mean(double t0_s, double t1_s, double* mag_uT, double* up_uT) const {
+    constexpr double kMinSamples = 3.0;  // one stray sample is no measurement
+    const std::size_t lo = static_cast<std::size_t>(
+        std::lower_bound(t_s.begin(), t_s.end(), t0_s) - t_s.begin());
+    const std::size_t hi = static_cast<std::size_t>(
+        std::upper_bound(t_s.begin(), t_s.end(), t1_s) - t_s.begin());
+    if (hi <= lo || static_cast<double>(hi - lo) < kMinSamples) return false;
+    const double n_up = cum_up_count[hi] - cum_up_count[lo];
+    if (n_up < kMinSamples) return false;
+    *mag_uT = (cum_mag_uT[hi] - cum_mag_uT[lo]) / static_cast<double>(hi - lo);
+    *up_uT = (cum_up_uT[hi] - cum_up_uT[lo]) / n_up;
+    return true;
+  }
+};
+
+// One pass over acc, gyro and mag in time order with the navigator's
+// attitude filter (same options, same initialisation from the mean specific
+// force of the first window), the device calibration applied to each
+// magnetometer sample.
+MagSeries BuildMagSeries(const SensorLog& log, const NavigatorOptions& nav) {
+  MagSeries s;
+  s.t_s.reserve(log.mag_uT.size());
+  s.cum_mag_uT.reserve(log.mag_uT.size() + 1);
+  s.cum_up_uT.reserve(log.mag_uT.size() + 1);
+  s.cum_up_count.reserve(log.mag_uT.size() + 1);
+  const Eigen::Matrix3d S_inv = nav.mag_soft_iron.inverse();
+  AttitudeEstimator attitude(nav.attitude);
+  Eigen::Vector3d latest_acc = log.acc_mps2.front().v;
+  Eigen::Vector3d init_acc_sum = Eigen::Vector3d::Zero();
+  double init_acc_t0 = NAN, t_prev_gyro = NAN;
+  std::size_t ia = 0, ig = 0, im = 0;
+  const double inf = std::numeric_limits<double>::infinity();
+  const auto next_t = [&](const std::vector<Vec3Sample>& v, std::size_t i) {
+    return i < v.size() ? v[i].t_s : inf;
+  };
+  while (true) {
+    const double ta = next_t(log.acc_mps2, ia), tg = next_t(log.gyro_radps, ig);
+    const double tm = next_t(log.mag_uT, im);
+    const double t = std::min({ta, tg, tm});
+    if (t == inf) break;
+    if (ta == t) {
+      const Eigen::Vector3d& a = log.acc_mps2[ia++].v;
+      latest_acc = a;
+      if (!attitude.initialized()) {
+        if (!std::isfinite(init_acc_t0)) init_acc_t0 = t;
+        init_acc_sum += a;
+        if (t - init_acc_t0 >= nav.attitude.init_window_s) attitude.InitializeFromAccel(init_acc_sum);
+      }
+    } else if (tg == t) {
+      const Eigen::Vector3d w_body = log.gyro_radps[ig++].v - nav.gyro_bias_body_radps;
+      if (std::isfinite(t_prev_gyro)) {
+        const double dt = t - t_prev_gyro;
+        // Same guard as the navigator: a gap of a second or more is not
+        // integrated (the tilt correction recovers from it).
+        if (dt > 0.0 && dt < 1.0 && attitude.initialized()) attitude.Update(w_body, latest_acc, dt);
+      }
+      t_prev_gyro = t;
+    } else {
+      const Eigen::Vector3d m = S_inv * (log.mag_uT[im++].v - nav.mag_hard_iron_uT);
+      const double mag = m.norm();
+      if (!std::isfinite(mag)) continue;
+      const bool aligned = attitude.aligned();
+      const double up = aligned ? (attitude.R_lvl_body() * m).z() : 0.0;
+      s.t_s.push_back(t);
+      s.cum_mag_uT.push_back(s.cum_mag_uT.back() + mag);
+      s.cum_up_uT.push_back(s.cum_up_uT.back() + up);
+      s.cum_up_count.push_back(s.cum_up_count.back() + (aligned ? 1.0 : 0.0));
+    }
+  }
+  return s;
+}
+
+// A floor's map reduced to what the likelihood needs, per node: |F|, F_U and
+// their variances (map sigma only). A node without a field value, or farther
+// than max_coverage_m from the survey, is NaN (off the map).
+//   var |F| = sum_c (F_c / |F|)^2 sigma_c^2   (first order in the components)
+struct FloorTable {
+  int floor_index = 0;
+  GridSpec grid;
+  std::vector<double> mag_uT, up_uT, var_mag_uT2, var_up_uT2;
+};
+
+FloorTable BuildFloorTable(const FloorMap& fm, const MapMatcherOptions& o) {
+  FloorTable t;
+  t.floor_index = fm.floor_index;
+  t.grid = fm.grid;
+  const std::size_t n = fm.grid.NodeCount();
+  t.mag_uT.assign(n, NAN);
+  t.up_uT.assign(n, NAN);
+  t.var_mag_uT2.assign(n, NAN);
+  t.var_up_uT2.assign(n, NAN);
+  const MapLayer* f[3] = {fm.FindLayer(layer::kFieldEast), fm.FindLayer(layer::kFieldNorth),
+                          fm.FindLayer(layer::kFieldUp)};
+  if (f[0] == nullptr || f[1] == nullptr || f[2] == nullptr) return t;
+  const MapLayer* sig[3] = {fm.FindLayer(layer::kSigmaFieldEast),
+                            fm.FindLayer(layer::kSigmaFieldNorth),
+                            fm.FindLayer(layer::kSigmaFieldUp)};
+  const MapLayer* cov = fm.FindLayer(layer::kCoverage);
+  const double def_var = o.default_map_sigma_uT * o.default_map_sigma_uT;
+  for (std::size_t k = 0; k < n; ++k) {
+    if (cov != nullptr && !(cov->values[k] <= o.max_coverage_m)) continue;
+    const Eigen::Vector3d F(f[0]->values[k], f[1]->values[k], f[2]->values[k]);
+    const double norm = F.norm();
+    if (!F.allFinite() || norm < 1e-6) continue;  // no direction to weigh the sigmas by
+    Eigen::Vector3d var = Eigen::Vector3d::Constant(def_var);
+    for (int c = 0; c < 3; ++c)
+      if (sig[c] != nullptr && std::isfinite(sig[c]->values[k]))
+        var[c] = sig[c]->values[k] * sig[c]->values[k];
+    const Eigen::Vector3d u = F / norm;
+    t.mag_uT[k] = norm;
+    t.up_uT[k] = F.z();
+    t.var_mag_uT2[k] = u.cwiseAbs2().dot(var);
+    t.var_up_uT2[k] = var.z();
+  }
+  return t;
+}
+
+// The map at a position: bilinear over the four nodes of its cell; false
+// outside the grid or when a node with a non-zero weight is off the map.
+struct MapValue {
+  double mag_uT, up_uT, var_mag_uT2, var_up_uT2;
+};
+
+bool Sample(const FloorTable& t, double e_m, double n_m, MapValue* out) {
+  const GridSpec& g = t.grid;
+  const double gx = (e_m - g.origin_east_m) / g.spacing_m;
+  const double gy = (n_m - g.origin_north_m) / g.spacing_m;
+  if (!(gx >= 0.0 && gy >= 0.0 && gx <= g.nx - 1 && gy <= g.ny - 1)) return false;
+  const int i = std::min(static_cast<int>(gx), std::max(0, g.nx - 2));
+  const int j = std::min(static_cast<int>(gy), std::max(0, g.ny - 2));
+  const double u = g.nx > 1 ? gx - i : 0.0, v = g.ny > 1 ? gy - j : 0.0;
+  const int i1 = g.nx > 1 ? i + 1 : i, j1 = g.ny > 1 ? j + 1 : j;
+  const std::size_t node[4] = {g.Index(i, j), g.Index(i1, j), g.Index(i, j1), g.Index(i1, j1)};
+  const double w[4] = {(1 - u) * (1 - v), u * (1 - v), (1 - u) * v, u * v};
+  MapValue m{0.0, 0.0, 0.0, 0.0};
+  for (int k = 0; k < 4; ++k) {
+    if (w[k] == 0.0) continue;  // a node line: the far nodes do not count
+    const double f = t.mag_uT[node[k]];
+    if (std::isnan(f)) return false;
+    m.mag_uT += w[k] * f;
+    m.up_uT += w[k] * t.up_uT[node[k]];
+    m.var_mag_uT2 += w[k] * t.var_mag_uT2[node[k]];
+    m.var_up_uT2 += w[k] * t.var_up_uT2[node[k]];
+  }
+  *out = m;
+  return true;
+}
+
+// log of the mixture (1 - eps) N(r; 0, S) + eps / W.
+double RobustLogLikelihood(double r, double S, double eps, double W) {
+  const double log_gauss = -0.5 * (kLog2Pi + std::log(S) + r * r / S);
+  const double log_unif = std::log(eps / W);
+  const double log_in = std::log1p(-eps) + log_gauss;
+  const double hi = std::max(log_in, log_unif), lo = std::min(log_in, log_unif);
+  return hi + std::log1p(std::exp(lo - hi));
+}
+
+// The cloud at one update epoch, in the current particle order; epochs from
+// `epoch` up to the next snapshot's are this state moved deterministically
+// by the DR (no noise between updates).
+struct Snapshot {
+  std::size_t epoch = 0;
+  Eigen::Vector2d dr_ref_m = Eigen::Vector2d::Zero();  // DR position (map frame) at `epoch`
+  std::vector<double> e_m, n_m, theta_rad, scale;
+  std::vector<double> w;  // the weights right after this update (and its resampling)
+};
+
+void Permute(const std::vector<int>& idx, std::vector<double>* v, std::vector<double>* tmp) {
+  tmp->resize(v->size());
+  for (std::size_t i = 0; i < idx.size(); ++i) (*tmp)[i] = (*v)[static_cast<std::size_t>(idx[i])];
+  v->swap(*tmp);
+}
+
+// R(theta) d: the displacement turned clockwise by theta (azimuth sense).
+inline void Rotate(double theta, double de, double dn, double* re, double* rn) {
+  const double c = std::cos(theta), s = std::sin(theta);
+  *re = de * c + dn * s;
+  *rn = -de * s + dn * c;
+}
+
+}  // namespace
+
+std::string MapMatcherOptions::Validate() const {
+  if (!(particles >= 10 && particles <= 1000000)) return "particles: must be within 10 .. 1e6";
+  if (!(update_distance_m > 0.0 && std::isfinite(update_distance_m)))
+    return "update_distance_m: must be positive";
+  if (!(std::isnan(init_sigma_pos_m) || init_sigma_pos_m >= 0.0))
+    return "init_sigma_pos_m: must be >= 0 or NaN";
+  const double nonneg[] = {min_init_sigma_pos_m,     init_sigma_heading_rad,
+                           init_sigma_step_scale,    pos_noise_m_per_sqrt_m,
+                           heading_rw_rad_per_sqrt_m, step_scale_rw_per_sqrt_m,
+                           bias_prior_sigma_uT,      bias_rw_uT_per_sqrt_m,
+                           off_map_sigmas,           smoothing_lag_m,
+                           max_coverage_m};
+  for (double v : nonneg)
+    if (!(v >= 0.0 && std::isfinite(v))) return "noise, spread, coverage and lag options: must be >= 0";
+  if (!(meas_sigma_magnitude_uT > 0.0 && meas_sigma_up_uT > 0.0 && default_map_sigma_uT > 0.0))
+    return "meas_sigma_*_uT, default_map_sigma_uT: must be positive";
+  if (!(outlier_probability > 0.0 && outlier_probability < 1.0))
+    return "outlier_probability: must be within (0, 1)";
+  if (!(outlier_width_uT > 0.0)) return "outlier_width_uT: must be positive";
+  if (!(resample_ess_fraction >= 0.0 && resample_ess_fraction <= 1.0))
+    return "resample_ess_fraction: must be within [0, 1]";
+  if (!(nonforward_keep_probability >= 0.0 && nonforward_keep_probability <= 1.0 &&
+        nonforward_switch_probability >= 0.0 && nonforward_switch_probability <= 1.0))
+    return "nonforward_*_probability: must be within [0, 1]";
+  if (!(nonforward_length_sigma >= 0.0 && nonforward_length_sigma < 5.0))
+    return "nonforward_length_sigma: must be within [0, 5)";
+  if (!(min_half_window_s > 0.0 && max_half_window_s >= min_half_window_s))
+    return "min_half_window_s, max_half_window_s: need 0 < min <= max";
+  return "";
+}
+
+MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteMap& map,
+                          const NavigatorOptions& nav, const MapMatcherOptions& o) {
+  const std::string& src = log.source_path;
+  if (const std::string bad = o.Validate(); !bad.empty())
+    throw InputError(src, 0, "map matcher options", bad);
+  if (log.acc_mps2.empty() || log.gyro_radps.empty())
+    throw InputError(src, 0, "acc/gyro", "map matching needs the accelerometer and gyroscope (tilt)");
+  if (log.mag_uT.empty())
+    throw InputError(src, 0, "mag", "map matching needs magnetometer samples; the log has none");
+  if (dr.points.empty())
+    throw InputError(src, 0, "trajectory", "the dead-reckoning trajectory has no epochs to match");
+  if (std::none_of(dr.points.begin(), dr.points.end(), [](const TrajectoryPoint& p) { return p.step; }))
+    throw InputError(src, 0, "trajectory",
+                     "the dead-reckoning trajectory has no steps: map matching needs travel");
+  std::vector<FloorTable> floors;
+  for (const FloorMap& fm : map.floors) {
+    if (!fm.grid.IsValid()) continue;
+    FloorTable t = BuildFloorTable(fm, o);
+    if (std::any_of(t.mag_uT.begin(), t.mag_uT.end(), [](double v) { return !std::isnan(v); }))
+      floors.push_back(std::move(t));
+  }
+  if (floors.empty())
+    throw InputError(src, 0, "map",
+                     "the site map has no floor with field layers (F_E_uT, F_N_uT, F_U_uT) "
+                     "within the coverage limit");
+  const auto floor_table = [&](int floor) -> const FloorTable* {
+    for (const FloorTable& t : floors)
+      if (t.floor_index == floor) return &t;
+    return o.single_floor_for_all && map.floors.size() == 1 ? &floors.front() : nullptr;
+  };
+
+  const MagSeries mag = BuildMagSeries(log, nav);
+
+  // ---- the DR in the map's frame -----------------------------------------
+  const std::size_t K = dr.points.size();
+  const GeodeticPoint nav_origin{dr.summary.origin_lat_deg, dr.summary.origin_lon_deg,
+                                 nav.origin_height_m};
+  const bool same_frame = nav_origin.lat_deg == map.origin.lat_deg &&
+                          nav_origin.lon_deg == map.origin.lon_deg &&
+                          nav_origin.height_m == map.origin.height_m;
+  const LocalEnu nav_enu(nav_origin), map_enu(map.origin);
+  std::vector<Eigen::Vector2d> dr_m(K);
+  for (std::size_t k = 0; k < K; ++k) {
+    const TrajectoryPoint& p = dr.points[k];
+    const Eigen::Vector3d q(p.east_m, p.north_m, p.up_m);
+    dr_m[k] = same_frame ? q.head<2>() : Eigen::Vector2d(map_enu.ToEnu(nav_enu.ToGeodetic(q)).head<2>());
+  }
+
+  // ---- the initial cloud ---------------------------------------------------
+  const int N = o.particles;
+  const std::size_t Nz = static_cast<std::size_t>(N);
+  std::mt19937_64 rng(o.seed);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  const TrajectoryPoint& p0 = dr.points.front();
+  const double dr_sigma0 = std::sqrt(0.5 * (p0.sigma_east_m * p0.sigma_east_m +
+                                            p0.sigma_north_m * p0.sigma_north_m));
+  const double sigma0 = std::isnan(o.init_sigma_pos_m)
+                            ? std::max(o.min_init_sigma_pos_m, std::isfinite(dr_sigma0) ? dr_sigma0 : 0.0)
+                            : o.init_sigma_pos_m;
+  std::deque<Snapshot> snaps;
+  {
+    Snapshot s;
+    s.epoch = 0;
+    s.dr_ref_m = dr_m[0];
+    s.e_m.resize(Nz);
+    s.n_m.resize(Nz);
+    s.theta_rad.resize(Nz);
+    s.scale.resize(Nz);
+    for (std::size_t i = 0; i < Nz; ++i) {
+      s.e_m[i] = dr_m[0].x() + sigma0 * n01(rng);
+      s.n_m[i] = dr_m[0].y() + sigma0 * n01(rng);
+      s.theta_rad[i] = o.init_sigma_heading_rad * n01(rng);
+      s.scale[i] = 1.0 + o.init_sigma_step_scale * n01(rng);
+    }
+    s.w.assign(Nz, 1.0 / N);
+    snaps.push_back(std::move(s));
+  }
+  std::vector<double> w(Nz, 1.0 / N);
+  // Per-particle bias filters (mean, variance) of |F| and F_U.
+  const double P_b0 = o.bias_prior_sigma_uT * o.bias_prior_sigma_uT;
+  std::vector<double> b_mag(Nz, 0.0), P_mag(Nz, P_b0), b_up(Nz, 0.0), P_up(Nz, P_b0);
+
+  MapMatchResult result;
+  result.points = dr.points;
+  MapMatchSummary& sum = result.summary;
+  sum.particles = N;
+  const bool smoothing = o.smoothing_lag_m > 0.0;
+  double correction_sum = 0.0;
+
+  // Writes the epochs [s.epoch, end) from snapshot s with weights `wt`.
+  const auto finalize = [&](const Snapshot& s, std::size_t end, const std::vector<double>& wt) {
+    double th = 0.0, sc = 0.0, th2 = 0.0;
+    for (std::size_t i = 0; i < Nz; ++i) {
+      th += wt[i] * s.theta_rad[i];
+      sc += wt[i] * s.scale[i];
+    }
+    for (std::size_t i = 0; i < Nz; ++i) th2 += wt[i] * (s.theta_rad[i] - th) * (s.theta_rad[i] - th);
+    for (std::size_t k = s.epoch; k < end; ++k) {
+      const Eigen::Vector2d d = dr_m[k] - s.dr_ref_m;
+      double me = 0.0, mn = 0.0, cee = 0.0, cnn = 0.0, cen = 0.0;
+      for (std::size_t i = 0; i < Nz; ++i) {
+        double re, rn;
+        Rotate(s.theta_rad[i], d.x(), d.y(), &re, &rn);
+        const double e = s.e_m[i] + s.scale[i] * re, n = s.n_m[i] + s.scale[i] * rn;
+        me += wt[i] * e;
+        mn += wt[i] * n;
+        cee += wt[i] * e * e;
+        cnn += wt[i] * n * n;
+        cen += wt[i] * e * n;
+      }
+      // Second moments about the mean; rounding can make them slightly
+      // negative for a collapsed cloud.
+      cee = std::max(0.0, cee - me * me);
+      cnn = std::max(0.0, cnn - mn * mn);
+      cen -= me * mn;
+      TrajectoryPoint& out = result.points[k];
+      correction_sum += std::hypot(me - dr_m[k].x(), mn - dr_m[k].y());
+      Eigen::Vector3d q(me, mn, out.up_m);
+      if (!same_frame) q = nav_enu.ToEnu(map_enu.ToGeodetic(q));
+      const GeodeticPoint g = nav_enu.ToGeodetic(Eigen::Vector3d(q.x(), q.y(), out.up_m));
+      out.east_m = q.x();
+      out.north_m = q.y();
+      out.lat_deg = g.lat_deg;
+      out.lon_deg = g.lon_deg;
+      // The two tangent planes of one site differ by micro-radians: the
+      // covariance is carried over unrotated.
+      out.sigma_east_m = std::sqrt(cee);
+      out.sigma_north_m = std::sqrt(cnn);
+      out.cov_en_m2 = cen;
+      out.heading_rad = WrapPi(out.heading_rad + th);
+      out.sigma_heading_rad = std::sqrt(th2);
+      out.step_length_m *= sc;
+      out.step_scale *= sc;
+    }
+  };
+
+  // ---- the pass over the DR epochs ----------------------------------------
+  std::vector<int> idx(Nz);
+  std::vector<double> tmp, loglik(Nz);
+  std::vector<char> on_map(Nz);
+  std::vector<double> h_mag(Nz), h_up(Nz), v_mag(Nz), v_up(Nz);
+  const double eps = o.outlier_probability, W = o.outlier_width_uT;
+  const double R_mag = o.meas_sigma_magnitude_uT * o.meas_sigma_magnitude_uT;
+  const double R_up = o.meas_sigma_up_uT * o.meas_sigma_up_uT;
+  const double def_var = o.default_map_sigma_uT * o.default_map_sigma_uT;
+  double travel = 0.0, t_last_update = dr.points.front().t_s;
+  double walked_m = 0.0;  // DR travel since the start (the smoothing lag's clock)
+  double since_snap_m = 0.0;  // DR travel since the last snapshot (the random walks' clock)
+  std::vector<double> snap_walked{0.0};  // walked_m at each held snapshot
+  int update_count = 0;
+  double ess_sum = 0.0, on_map_sum = 0.0;
+  // The non-forward step hypothesis of each particle: a direction offset
+  // (0, +-pi/2, pi) and a length factor, drawn at the start of a stretch of
+  // steps the DR classified as non-forward and redrawn within it with
+  // probability `nonforward_switch_probability` per step.
+  std::vector<double> mode_offset_rad(Nz, 0.0), mode_length(Nz, 1.0);
+  bool in_nonforward = false;
+  const auto draw_mode = [&](std::size_t i) {
+    const double u = u01(rng);
+    const double p_other = (1.0 - o.nonforward_keep_probability) / 3.0;
+    mode_offset_rad[i] = u < o.nonforward_keep_probability             ? 0.0
+                         : u < o.nonforward_keep_probability + p_other ? 0.5 * kPi
+                         : u < o.nonforward_keep_probability + 2 * p_other ? -0.5 * kPi
+                                                                            : kPi;
+    // Log-normal: the factor stays positive.
+    mode_length[i] = std::exp(o.nonforward_length_sigma * n01(rng));
+  };
+  for (std::size_t k = 1; k < K; ++k) {
+    const double step_m = (dr_m[k] - dr_m[k - 1]).norm();
+    travel += step_m;
+    walked_m += step_m;
+    since_snap_m += step_m;
+    const TrajectoryPoint& pk = dr.points[k];
+    const bool nonforward = pk.step && pk.direction != MotionDirection::kForward && step_m > 0.0;
+    const bool measure = travel >= o.update_distance_m;
+    if (!measure && !nonforward) {
+      if (pk.step) in_nonforward = false;
+      continue;
+    }
+    if (nonforward) {
+      const bool start = !in_nonforward;
+      in_nonforward = true;
+      for (std::size_t i = 0; i < Nz; ++i)
+        if (start || u01(rng) < o.nonforward_switch_probability) draw_mode(i);
+    } else if (pk.step) {
+      in_nonforward = false;
+    }
+    const double L = travel;
+    if (measure) travel = 0.0;
+    const double t = pk.t_s;
+    // Move the cloud to epoch k, then the random walks of this stretch: the
+    // DR's motion up to epoch k-1 as it is, the last increment (a
+    // non-forward step) under each particle's hypothesis.
+    const Snapshot& prev = snaps.back();
+    Snapshot s;
+    s.epoch = k;
+    s.dr_ref_m = dr_m[k];
+    s.e_m.resize(Nz);
+    s.n_m.resize(Nz);
+    s.theta_rad.resize(Nz);
+    s.scale.resize(Nz);
+    const Eigen::Vector2d d = (nonforward ? dr_m[k - 1] : dr_m[k]) - prev.dr_ref_m;
+    const Eigen::Vector2d d_step = nonforward ? Eigen::Vector2d(dr_m[k] - dr_m[k - 1]) : Eigen::Vector2d::Zero();
+    const double sq = std::sqrt(since_snap_m);
+    since_snap_m = 0.0;
+    for (std::size_t i = 0; i < Nz; ++i) {
+      double re, rn;
+      Rotate(prev.theta_rad[i], d.x(), d.y(), &re, &rn);
+      double se = 0.0, sn = 0.0;
+      if (nonforward) {
+        Rotate(prev.theta_rad[i] + mode_offset_rad[i], d_step.x(), d_step.y(), &se, &sn);
+        se *= mode_length[i];
+        sn *= mode_length[i];
+      }
+      s.e_m[i] = prev.e_m[i] + prev.scale[i] * (re + se) + o.pos_noise_m_per_sqrt_m * sq * n01(rng);
+      s.n_m[i] = prev.n_m[i] + prev.scale[i] * (rn + sn) + o.pos_noise_m_per_sqrt_m * sq * n01(rng);
+      s.theta_rad[i] = prev.theta_rad[i] + o.heading_rw_rad_per_sqrt_m * sq * n01(rng);
+      s.scale[i] = prev.scale[i] + o.step_scale_rw_per_sqrt_m * sq * n01(rng);
+    }
+    if (!measure) {
+      // A motion-only snapshot (the non-forward step moved each particle
+      // its own way); the weights are unchanged.
+      s.w = w;
+      snaps.push_back(std::move(s));
+      snap_walked.push_back(walked_m);
+      continue;
+    }
+    // The bias random walk over the travel since the last measurement.
+    const double q_b = o.bias_rw_uT_per_sqrt_m * o.bias_rw_uT_per_sqrt_m * L;
+    for (std::size_t i = 0; i < Nz; ++i) {
+      P_mag[i] += q_b;
+      P_up[i] += q_b;
+    }
+
+    MapMatchUpdate up;
+    up.t_s = t;
+    ++sum.updates;
+    const double half = std::clamp(0.5 * (t - t_last_update), o.min_half_window_s, o.max_half_window_s);
+    t_last_update = t;
+    double z_mag = NAN, z_up = NAN;
+    const FloorTable* ft = floor_table(dr.points[k].floor);
+    const bool have_z = ft != nullptr && mag.Mean(t - half, t + half, &z_mag, &z_up);
+    if (have_z) {
+      up.magnitude_uT = z_mag;
+      up.up_uT = z_up;
+      double on_w = 0.0, exp_mag = 0.0, exp_up = 0.0;
+      for (std::size_t i = 0; i < Nz; ++i) {
+        MapValue mv;
+        on_map[i] = Sample(*ft, s.e_m[i], s.n_m[i], &mv);
+        if (on_map[i]) {
+          h_mag[i] = mv.mag_uT;
+          h_up[i] = mv.up_uT;
+          v_mag[i] = mv.var_mag_uT2;
+          v_up[i] = mv.var_up_uT2;
+          on_w += w[i];
+          exp_mag += w[i] * (mv.mag_uT + b_mag[i]);
+          exp_up += w[i] * (mv.up_uT + b_up[i]);
+        }
+      }
+      up.on_map_fraction = on_w;
+      if (on_w > 0.0) {
+        up.expected_magnitude_uT = exp_mag / on_w;
+        up.expected_up_uT = exp_up / on_w;
+        double max_ll = -std::numeric_limits<double>::infinity();
+        for (std::size_t i = 0; i < Nz; ++i) {
+          if (on_map[i]) {
+            const double S_m = P_mag[i] + v_mag[i] + R_mag, S_u = P_up[i] + v_up[i] + R_up;
+            const double r_m = z_mag - h_mag[i] - b_mag[i], r_u = z_up - h_up[i] - b_up[i];
+            loglik[i] = RobustLogLikelihood(r_m, S_m, eps, W) + RobustLogLikelihood(r_u, S_u, eps, W);
+            // The bias filters learn only from inliers (3 sigma): a
+            // disturbance must not drag the offset along.
+            if (r_m * r_m < 9.0 * S_m) {
+              const double K_m = P_mag[i] / S_m;
+              b_mag[i] += K_m * r_m;
+              P_mag[i] *= 1.0 - K_m;
+            }
+            if (r_u * r_u < 9.0 * S_u) {
+              const double K_u = P_up[i] / S_u;
+              b_up[i] += K_u * r_u;
+              P_up[i] *= 1.0 - K_u;
+            }
+          } else {
+            const double S_m = P_mag[i] + def_var + R_mag, S_u = P_up[i] + def_var + R_up;
+            loglik[i] = RobustLogLikelihood(o.off_map_sigmas * std::sqrt(S_m), S_m, eps, W) +
+                        RobustLogLikelihood(o.off_map_sigmas * std::sqrt(S_u), S_u, eps, W);
+          }
+          max_ll = std::max(max_ll, loglik[i]);
+        }
+        double wsum = 0.0;
+        for (std::size_t i = 0; i < Nz; ++i) {
+          w[i] *= std::exp(loglik[i] - max_ll);
+          wsum += w[i];
+        }
+        // wsum >= the weight of the best particle times 1: never zero
+        // unless every weight underflowed; then start afresh uniformly.
+        if (!(wsum > 0.0) || !std::isfinite(wsum)) {
+          std::fill(w.begin(), w.end(), 1.0 / N);
+        } else {
+          for (double& x : w) x /= wsum;
+        }
+        up.fused = true;
+        ++sum.updates_fused;
+      }
+    }
+    double w2 = 0.0;
+    for (double x : w) w2 += x * x;
+    up.ess_fraction = 1.0 / (w2 * N);
+    if (up.fused) ess_sum += up.ess_fraction;
+    on_map_sum += up.on_map_fraction;
+    s.w = w;
+    snaps.push_back(std::move(s));
+    snap_walked.push_back(walked_m);
+    ++update_count;
+
+    // Finalise what the lag releases (before this update's resampling, so
+    // the weights and every snapshot share one particle order): a snapshot
+    // whose successor is more than the lag behind in DR travel.
+    while (snaps.size() >= 2 &&
+           (!smoothing || walked_m - snap_walked[1] > o.smoothing_lag_m)) {
+      const Snapshot& old = snaps.front();
+      finalize(old, snaps[1].epoch, smoothing ? w : old.w);
+      snaps.pop_front();
+      snap_walked.erase(snap_walked.begin());
+    }
+
+    if (up.ess_fraction < o.resample_ess_fraction) {
+      // Systematic resampling: one uniform offset, N evenly spaced pointers
+      // through the cumulative weights.
+      const double step = 1.0 / N;
+      double u = u01(rng) * step, c = w[0];
+      std::size_t j = 0;
+      for (std::size_t i = 0; i < Nz; ++i) {
+        while (u > c && j + 1 < Nz) c += w[++j];
+        idx[i] = static_cast<int>(j);
+        u += step;
+      }
+      for (Snapshot& sn : snaps) {
+        Permute(idx, &sn.e_m, &tmp);
+        Permute(idx, &sn.n_m, &tmp);
+        Permute(idx, &sn.theta_rad, &tmp);
+        Permute(idx, &sn.scale, &tmp);
+      }
+      Permute(idx, &b_mag, &tmp);
+      Permute(idx, &P_mag, &tmp);
+      Permute(idx, &b_up, &tmp);
+      Permute(idx, &P_up, &tmp);
+      Permute(idx, &mode_offset_rad, &tmp);
+      Permute(idx, &mode_length, &tmp);
+      std::fill(w.begin(), w.end(), 1.0 / N);
+      snaps.back().w = w;
+      up.resampled = true;
+      ++sum.resamples;
+    }
+    {
+      const Snapshot& sn = snaps.back();
+      double me = 0, mn = 0, v = 0;
+      for (std::size_t i = 0; i < Nz; ++i) {
+        me += w[i] * sn.e_m[i];
+        mn += w[i] * sn.n_m[i];
+      }
+      for (std::size_t i = 0; i < Nz; ++i)
+        v += w[i] * ((sn.e_m[i] - me) * (sn.e_m[i] - me) + (sn.n_m[i] - mn) * (sn.n_m[i] - mn));
+      up.sigma_pos_m = std::sqrt(v);
+    }
+    result.updates.push_back(up);
+  }
+  // The rest: every snapshot still held, with the final weights (smoother)
+  // or its own (filter).
+  for (std::size_t q = 0; q < snaps.size(); ++q) {
+    const std::size_t end = q + 1 < snaps.size() ? snaps[q + 1].epoch : K;
+    finalize(snaps[q], end, smoothing ? w : snaps[q].w);
+  }
+
+  double bm = 0, bu = 0, th = 0, sc = 0;
+  for (std::size_t i = 0; i < Nz; ++i) {
+    bm += w[i] * b_mag[i];
+    bu += w[i] * b_up[i];
+    th += w[i] * snaps.back().theta_rad[i];
+    sc += w[i] * snaps.back().scale[i];
+  }
+  sum.magnitude_bias_uT = bm;
+  sum.up_bias_uT = bu;
+  sum.final_heading_offset_deg = RadToDeg(th);
+  sum.final_step_scale = sc;
+  sum.mean_ess_fraction = sum.updates_fused > 0 ? ess_sum / sum.updates_fused : 0.0;
+  sum.mean_on_map_fraction = update_count > 0 ? on_map_sum / update_count : 0.0;
+  sum.mean_correction_m = correction_sum / static_cast<double>(K);
+  sum.success = sum.updates_fused > 0;
+  char buf[200];
+  std::snprintf(buf, sizeof buf, "%d of %d updates weighed against the map, %d resamplings",
+                sum.updates_fused, sum.updates, sum.resamples);
+  sum.message = sum.success ? buf : "no update could use the map (off the map or no magnetometer data)";
+  return result;
+}
+
+}  // namespace magmap

@@ -1,0 +1,359 @@
+// Map matching (map_matcher.h): on a synthetic map whose field is a known
+// sum of Gaussian anomalies, a synthetic walk's sensor log and a dead
+// reckoning built from the truth with a drifting heading and a wrong step
+// scale (independent of the navigator, so the test judges the matcher): the
+// matcher bounds the error and beats the DR; on a flat map (no information)
+// it stays with the DR; it is deterministic for a seed, recovers from a poor
+// start, shrugs off magnetometer disturbances, and refuses bad inputs.
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "magmap/navcore/errors.h"
+#include "magmap/navcore/map_matcher.h"
+#include "navcore/synthetic_walk.h"
+
+namespace magmap {
+namespace {
+
+const Eigen::Vector3d kEarth_uT(1.2, 22.1, -42.6);  // the walker's default (Lausanne-like)
+
+// A field of 40 Gaussian anomalies over [-10, 50] x [-10, 30] m, 3-8 uT per
+// component, 1.5-3.5 m wide: the scale of steel furniture and columns.
+struct Anomalies {
+  std::vector<Eigen::Vector2d> c_m;
+  std::vector<Eigen::Vector3d> a_uT;
+  std::vector<double> s_m;
+  Anomalies() {
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> ue(-8.0, 48.0), un(-8.0, 28.0), ua(3.0, 8.0),
+        us(1.5, 3.5), sign(-1.0, 1.0);
+    for (int k = 0; k < 40; ++k) {
+      c_m.emplace_back(ue(rng), un(rng));
+      Eigen::Vector3d a;
+      for (int r = 0; r < 3; ++r) a[r] = ua(rng) * (sign(rng) < 0 ? -1.0 : 1.0);
+      a_uT.push_back(a);
+      s_m.push_back(us(rng));
+    }
+  }
+  Eigen::Vector3d At(double e, double n) const {
+    Eigen::Vector3d f = kEarth_uT;
+    for (std::size_t k = 0; k < c_m.size(); ++k) {
+      const double d2 = (Eigen::Vector2d(e, n) - c_m[k]).squaredNorm();
+      f += a_uT[k] * std::exp(-0.5 * d2 / (s_m[k] * s_m[k]));
+    }
+    return f;
+  }
+};
+
+const Anomalies& Field() {
+  static const Anomalies a;
+  return a;
+}
+
+// The map: the field at 0.5 m nodes with 0.3 uT of noise per component (its
+// sigma layers say so), all covered.
+SiteMap MakeMap(bool flat) {
+  SiteMap map;
+  map.origin = {46.5191, 6.5668, 0.0};
+  FloorMap f;
+  f.floor_index = 0;
+  f.grid = GridSpec::FromExtent(-10.0, -10.0, 50.0, 30.0, 0.5);
+  f.SetLayer(layer::kFieldEast, "uT");
+  f.SetLayer(layer::kFieldNorth, "uT");
+  f.SetLayer(layer::kFieldUp, "uT");
+  f.SetLayer(layer::kSigmaFieldEast, "uT", 0.3);
+  f.SetLayer(layer::kSigmaFieldNorth, "uT", 0.3);
+  f.SetLayer(layer::kSigmaFieldUp, "uT", 0.3);
+  f.SetLayer(layer::kCoverage, "m", 0.5);
+  auto& fe = f.FindLayer(layer::kFieldEast)->values;
+  auto& fn = f.FindLayer(layer::kFieldNorth)->values;
+  auto& fu = f.FindLayer(layer::kFieldUp)->values;
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.3);
+  for (std::size_t k = 0; k < f.grid.NodeCount(); ++k) {
+    const Eigen::Vector2d p = f.grid.NodePosition(k);
+    const Eigen::Vector3d F = (flat ? kEarth_uT : Field().At(p.x(), p.y())) +
+                              Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    fe[k] = F.x();
+    fn[k] = F.y();
+    fu[k] = F.z();
+  }
+  map.floors.push_back(f);
+  return map;
+}
+
+// A 36 x 18 m rectangle walked twice (216 m, ~3 minutes).
+std::vector<test::WalkSegment> Loop() {
+  std::vector<test::WalkSegment> s;
+  for (int lap = 0; lap < 2; ++lap) {
+    s.push_back({90.0, 50});
+    s.push_back({0.0, 25});
+    s.push_back({270.0, 50});
+    s.push_back({180.0, 25});
+  }
+  return s;
+}
+
+struct World {
+  SensorLog log;
+  test::WalkTruth truth;
+  NavResult dr;
+};
+
+// Dead reckoning from the truth: every 0.1 s the true displacement, turned
+// by a heading error growing at `drift_dps` and scaled by (1 + scale_err),
+// starting `start_offset_m` off the truth.
+NavResult DriftingDr(const test::WalkTruth& truth, double drift_dps, double scale_err,
+                     const Eigen::Vector2d& start_offset_m) {
+  NavResult r;
+  r.summary.origin_lat_deg = 46.5191;
+  r.summary.origin_lon_deg = 6.5668;
+  Eigen::Vector2d p = Eigen::Vector2d(truth.east_m[0], truth.north_m[0]) + start_offset_m;
+  std::size_t next_step = 0, prev = 0;
+  for (std::size_t i = 0; i < truth.t_s.size(); i += 10) {
+    const double t = truth.t_s[i];
+    const double err = DegToRad(drift_dps * t);
+    const Eigen::Vector2d d(truth.east_m[i] - truth.east_m[prev], truth.north_m[i] - truth.north_m[prev]);
+    // Turned clockwise by err (the azimuth sense).
+    p += (1.0 + scale_err) * Eigen::Vector2d(d.x() * std::cos(err) + d.y() * std::sin(err),
+                                             -d.x() * std::sin(err) + d.y() * std::cos(err));
+    prev = i;
+    TrajectoryPoint pt;
+    pt.t_s = t;
+    pt.east_m = p.x();
+    pt.north_m = p.y();
+    pt.heading_rad = WrapPi(truth.heading_rad[i] + err);
+    pt.sigma_east_m = pt.sigma_north_m = 0.5;
+    while (next_step < truth.step_t_s.size() && truth.step_t_s[next_step] <= t) {
+      pt.step = true;
+      pt.step_length_m = 0.72 * (1.0 + scale_err);
+      ++next_step;
+    }
+    r.points.push_back(pt);
+  }
+  return r;
+}
+
+World MakeWorld(bool flat_field, double drift_dps, double scale_err,
+                const Eigen::Vector2d& start_offset_m = Eigen::Vector2d::Zero()) {
+  World w;
+  test::WalkConfig c;
+  c.field_at = [flat_field](double e, double n) { return flat_field ? kEarth_uT : Field().At(e, n); };
+  w.log = test::SimulateWalk(Loop(), c, &w.truth);
+  w.dr = DriftingDr(w.truth, drift_dps, scale_err, start_offset_m);
+  return w;
+}
+
+struct Errors {
+  double mean_m = 0.0, max_m = 0.0, final_m = 0.0, mean_second_half_m = 0.0;
+  double share_within_3sigma = 0.0;  // epochs with NEES <= 11.8 (2 dof, 99.7 %)
+};
+
+Errors Evaluate(const std::vector<TrajectoryPoint>& pts, const test::WalkTruth& truth) {
+  Errors e;
+  int n = 0, n2 = 0, inside = 0;
+  for (std::size_t k = 0; k < pts.size(); ++k) {
+    const TrajectoryPoint& p = pts[k];
+    const std::size_t i = std::min(truth.t_s.size() - 1, static_cast<std::size_t>(std::lround(p.t_s * 100.0)));
+    const Eigen::Vector2d d(p.east_m - truth.east_m[i], p.north_m - truth.north_m[i]);
+    const double err = d.norm();
+    e.mean_m += err;
+    e.max_m = std::max(e.max_m, err);
+    ++n;
+    if (k >= pts.size() / 2) {
+      e.mean_second_half_m += err;
+      ++n2;
+    }
+    Eigen::Matrix2d P;
+    P << p.sigma_east_m * p.sigma_east_m, p.cov_en_m2, p.cov_en_m2, p.sigma_north_m * p.sigma_north_m;
+    P += Eigen::Matrix2d::Identity() * 1e-6;
+    inside += d.dot(P.inverse() * d) <= 11.8;
+  }
+  e.mean_m /= n;
+  e.mean_second_half_m /= n2;
+  e.final_m = std::hypot(pts.back().east_m - truth.east_m.back(), pts.back().north_m - truth.north_m.back());
+  e.share_within_3sigma = static_cast<double>(inside) / n;
+  return e;
+}
+
+NavigatorOptions NavOptions() { return NavigatorOptions{}; }  // identity calibration, like the walker
+
+// 0.2 deg/s of heading drift (34 degrees after 3 minutes) and 8 % too long
+// steps: the DR ends ~14 m off, 6 m on average.
+constexpr double kDriftDps = 0.2;
+constexpr double kScaleErr = 0.08;
+
+TEST(MapMatcherTest, BoundsTheDriftOfTheDeadReckoning) {
+  const World w = MakeWorld(false, kDriftDps, kScaleErr);
+  const SiteMap map = MakeMap(false);
+  const MapMatchResult r = MatchToMap(w.log, w.dr, map, NavOptions());
+  const Errors dr = Evaluate(w.dr.points, w.truth), mm = Evaluate(r.points, w.truth);
+  ASSERT_EQ(r.points.size(), w.dr.points.size());
+  // Bounded: the anomalies of 3-8 uT change by ~2 uT/m, the map is good to
+  // 0.3 uT and the window mean to ~0.1 uT: decimetres (0.1 m seen).
+  constexpr double kMeanTol_m = 0.4;
+  constexpr double kMaxTol_m = 1.5;
+  constexpr double kFinalTol_m = 0.8;
+  constexpr double kGainOverDr = 10.0;  // the DR drifts to 6 m on average
+  EXPECT_LT(mm.mean_m, kMeanTol_m) << "DR mean " << dr.mean_m;
+  EXPECT_LT(mm.max_m, kMaxTol_m);
+  EXPECT_LT(mm.final_m, kFinalTol_m) << "DR final " << dr.final_m;
+  EXPECT_GT(dr.mean_m, kGainOverDr * mm.mean_m);
+  // The covariance is neither overconfident nor useless: the error stays
+  // within 3 sigma nearly always, and sigma is metre-level, not tens.
+  constexpr double kMinShareWithin3Sigma = 0.9;
+  EXPECT_GT(mm.share_within_3sigma, kMinShareWithin3Sigma);
+  double mean_sigma = 0.0;
+  for (const auto& p : r.points) mean_sigma += std::hypot(p.sigma_east_m, p.sigma_north_m);
+  mean_sigma /= static_cast<double>(r.points.size());
+  EXPECT_LT(mean_sigma, 1.0);
+  // The heading offset undoes the drift: -0.08 deg/s x the walk's duration.
+  const double t_end = w.truth.t_s.back();
+  EXPECT_NEAR(r.summary.final_heading_offset_deg, -kDriftDps * t_end, 5.0);
+  EXPECT_NEAR(r.summary.final_step_scale, 1.0 / (1.0 + kScaleErr), 0.03);
+  EXPECT_TRUE(r.summary.success);
+  EXPECT_GT(r.summary.updates_fused, 400);  // ~230 m of DR travel / 0.5 m
+  EXPECT_EQ(r.updates.size(), static_cast<std::size_t>(r.summary.updates));
+}
+
+TEST(MapMatcherTest, CausalFilterAlsoBoundsTheDrift) {
+  const World w = MakeWorld(false, kDriftDps, kScaleErr);
+  MapMatcherOptions o;
+  o.smoothing_lag_m = 0.0;
+  const MapMatchResult r = MatchToMap(w.log, w.dr, MakeMap(false), NavOptions(), o);
+  const Errors mm = Evaluate(r.points, w.truth);
+  constexpr double kMeanTol_m = 0.8;  // no look-ahead: worse than the smoother (0.3 m seen)
+  EXPECT_LT(mm.mean_m, kMeanTol_m);
+}
+
+TEST(MapMatcherTest, FlatMapLeavesTheDeadReckoningAlone) {
+  // No information in the map: the cloud only diffuses, its mean stays on
+  // the DR (the heading spread shortens the mean path by ~(1 - sigma^2/2)).
+  const World w = MakeWorld(true, kDriftDps, kScaleErr);
+  const MapMatchResult r = MatchToMap(w.log, w.dr, MakeMap(true), NavOptions());
+  const Errors dr = Evaluate(w.dr.points, w.truth), mm = Evaluate(r.points, w.truth);
+  constexpr double kWorseTol_m = 1.0;
+  EXPECT_LT(mm.mean_m, dr.mean_m + kWorseTol_m);
+  EXPECT_LT(mm.final_m, dr.final_m + 2.0 * kWorseTol_m);
+  constexpr double kMaxMeanShift_m = 1.5;  // how far the output may wander from the DR
+  EXPECT_LT(r.summary.mean_correction_m, kMaxMeanShift_m);
+}
+
+TEST(MapMatcherTest, SameSeedSameResultOtherSeedSimilar) {
+  const World w = MakeWorld(false, kDriftDps, kScaleErr);
+  const SiteMap map = MakeMap(false);
+  MapMatcherOptions o;
+  o.particles = 500;
+  const MapMatchResult a = MatchToMap(w.log, w.dr, map, NavOptions(), o);
+  const MapMatchResult b = MatchToMap(w.log, w.dr, map, NavOptions(), o);
+  ASSERT_EQ(a.points.size(), b.points.size());
+  for (std::size_t k = 0; k < a.points.size(); ++k) {
+    ASSERT_EQ(a.points[k].east_m, b.points[k].east_m) << k;
+    ASSERT_EQ(a.points[k].north_m, b.points[k].north_m) << k;
+  }
+  o.seed = 2;
+  const MapMatchResult c = MatchToMap(w.log, w.dr, map, NavOptions(), o);
+  double max_diff = 0.0;
+  for (std::size_t k = 0; k < a.points.size(); ++k)
+    max_diff = std::max(max_diff, std::hypot(a.points[k].east_m - c.points[k].east_m,
+                                             a.points[k].north_m - c.points[k].north_m));
+  EXPECT_GT(max_diff, 0.0);  // the seed is used
+  EXPECT_LT(Evaluate(c.points, w.truth).mean_m, 1.5);
+}
+
+TEST(MapMatcherTest, RecoversFromAPoorStart) {
+  // The DR starts 3 m off; the matcher is told the start is uncertain.
+  const World w = MakeWorld(false, kDriftDps, kScaleErr, Eigen::Vector2d(2.4, -1.8));
+  MapMatcherOptions o;
+  o.init_sigma_pos_m = 3.0;
+  o.particles = 3000;
+  const MapMatchResult r = MatchToMap(w.log, w.dr, MakeMap(false), NavOptions(), o);
+  const Errors mm = Evaluate(r.points, w.truth);
+  constexpr double kSecondHalfTol_m = 0.4;  // as from a good start (0.1 m seen)
+  EXPECT_LT(mm.mean_second_half_m, kSecondHalfTol_m);
+  EXPECT_LT(mm.final_m, 0.8);
+}
+
+TEST(MapMatcherTest, MagnetometerDisturbancesDoNotCollapseTheCloud) {
+  World w = MakeWorld(false, kDriftDps, kScaleErr);
+  // Bursts of 2 s every 20 s with 25 uT offsets: 10 % of the walk disturbed.
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g(0.0, 1.0);
+  for (double t0 = 10.0; t0 < w.log.mag_uT.back().t_s; t0 += 20.0) {
+    const Eigen::Vector3d off = 25.0 * Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+    for (Vec3Sample& m : w.log.mag_uT)
+      if (m.t_s >= t0 && m.t_s < t0 + 2.0) m.v += off;
+  }
+  const MapMatchResult r = MatchToMap(w.log, w.dr, MakeMap(false), NavOptions());
+  const Errors mm = Evaluate(r.points, w.truth);
+  constexpr double kMeanTol_m = 0.6;  // 0.15 m seen
+  EXPECT_LT(mm.mean_m, kMeanTol_m);
+  EXPECT_LT(mm.max_m, 2.0);
+}
+
+TEST(MapMatcherTest, DeviceOffsetIsLearnt) {
+  // The device reads 5 % more than the map holds (a scale error): offsets
+  // of the magnitude and of the vertical, which the bias filters take.
+  World w = MakeWorld(false, kDriftDps, kScaleErr);
+  for (Vec3Sample& m : w.log.mag_uT) m.v *= 1.05;
+  const MapMatchResult r = MatchToMap(w.log, w.dr, MakeMap(false), NavOptions());
+  const Errors mm = Evaluate(r.points, w.truth);
+  EXPECT_LT(mm.mean_m, 0.6);  // 0.15 m seen
+  // 5 % of |F| ~ 48 uT and of F_U ~ -43 uT.
+  EXPECT_NEAR(r.summary.magnitude_bias_uT, 0.05 * 48.0, 0.8);
+  EXPECT_NEAR(r.summary.up_bias_uT, -0.05 * 43.0, 0.8);
+}
+
+TEST(MapMatcherTest, OutsideTheMapTheDrIsKept) {
+  // The map's grid lies 200 m east of the walk: every particle is off it,
+  // no update is fused, and the output is the DR (plus the cloud's spread).
+  const World w = MakeWorld(false, kDriftDps, kScaleErr);
+  SiteMap map = MakeMap(false);
+  map.floors[0].grid.origin_east_m += 200.0;
+  const MapMatchResult r = MatchToMap(w.log, w.dr, map, NavOptions());
+  EXPECT_FALSE(r.summary.success);
+  EXPECT_EQ(r.summary.updates_fused, 0);
+  EXPECT_LT(r.summary.mean_correction_m, 1.5);
+}
+
+TEST(MapMatcherTest, BadInputsAreInputErrors) {
+  const World w = MakeWorld(false, kDriftDps, kScaleErr);
+  const SiteMap map = MakeMap(false);
+  const NavigatorOptions nav = NavOptions();
+  // No magnetometer.
+  SensorLog no_mag = w.log;
+  no_mag.mag_uT.clear();
+  EXPECT_THROW(MatchToMap(no_mag, w.dr, map, nav), InputError);
+  // An empty log.
+  EXPECT_THROW(MatchToMap(SensorLog{}, w.dr, map, nav), InputError);
+  // No epochs, or epochs without a step.
+  EXPECT_THROW(MatchToMap(w.log, NavResult{}, map, nav), InputError);
+  NavResult standing = w.dr;
+  for (auto& p : standing.points) p.step = false;
+  try {
+    MatchToMap(w.log, standing, map, nav);
+    ADD_FAILURE() << "no steps accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("no steps"), std::string::npos) << e.what();
+  }
+  // A map without field layers.
+  SiteMap empty_map = map;
+  empty_map.floors[0].layers.clear();
+  EXPECT_THROW(MatchToMap(w.log, w.dr, empty_map, nav), InputError);
+  EXPECT_THROW(MatchToMap(w.log, w.dr, SiteMap{}, nav), InputError);
+  // Invalid options.
+  MapMatcherOptions o;
+  o.particles = 0;
+  EXPECT_THROW(MatchToMap(w.log, w.dr, map, nav, o), InputError);
+  o = MapMatcherOptions{};
+  o.outlier_probability = 1.0;
+  EXPECT_THROW(MatchToMap(w.log, w.dr, map, nav, o), InputError);
+  o = MapMatcherOptions{};
+  o.update_distance_m = 0.0;
+  EXPECT_FALSE(o.Validate().empty());
+}
+
+}  // namespace
+}  // namespace magmap
