@@ -246,7 +246,7 @@ MAGMAP_BENCH_CASE({"Map matching", "demo building, navigation route, no GNSS aft
                    "maps/demo-building.yaml: survey route (truth reference, device profile) solved "
                    "into a 0.5 m map; the navigation route (pause, backward and side steps) "
                    "navigated from a known start with GNSS off: DR, DR + map heading "
-                   "(MapFieldReference), and MatchToMap over it (defaults: 1500 particles, 0.5 m "
+                   "(MapFieldReference), and MatchToMap over it (defaults: 5000 particles, 0.5 m "
                    "updates, 10 m smoothing lag, seed 1)",
                    BenchDemoRoute});
 

@@ -35,7 +35,7 @@ struct NavigateArgs {
   std::string site;
   std::int64_t map_version = -1;  // -1: the latest
   bool no_map_match = false;
-  int particles = 5000;  // 1500 left the demo walk seed-dependent (1.0-2.1 m mean)
+  int particles = MapMatcherOptions{}.particles;
   std::uint64_t seed = 1;
 };
 
@@ -137,6 +137,9 @@ void RunNavigate(const NavigateArgs& a) {
                        site->site.origin.height_m, DecimalYear(site->site.date))
             .FieldEnu_uT();
     mo.wmm_declination_rad = std::atan2(wmm.x(), wmm.y());
+    // A one-floor map serves every floor only on a one-floor site: on a
+    // multi-floor site the floors the map lacks fall back to the model.
+    mo.single_floor_for_all = site->floors.size() <= 1;
     map_reference = std::make_unique<MapFieldReference>(site->map, mo);
     o.field_reference = map_reference.get();
     std::fprintf(stderr, "magmap: site '%s': map version %lld, %zu floor(s)\n",
@@ -170,6 +173,7 @@ void RunNavigate(const NavigateArgs& a) {
   if (site && !a.no_map_match) {
     MapMatcherOptions mo;
     mo.particles = a.particles;
+    mo.single_floor_for_all = site->floors.size() <= 1;
     mo.seed = a.seed;
     const std::string bad = mo.Validate();
     if (!bad.empty()) throw InputError("", 0, "--particles", bad);

@@ -71,7 +71,7 @@
 namespace magmap {
 
 struct MapMatcherOptions {
-  int particles = 1500;
+  int particles = 5000;  // 1500 left the demo walk seed-dependent (mean 1.0-2.1 m over seeds 1-4)
   std::uint64_t seed = 1;              // the same seed, the same result
   double update_distance_m = 0.5;      // DR travel between two weightings
   // Initial spread around the DR's first position. NaN: the DR's own first
