@@ -144,6 +144,25 @@ TEST_F(NavigateCliTest, SmoothAndNoCompassRun) {
   EXPECT_EQ(j.at("compass_fused").get<int>(), 0);
 }
 
+// The shipped config lists every key with its default: applying it in full
+// must be accepted and must navigate exactly like the built-in defaults
+// (a key that drifted from the code's default would change the result).
+TEST_F(NavigateCliTest, TheShippedConfigFileIsTheDefaults) {
+  const RunResult plain =
+      RunMagmap({"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/cfg0.csv", "--json"});
+  const RunResult cfg =
+      RunMagmap({"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/cfg1.csv", "--config",
+                 SourcePath("maps/config/navigate.yaml"), "--json"});
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  ASSERT_EQ(cfg.exit_code, 0) << cfg.err;
+  const auto a = nlohmann::json::parse(plain.out), b = nlohmann::json::parse(cfg.out);
+  EXPECT_EQ(a.at("steps"), b.at("steps"));
+  EXPECT_EQ(a.at("compass_fused"), b.at("compass_fused"));
+  EXPECT_EQ(a.at("gnss_fused"), b.at("gnss_fused"));
+  // Degrees in the file are rounded: the distance may differ in the last digits.
+  EXPECT_NEAR(a.at("distance_m").get<double>(), b.at("distance_m").get<double>(), 0.01);
+}
+
 TEST_F(NavigateCliTest, BadInputGivesExitCode2AndOneLine) {
   const std::string cfg = *dir_ + "/bad.yaml";
   std::ofstream(cfg) << "compass:\n  sigma_deg: 3\n  no_such_key: 1\n";
