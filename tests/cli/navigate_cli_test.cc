@@ -163,6 +163,35 @@ TEST_F(NavigateCliTest, TheShippedConfigFileIsTheDefaults) {
   EXPECT_NEAR(a.at("distance_m").get<double>(), b.at("distance_m").get<double>(), 0.01);
 }
 
+// A profile's magnetometer-to-IMU alignment is applied: a 90-degree
+// rotation about the screen normal turns the compass by 90 degrees (the
+// walk then starts facing the wrong way), the identity changes nothing,
+// and a matrix that is no rotation is refused.
+TEST_F(NavigateCliTest, TheProfilesMagnetometerAlignmentIsApplied) {
+  const auto run = [&](const std::string& name, const std::string& rows) {
+    const std::string prof = *dir_ + "/" + name + ".json";
+    std::ofstream(prof) << R"({"mag_alignment": {"r_body_mag": )" << rows << "}}";
+    return RunMagmap({"navigate", *dir_ + "/walk.csv", "--device", prof, "--out",
+                      *dir_ + "/" + name + ".csv", "--json"});
+  };
+  const RunResult plain =
+      RunMagmap({"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/al0.csv", "--json"});
+  const RunResult ident = run("al_identity", "[[1,0,0],[0,1,0],[0,0,1]]");
+  const RunResult turned = run("al_turned", "[[0,-1,0],[1,0,0],[0,0,1]]");
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  ASSERT_EQ(ident.exit_code, 0) << ident.err;
+  ASSERT_EQ(turned.exit_code, 0) << turned.err;
+  const auto a = nlohmann::json::parse(plain.out), b = nlohmann::json::parse(ident.out),
+             c = nlohmann::json::parse(turned.out);
+  EXPECT_EQ(a.at("compass_fused"), b.at("compass_fused"));
+  EXPECT_EQ(a.at("final_compass_bias_deg"), b.at("final_compass_bias_deg"));
+  EXPECT_NE(a.at("final_compass_bias_deg"), c.at("final_compass_bias_deg"));
+  const RunResult bad = run("al_bad", "[[2,0,0],[0,1,0],[0,0,1]]");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_EQ(CountLines(bad.err), 1) << bad.err;
+  EXPECT_NE(bad.err.find("mag_alignment.r_body_mag"), std::string::npos) << bad.err;
+}
+
 TEST_F(NavigateCliTest, BadInputGivesExitCode2AndOneLine) {
   const std::string cfg = *dir_ + "/bad.yaml";
   std::ofstream(cfg) << "compass:\n  sigma_deg: 3\n  no_such_key: 1\n";

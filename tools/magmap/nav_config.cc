@@ -157,6 +157,20 @@ void ApplyDeviceProfile(const std::string& path, NavigatorOptions* o, bool use_g
     if (std::abs(o->mag_soft_iron.determinant()) < 1e-6)
       throw InputError(path, 0, "soft_iron", "the soft-iron matrix is singular");
   }
+  // The magnetometer-to-IMU alignment (calibrate --align-gyro):
+  // mag_body = R S^-1 (mag_raw - h) = (S R^T)^-1 (mag_raw - h), so it folds
+  // into the soft-iron matrix the navigator inverts.
+  if (j.contains("mag_alignment") && j["mag_alignment"].is_object() &&
+      j["mag_alignment"].contains("r_body_mag")) {
+    const auto& r = j["mag_alignment"]["r_body_mag"];
+    if (!r.is_array() || r.size() != 3)
+      throw InputError(path, 0, "mag_alignment.r_body_mag", "expected a 3x3 array");
+    Eigen::Matrix3d R;
+    for (int i = 0; i < 3; ++i) R.row(i) = Vec3(r[i], path, "mag_alignment.r_body_mag").transpose();
+    if ((R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0.0)
+      throw InputError(path, 0, "mag_alignment.r_body_mag", "not a rotation matrix");
+    o->mag_soft_iron = o->mag_soft_iron * R.transpose();
+  }
   const nlohmann::json* gyro = j.contains("gyro") ? &j["gyro"] : &j;
   Eigen::Vector3d bias = Eigen::Vector3d::Zero();
   if (gyro->contains("bias_radps")) bias = Vec3((*gyro)["bias_radps"], path, "gyro.bias_radps");

@@ -14,7 +14,8 @@ namespace magmap::cli {
 void ApplyNavConfig(const std::string& path, NavigatorOptions* options);
 
 // Applies a device profile: hard_iron_uT (3), soft_iron (3x3 row-major, the
-// S of mag_raw = S mag_true + h), step_model {kind, a_m, b_m_per_hz, c,
+// S of mag_raw = S mag_true + h), mag_alignment.r_body_mag (folded into S:
+// mag_body = R S^-1 (mag_raw - h)), step_model {kind, a_m, b_m_per_hz, c,
 // weinberg_k}, mounting_offset_deg, and -- only with `use_gyro_bias` --
 // gyro.bias_radps (3). A MEMS gyro's bias changes from one power-on to the
 // next (turn-on repeatability of 0.1-1 deg/s is typical), so a bias
