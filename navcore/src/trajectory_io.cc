@@ -115,6 +115,37 @@ void WriteTrajectory(const std::vector<TrajectoryPoint>& points, TrajectoryForma
   Commit(tmp, path, out);
 }
 
+Track TrackFromTrajectory(const std::vector<TrajectoryPoint>& points) {
+  Track t;
+  t.points.reserve(points.size());
+  for (const TrajectoryPoint& p : points) {
+    TrackPoint q;
+    q.t_s = p.t_s;
+    q.has_latlon = true;
+    q.lat_deg = p.lat_deg;
+    q.lon_deg = p.lon_deg;
+    q.heading_rad = p.heading_rad;
+    q.step_length_m = p.step_length_m;
+    t.points.push_back(q);
+  }
+  return t;
+}
+
+TrackPoint TrackPointFromReference(const ReferencePoint& r) {
+  TrackPoint p;
+  p.t_s = r.t_s;
+  p.has_latlon = r.has_latlon;
+  p.lat_deg = r.lat_deg;
+  p.lon_deg = r.lon_deg;
+  p.has_en = r.has_local;
+  p.east_m = r.east_m;
+  p.north_m = r.north_m;
+  p.floor = r.floor;
+  p.has_floor = r.has_floor;
+  p.checkpoint = true;
+  return p;
+}
+
 Track ReadTrackCsv(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw InputError(path, 0, "", "cannot open the trajectory file");

@@ -31,6 +31,7 @@
 #include "magmap/navcore/navigator.h"
 #include "magmap/sim/scenario_yaml.h"
 #include "magmap/sim/simulator.h"
+#include "bench_tracks.h"
 
 namespace magmap::bench {
 namespace {
@@ -141,27 +142,8 @@ NavigatorOptions NavOptions(const MatchWorld& w) {
 }
 
 AccuracyReport Judge(const std::vector<TrajectoryPoint>& pts, const sim::RouteSimulation& rs) {
-  Track est, truth;
-  for (const auto& p : pts) {
-    TrackPoint q;
-    q.t_s = p.t_s;
-    q.has_latlon = true;
-    q.lat_deg = p.lat_deg;
-    q.lon_deg = p.lon_deg;
-    q.heading_rad = p.heading_rad;
-    q.step_length_m = p.step_length_m;
-    est.points.push_back(q);
-  }
-  for (std::size_t i = 0; i < rs.truth.size(); i += 10) {
-    TrackPoint q;
-    q.t_s = rs.truth[i].t_s;
-    q.has_latlon = true;
-    q.lat_deg = rs.truth[i].geo.lat_deg;
-    q.lon_deg = rs.truth[i].geo.lon_deg;
-    q.heading_rad = rs.truth[i].pose.facing_azimuth_rad;
-    truth.points.push_back(q);
-  }
-  return EvaluateTrack(est, truth);
+  const Track est = TrackFromTrajectory(pts);
+  return EvaluateTrack(est, SimTruthTrack(rs));
 }
 
 Measurement Info(const std::string& metric, double v, const std::string& unit) {

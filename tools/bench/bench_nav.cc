@@ -22,6 +22,7 @@
 #include "magmap/navcore/step_detector.h"
 #include "magmap/sim/scenario_yaml.h"
 #include "magmap/sim/simulator.h"
+#include "bench_tracks.h"
 
 namespace magmap::bench {
 namespace {
@@ -94,19 +95,6 @@ struct NavRun {
   double bias_error_at_400m_deg_s = NAN;
 };
 
-Track TruthTrack(const sim::RouteSimulation& rs) {
-  Track truth;
-  for (std::size_t i = 0; i < rs.truth.size(); i += 10) {
-    TrackPoint q;
-    q.t_s = rs.truth[i].t_s;
-    q.has_latlon = true;
-    q.lat_deg = rs.truth[i].geo.lat_deg;
-    q.lon_deg = rs.truth[i].geo.lon_deg;
-    q.heading_rad = rs.truth[i].pose.facing_azimuth_rad;
-    truth.points.push_back(q);
-  }
-  return truth;
-}
 
 // The vertical gyro bias the filter's kGyroBias slot estimates at time t:
 // the bias of the measured azimuth rate -(R_enu_body y).z, i.e.
@@ -147,18 +135,8 @@ NavRun RunScenario(const std::string& name, const std::string& route, std::uint6
   NavResult r;
   run.nav_s = TimeSeconds([&] { r = Navigate(rs.log, o); });
   run.imu_samples = rs.log.gyro_radps.size() + rs.log.acc_mps2.size() + rs.log.mag_uT.size();
-  Track est;
-  for (const auto& p : r.points) {
-    TrackPoint q;
-    q.t_s = p.t_s;
-    q.has_latlon = true;
-    q.lat_deg = p.lat_deg;
-    q.lon_deg = p.lon_deg;
-    q.heading_rad = p.heading_rad;
-    q.step_length_m = p.step_length_m;
-    est.points.push_back(q);
-  }
-  const Track truth = TruthTrack(rs);
+  const Track est = TrackFromTrajectory(r.points);
+  const Track truth = SimTruthTrack(rs);
   run.acc = EvaluateTrack(est, truth);
   run.summary = r.summary;
   run.steps = CompareSteps(rs.steps, r.points);
@@ -358,21 +336,8 @@ RealRun NavigateReal(const SensorLog& log, const NavigatorOptions& o) {
     q.heading_rad = p.heading_rad;
     est.points.push_back(q);
   }
-  for (std::size_t i = 1; i < log.reference.size(); ++i) {
-    const ReferencePoint& ref = log.reference[i];
-    TrackPoint q;
-    q.t_s = ref.t_s;
-    q.has_latlon = ref.has_latlon;
-    q.lat_deg = ref.lat_deg;
-    q.lon_deg = ref.lon_deg;
-    q.has_en = ref.has_local;
-    q.east_m = ref.east_m;
-    q.north_m = ref.north_m;
-    q.has_floor = ref.has_floor;
-    q.floor = ref.floor;
-    q.checkpoint = true;
-    truth.points.push_back(q);
-  }
+  for (std::size_t i = 1; i < log.reference.size(); ++i)
+    truth.points.push_back(TrackPointFromReference(log.reference[i]));
   RealRun run;
   run.acc = EvaluateTrack(est, truth);
   run.summary = r.summary;

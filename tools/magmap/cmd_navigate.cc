@@ -249,20 +249,7 @@ Track TrackFromLog(const std::string& path, const ReadOptions& ro) {
   const SensorLog log = ReadLog(path, ro);
   Track t;
   t.path = path;
-  for (const auto& r : log.reference) {
-    TrackPoint p;
-    p.t_s = r.t_s;
-    p.has_latlon = r.has_latlon;
-    p.lat_deg = r.lat_deg;
-    p.lon_deg = r.lon_deg;
-    p.has_en = r.has_local;
-    p.east_m = r.east_m;
-    p.north_m = r.north_m;
-    p.floor = r.floor;
-    p.has_floor = r.has_floor;
-    p.checkpoint = true;
-    t.points.push_back(p);
-  }
+  for (const auto& r : log.reference) t.points.push_back(TrackPointFromReference(r));
   if (t.points.empty()) throw InputError(path, 0, "reference", "the log has no reference points");
   return t;
 }

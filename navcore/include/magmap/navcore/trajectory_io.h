@@ -46,4 +46,11 @@ struct Track {
 // InputError naming file, line and column on bad content.
 Track ReadTrackCsv(const std::string& path);
 
+// A navigator trajectory as an estimate to evaluate: time, lat/lon, heading
+// and step length of every epoch.
+Track TrackFromTrajectory(const std::vector<TrajectoryPoint>& points);
+
+// A log's reference point (POSI, waypoint) as a checkpoint of a truth track.
+TrackPoint TrackPointFromReference(const ReferencePoint& r);
+
 }  // namespace magmap
