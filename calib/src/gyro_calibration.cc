@@ -3,6 +3,7 @@
 #include "magmap/calib/gyro_calibration.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include <Eigen/Geometry>
@@ -45,6 +46,21 @@ Eigen::Vector3d MeanIn(const std::vector<Vec3Sample>& s, double t0, double t1, s
   if (n != nullptr) *n = count;
   return count > 0 ? Eigen::Vector3d(sum / static_cast<double>(count))
                    : Eigen::Vector3d::Constant(NAN);
+}
+
+// R_world_body from a rest's specific force (up) and magnetic field (north
+// from its horizontal part; magnetic north, the declination cancels in the
+// orientation changes it is used for). Rows: east, north, up in the body.
+Eigen::Matrix3d TriadAttitude(const Eigen::Vector3d& acc_body, const Eigen::Vector3d& mag_body) {
+  const Eigen::Vector3d up = acc_body.normalized();
+  const Eigen::Vector3d horizontal = mag_body - mag_body.dot(up) * up;
+  if (!(horizontal.norm() > 1e-3 * mag_body.norm())) return Eigen::Matrix3d::Constant(NAN);
+  const Eigen::Vector3d north = horizontal.normalized();
+  Eigen::Matrix3d R;
+  R.row(0) = north.cross(up).transpose();
+  R.row(1) = north.transpose();
+  R.row(2) = up.transpose();
+  return R;
 }
 
 }  // namespace
@@ -140,16 +156,14 @@ GyroCalibrationSummary CalibrateGyro(const SensorLog& log, const GyroCalibration
   s.message = fmt::format("bias from {} still intervals ({:.1f} s)", s.still.size(),
                           s.still_time_s);
 
-  // Turns between consecutive still intervals.
+  // Turns between consecutive still intervals (model in the header).
   const auto& gyro = log.gyro_radps;
   const auto& mag_stream = CalibrationMagStream(log);
-  std::vector<double> psi(s.still.size(), NAN);
+  std::vector<Eigen::Matrix3d> R_world_body(s.still.size(), Eigen::Matrix3d::Constant(NAN));
   if (mag != nullptr && !mag_stream.empty()) {
     for (std::size_t i = 0; i < s.still.size(); ++i) {
       const Eigen::Vector3d m = MeanIn(mag_stream, s.still[i].t_begin_s, s.still[i].t_end_s, nullptr);
-      if (m.allFinite())
-        psi[i] = TiltCompensatedHeading(mag->Correct(m), s.still[i].acc_mean_mps2,
-                                        ForwardAxis(log.axes));
+      if (m.allFinite()) R_world_body[i] = TriadAttitude(s.still[i].acc_mean_mps2, mag->Correct(m));
     }
   }
   for (std::size_t i = 0; i + 1 < s.still.size(); ++i) {
@@ -157,62 +171,96 @@ GyroCalibrationSummary CalibrateGyro(const SensorLog& log, const GyroCalibration
     seg.t_begin_s = s.still[i].t_end_s;
     seg.t_end_s = s.still[i + 1].t_begin_s;
     Eigen::Vector3d up = s.still[i].acc_mean_mps2.normalized();
+    Eigen::Vector3d v = Eigen::Vector3d::Zero();
     double total_rotation_rad = 0.0;
-    up.cwiseAbs().maxCoeff(&seg.axis);
     for (std::size_t k = LowerIndex(gyro, seg.t_begin_s) + 1;
          k < gyro.size() && gyro[k].t_s <= seg.t_end_s; ++k) {
       const double dt = gyro[k].t_s - gyro[k - 1].t_s;
       if (!(dt > 0.0)) continue;
       const Eigen::Vector3d omega = 0.5 * (gyro[k].v + gyro[k - 1].v) - cal.bias_radps;
-      seg.gyro_angle_rad += omega.dot(up) * dt;
+      v += omega * dt;
+      seg.vertical_angle_rad += omega.dot(up) * dt;
       total_rotation_rad += omega.norm() * dt;
       // A world-fixed vector seen from the turning body: d(up)/dt = -omega x up.
       up = (up - omega.cross(up) * dt).normalized();
     }
-    // Only turns about the vertical measure the scale: a tumble about a
-    // tilted axis adds rotation the vertical projection does not see.
-    seg.about_vertical = std::fabs(seg.gyro_angle_rad) >= 0.95 * total_rotation_rad;
-    if (seg.about_vertical && std::isfinite(psi[i]) && std::isfinite(psi[i + 1])) {
-      // Counter-clockwise turns lower the clockwise azimuth: theta = -dpsi + 2 pi n.
-      const double base = -WrapPi(psi[i + 1] - psi[i]);
-      const double turns = std::round((seg.gyro_angle_rad - base) / (2.0 * kPi));
-      seg.true_angle_rad = base + 2.0 * kPi * turns;
+    if (!(total_rotation_rad > 0.0)) {
+      s.turns.push_back(seg);
+      continue;
+    }
+    seg.gyro_angle_rad = v.norm();
+    if (seg.gyro_angle_rad > 0.0) seg.axis_body = v / seg.gyro_angle_rad;
+    seg.axis_body.cwiseAbs().maxCoeff(&seg.axis);
+    seg.fixed_axis = seg.gyro_angle_rad >= 0.98 * total_rotation_rad;
+    seg.about_vertical = std::fabs(seg.vertical_angle_rad) >= 0.95 * total_rotation_rad;
+    if (seg.fixed_axis && R_world_body[i].allFinite() && R_world_body[i + 1].allFinite()) {
+      const Eigen::AngleAxisd change(R_world_body[i].transpose() * R_world_body[i + 1]);
+      const double residual = change.angle() * change.axis().dot(seg.axis_body);
+      const double turns = std::round((seg.gyro_angle_rad - residual) / (2.0 * kPi));
+      seg.true_angle_rad = residual + 2.0 * kPi * turns;
     }
     s.turns.push_back(seg);
   }
-  int axis_votes[3] = {0, 0, 0};
-  double num = 0.0, den = 0.0;
+
+  // Least squares for k: rows theta (a o a)^T k = theta_g.
+  constexpr double kMinTurn_rad = 1.5 * kPi;
+  constexpr double kMeasuredAxisWeight = 0.8;  // a_i^2: within ~25 deg of the axis
+  std::array<bool, 3> measured = {false, false, false};
+  std::array<double, 3> known = {NAN, NAN, NAN};  // known-turn path: k per axis
   if (options.known_turns != 0) {
+    // Only the total is known: it is credited to the axis most turns were about.
+    int axis_votes[3] = {0, 0, 0};
     double total = 0.0;
     for (auto& seg : s.turns) {
       if (!seg.about_vertical) continue;
-      total += seg.gyro_angle_rad;
+      total += seg.vertical_angle_rad;
       seg.used = true;
-      ++axis_votes[seg.axis];
+      ++axis_votes[seg.axis];  // a is the vertical here
     }
-    num = total * 2.0 * kPi * options.known_turns;
-    den = std::pow(2.0 * kPi * options.known_turns, 2);
+    const int axis = static_cast<int>(std::max_element(axis_votes, axis_votes + 3) - axis_votes);
+    if (axis_votes[axis] > 0) {
+      known[axis] = total / (2.0 * kPi * options.known_turns);
+      measured[axis] = true;
+    }
   } else {
+    Eigen::Matrix3d N = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d b = Eigen::Vector3d::Zero();
     for (auto& seg : s.turns) {
-      if (!std::isfinite(seg.true_angle_rad) || std::fabs(seg.true_angle_rad) < 1.5 * kPi)
+      if (!std::isfinite(seg.true_angle_rad) || std::fabs(seg.true_angle_rad) < kMinTurn_rad)
         continue;
       seg.used = true;
-      ++axis_votes[seg.axis];
-      num += seg.gyro_angle_rad * seg.true_angle_rad;
-      den += seg.true_angle_rad * seg.true_angle_rad;
+      const Eigen::Vector3d w = seg.axis_body.cwiseProduct(seg.axis_body);
+      for (int ax = 0; ax < 3; ++ax) measured[ax] = measured[ax] || w(ax) >= kMeasuredAxisWeight;
+      const Eigen::Vector3d row = seg.true_angle_rad * w;
+      N += row * row.transpose();
+      b += row * seg.gyro_angle_rad;  // theta > 0: a points along the turn
+    }
+    // Unmeasured axes are held at 1: their share moves to the right side.
+    for (int ax = 0; ax < 3; ++ax) {
+      if (measured[ax]) continue;
+      b -= N.col(ax);
+      N.row(ax).setZero();
+      N.col(ax).setZero();
+      N(ax, ax) = 1.0;
+      b(ax) = 1.0;
+    }
+    if (measured[0] || measured[1] || measured[2]) {
+      const Eigen::Vector3d k = N.ldlt().solve(b);
+      for (int ax = 0; ax < 3; ++ax) known[ax] = measured[ax] ? k(ax) : NAN;
     }
   }
-  if (den > 0.0) {
-    const double k = num / den;
-    const int axis = static_cast<int>(std::max_element(axis_votes, axis_votes + 3) - axis_votes);
+  for (int ax = 0; ax < 3; ++ax) {
+    if (!measured[ax] || !std::isfinite(known[ax])) continue;
+    const double k = known[ax];
     if (std::fabs(k - 1.0) <= options.max_scale_error) {
-      cal.scale(axis) = k;
-      cal.scale_measured[axis] = true;
+      cal.scale(ax) = k;
+      cal.scale_measured[ax] = true;
       s.scale_ok = true;
-      s.message += fmt::format("; {} scale from turns: {:.4f}", "xyz"[axis], k);
+      s.message += fmt::format("; {} scale from turns: {:.4f}", "xyz"[ax], k);
     } else {
       s.message += fmt::format(
-          "; the turns give an implausible scale {:.3f} (wrong turn count?), not used", k);
+          "; the turns about {} give an implausible scale {:.3f} (wrong turn count?), not used",
+          "xyz"[ax], k);
     }
   }
   return s;

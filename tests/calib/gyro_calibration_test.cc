@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
 #include "calib/calib_synth.h"
@@ -54,6 +55,38 @@ TEST(GyroCalibrationTest, ScaleFromFullTurnsWithTheCompass) {
   EXPECT_NEAR(s.calibration.scale.z(), 1.02, kScaleTol);
   ASSERT_EQ(s.turns.size(), 1u);
   EXPECT_NEAR(s.turns[0].true_angle_rad, 6.0 * kPi, DegToRad(3.0));
+}
+
+TEST(GyroCalibrationTest, ScaleOfEveryAxisFromTumblesAndTiltedTurns) {
+  // Full turns about each body axis from a tilted start: the x and y turns
+  // are tumbles (axis horizontal), the z turn is about an axis 30 deg off
+  // the vertical. Each is a turn about a fixed axis, so each measures its
+  // axis' scale; the vertical projection alone would see none of them.
+  test::SynthDevice dev;
+  dev.gyro_scale = Eigen::Vector3d(0.98, 1.015, 1.02);
+  const double rate = 1.2;
+  const double turn_s = 2.0 * 2.0 * kPi / rate;  // two full turns
+  const std::vector<test::MotionSegment> motion = {{4.0, Eigen::Vector3d::Zero()},
+                                                   {turn_s, Eigen::Vector3d(rate, 0, 0)},
+                                                   {4.0, Eigen::Vector3d::Zero()},
+                                                   {turn_s, Eigen::Vector3d(0, -rate, 0)},
+                                                   {4.0, Eigen::Vector3d::Zero()},
+                                                   {turn_s, Eigen::Vector3d(0, 0, rate)},
+                                                   {4.0, Eigen::Vector3d::Zero()}};
+  const Eigen::Matrix3d tilted = Eigen::AngleAxisd(DegToRad(30.0), Eigen::Vector3d::UnitX())
+                                     .toRotationMatrix();
+  const SensorLog log = test::SimulateLog(motion, tilted, dev, 100.0, 8);
+  const GyroCalibrationSummary s = CalibrateGyro(log, {}, &dev.distortion);
+  ASSERT_TRUE(s.scale_ok) << s.message;
+  ASSERT_EQ(s.turns.size(), 3u);
+  // 2 turns, orientation error ~1 deg at each rest: 2 deg / 720 deg = 0.3 %.
+  constexpr double kScaleTol = 0.004;
+  for (int axis = 0; axis < 3; ++axis) {
+    EXPECT_TRUE(s.calibration.scale_measured[axis]) << axis;
+    EXPECT_NEAR(s.calibration.scale(axis), dev.gyro_scale(axis), kScaleTol) << axis;
+    EXPECT_TRUE(s.turns[axis].fixed_axis);
+    EXPECT_NEAR(s.turns[axis].true_angle_rad, 4.0 * kPi, DegToRad(3.0));
+  }
 }
 
 TEST(GyroCalibrationTest, ScaleFromAKnownTurnCount) {

@@ -41,6 +41,9 @@ TEST(DemoCliTest, QuickDemoRunsEndToEndAndTheMapBeatsTheRunWithoutIt) {
   // Calibration against the simulator's device truth.
   EXPECT_LT(j["calibration"]["hard_iron_error_uT"].get<double>(), 0.3);
   EXPECT_LT(j["calibration"]["soft_iron_error_pct"].get<double>(), 0.5);
+  // The dance's full turns (tumbles and turns, several axes) give every gyro
+  // axis its scale; 0.5 % = 1.8 deg per full turn.
+  EXPECT_LT(j["calibration"]["gyro_scale_error_pct"].get<double>(), 0.5);
 
   // Navigation: the map serves the compass, and the full map-aided run
   // (compass + map matching, what `navigate --site` does) beats the run

@@ -192,6 +192,38 @@ TEST_F(NavigateCliTest, TheProfilesMagnetometerAlignmentIsApplied) {
   EXPECT_NE(bad.err.find("mag_alignment.r_body_mag"), std::string::npos) << bad.err;
 }
 
+// The gyro scale factors a calibration measured are applied: the walk's
+// gyro is exact, so a profile that claims z reads 10 % high makes every
+// 90-degree turn 8 degrees short (the heading drifts off with the compass
+// off), a measured scale of 1 changes nothing, an unmeasured axis is left
+// alone, and an absurd scale is refused.
+TEST_F(NavigateCliTest, TheProfilesGyroScaleIsApplied) {
+  const auto run = [&](const std::string& name, const std::string& gyro) {
+    const std::string prof = *dir_ + "/" + name + ".json";
+    std::ofstream(prof) << R"({"gyro": )" << gyro << "}";
+    return RunMagmap({"navigate", *dir_ + "/walk.csv", "--device", prof, "--no-compass",
+                      "--no-gnss-after", "20", "--out", *dir_ + "/" + name + ".csv"});
+  };
+  const auto heading_rms = [&](const std::string& name) {
+    const RunResult e =
+        RunMagmap({"evaluate", *dir_ + "/" + name + ".csv", *dir_ + "/truth.csv", "--json"});
+    EXPECT_EQ(e.exit_code, 0) << e.err;
+    return nlohmann::json::parse(e.out).at("heading_rms_deg").get<double>();
+  };
+  ASSERT_EQ(run("gs_one", R"({"scale": [1, 1, 1], "scale_measured": [true, true, true]})").exit_code, 0);
+  ASSERT_EQ(run("gs_wrong", R"({"scale": [1, 1, 1.1], "scale_measured": [false, false, true]})").exit_code, 0);
+  ASSERT_EQ(run("gs_unmeasured", R"({"scale": [1, 1, 1.1], "scale_measured": [false, false, false]})").exit_code, 0);
+  const double one = heading_rms("gs_one"), wrong = heading_rms("gs_wrong"),
+               unmeasured = heading_rms("gs_unmeasured");
+  EXPECT_DOUBLE_EQ(one, unmeasured);
+  // Turns short by 8.2, 16.4, 24.5 deg over the last three legs: RMS ~15 deg.
+  EXPECT_GT(wrong, one + 5.0) << "one " << one << " wrong " << wrong;
+  const RunResult bad = run("gs_bad", R"({"scale": [1, 1, 5], "scale_measured": [true, true, true]})");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_EQ(CountLines(bad.err), 1) << bad.err;
+  EXPECT_NE(bad.err.find("gyro.scale"), std::string::npos) << bad.err;
+}
+
 TEST_F(NavigateCliTest, BadInputGivesExitCode2AndOneLine) {
   const std::string cfg = *dir_ + "/bad.yaml";
   std::ofstream(cfg) << "compass:\n  sigma_deg: 3\n  no_such_key: 1\n";

@@ -15,6 +15,7 @@
 #include "bench_registry.h"
 #include "magmap/calib/calibration_gates.h"
 #include "magmap/calib/compass_swing.h"
+#include "magmap/calib/gyro_calibration.h"
 #include "magmap/calib/mag_calibration.h"
 #include "magmap/navcore/data_paths.h"
 #include "magmap/navcore/frames.h"
@@ -108,7 +109,8 @@ std::vector<Measurement> BenchSimulatedDances(const BenchContext& ctx) {
   // Device 0 is the scenario's own (h, S in the YAML).
   devices[0].truth.hard_iron_uT = sc.device.mag.bias;
   devices[0].truth.soft_iron = sc.device.mag.matrix;
-  double worst_h = 0.0, worst_s = 0.0, worst_heading = 0.0;
+  double worst_h = 0.0, worst_s = 0.0, worst_heading = 0.0, worst_gyro_scale = 0.0;
+  int gyro_axes_measured = 3;
   for (const Device& d : devices) {
     sc.device.mag.bias = d.truth.hard_iron_uT;
     sc.device.mag.matrix = d.truth.soft_iron;
@@ -128,13 +130,29 @@ std::vector<Measurement> BenchSimulatedDances(const BenchContext& ctx) {
                                     truth.soft_iron.norm());
     worst_heading = std::max(
         worst_heading, HeadingErrorRmsDeg(truth, s.calibration, field_enu_uT, d.seed + 100));
+    // The gyro scale from the dance's full turns (gyro_calibration.h),
+    // against the diagonal of the simulated gyro matrix.
+    const GyroCalibrationSummary g = CalibrateGyro(out.log, {}, &s.calibration);
+    int measured = 0;
+    for (int axis = 0; axis < 3; ++axis) {
+      if (!g.calibration.scale_measured[axis]) continue;
+      ++measured;
+      worst_gyro_scale =
+          std::max(worst_gyro_scale, 100.0 * std::fabs(g.calibration.scale(axis) -
+                                                       out.device.gyro_matrix(axis, axis)));
+    }
+    gyro_axes_measured = std::min(gyro_axes_measured, measured);
   }
   return {{"hard iron error (worst of 3)", worst_h, "uT", "< 0.3 uT",
            [](double v) { return v < 0.3; }},
           {"S relative error, Frobenius (worst of 3)", worst_s, "%", "< 0.5 %",
            [](double v) { return v < 0.5; }},
           {"heading error, tilted <= 30 deg (worst of 3)", worst_heading, "deg RMS", "< 0.5 deg",
-           [](double v) { return v < 0.5; }}};
+           [](double v) { return v < 0.5; }},
+          {"gyro scale error from the full turns, worst axis (worst of 3)", worst_gyro_scale, "%",
+           "", nullptr},
+          {"gyro axes with a measured scale (fewest of 3)", static_cast<double>(gyro_axes_measured),
+           "", "", nullptr}};
 }
 
 SensorLog RealLog(const std::string& rel, const std::string& map) {

@@ -25,6 +25,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fcntl.h>
@@ -312,6 +313,14 @@ void RunDemo(const DemoArgs& a) {
                                tm["hard_iron_h_uT"][1].get<double>(),
                                tm["hard_iron_h_uT"][2].get<double>());
   const double s_err = Frobenius(cal["soft_iron"], tm["soft_iron_S"], &s_norm);
+  // Gyro scale: the worst measured axis against the simulated matrix' diagonal.
+  double gyro_scale_err_pct = NAN;
+  for (int axis = 0; axis < 3; ++axis) {
+    if (!cal["gyro"]["scale_measured"][axis].get<bool>()) continue;
+    const double e = 100.0 * std::fabs(cal["gyro"]["scale"][axis].get<double>() -
+                                       truth_dev["gyro"]["matrix_M"][axis][axis].get<double>());
+    gyro_scale_err_pct = std::isfinite(gyro_scale_err_pct) ? std::max(gyro_scale_err_pct, e) : e;
+  }
   const double distance = ev0["truth_distance_m"].get<double>();
   const auto ratio = [](double x, double y) { return y > 0.0 ? x / y : NAN; };
 
@@ -324,6 +333,7 @@ void RunDemo(const DemoArgs& a) {
       {"calibration",
        {{"hard_iron_error_uT", (h_est - h_true).norm()},
         {"soft_iron_error_pct", 100.0 * s_err / s_norm},
+        {"gyro_scale_error_pct", gyro_scale_err_pct},
         {"residual_rms_uT", cal["residual_rms_uT"]},
         {"passed", cal["passed"]}}},
       {"survey", {{"windows", imp["windows"]}, {"mag_samples", imp["mag_samples"]},
@@ -374,9 +384,9 @@ void RunDemo(const DemoArgs& a) {
   fmt::print("magmap demo: {} ({:.5f}, {:.5f}), {}\n", site.name, site.origin.lat_deg,
              site.origin.lon_deg, date);
   fmt::print("  calibration  hard iron error {:.2f} uT, soft iron error {:.2f} %, residual "
-             "{:.2f} uT (truth: the simulator's)\n",
+             "{:.2f} uT, gyro scale error {:.2f} % (truth: the simulator's)\n",
              (h_est - h_true).norm(), 100.0 * s_err / s_norm,
-             cal["residual_rms_uT"].get<double>());
+             cal["residual_rms_uT"].get<double>(), gyro_scale_err_pct);
   fmt::print("  survey       {:.0f} s walk, {} magnetometer windows\n",
              imp["duration_s"].get<double>(), imp["windows"].get<long long>());
   fmt::print("  map          version {}, grid {:.1f} m, residual {:.2f} uT per axis\n",

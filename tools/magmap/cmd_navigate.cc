@@ -115,7 +115,8 @@ void RunNavigate(const NavigateArgs& a) {
   const TrajectoryFormat out_format = ParseTrajectoryFormat(a.format, "--format");
   NavigatorOptions o;
   if (!a.config.empty()) ApplyNavConfig(a.config, &o);
-  if (!a.device.empty()) ApplyDeviceProfile(a.device, &o, a.profile_gyro_bias);
+  Eigen::Vector3d gyro_scale = Eigen::Vector3d::Ones();
+  if (!a.device.empty()) ApplyDeviceProfile(a.device, &o, a.profile_gyro_bias, &gyro_scale);
   ReadOptions ro;
   if (!a.input_format.empty()) ro.format = ParseLogFormat(a.input_format, "--input-format");
   ro.column_map_path = a.columns;
@@ -147,7 +148,8 @@ void RunNavigate(const NavigateArgs& a) {
                  site->map.floors.size());
   }
   std::fprintf(stderr, "[1/3] reading %s\n", a.log_path.c_str());
-  const SensorLog log = ReadLog(a.log_path, ro);
+  SensorLog log = ReadLog(a.log_path, ro);
+  ApplyGyroScale(gyro_scale, &log);
   if (!log.problems.empty())
     std::fprintf(stderr, "  %zu problem(s) in the log (see 'magmap log info')\n", log.problems.size());
   o.model = &model;

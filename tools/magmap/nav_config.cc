@@ -140,7 +140,8 @@ void ApplyNavConfig(const std::string& path, NavigatorOptions* o) {
   }
 }
 
-void ApplyDeviceProfile(const std::string& path, NavigatorOptions* o, bool use_gyro_bias) {
+void ApplyDeviceProfile(const std::string& path, NavigatorOptions* o, bool use_gyro_bias,
+                        Eigen::Vector3d* gyro_scale) {
   std::ifstream in(path);
   if (!in) throw InputError(path, 0, "", "cannot open the device profile");
   nlohmann::json j;
@@ -176,6 +177,23 @@ void ApplyDeviceProfile(const std::string& path, NavigatorOptions* o, bool use_g
   if (gyro->contains("bias_radps")) bias = Vec3((*gyro)["bias_radps"], path, "gyro.bias_radps");
   if (j.contains("gyro_bias_radps")) bias = Vec3(j["gyro_bias_radps"], path, "gyro_bias_radps");
   if (use_gyro_bias) o->gyro_bias_body_radps = bias;
+  if (gyro_scale != nullptr) {
+    *gyro_scale = Eigen::Vector3d::Ones();
+    if (gyro->contains("scale") && gyro->contains("scale_measured")) {
+      const Eigen::Vector3d k = Vec3((*gyro)["scale"], path, "gyro.scale");
+      const auto& measured = (*gyro)["scale_measured"];
+      if (!measured.is_array() || measured.size() != 3)
+        throw InputError(path, 0, "gyro.scale_measured", "expected 3 booleans");
+      for (int axis = 0; axis < 3; ++axis) {
+        if (!measured[axis].is_boolean())
+          throw InputError(path, 0, "gyro.scale_measured", "expected 3 booleans");
+        if (!measured[axis].get<bool>()) continue;
+        if (!(k(axis) > 0.5 && k(axis) < 2.0))
+          throw InputError(path, 0, "gyro.scale", "a scale factor outside 0.5-2");
+        (*gyro_scale)(axis) = k(axis);
+      }
+    }
+  }
   if (j.contains("mounting_offset_deg") && j["mounting_offset_deg"].is_number())
     o->mounting_offset_rad = DegToRad(j["mounting_offset_deg"].get<double>());
   if (j.contains("step_model") && j["step_model"].is_object()) {
@@ -188,6 +206,11 @@ void ApplyDeviceProfile(const std::string& path, NavigatorOptions* o, bool use_g
     if (s.contains("c_m_per_var")) o->step_length.c_m_per_var = s["c_m_per_var"].get<double>();
     if (s.contains("weinberg_k")) o->step_length.weinberg_k = s["weinberg_k"].get<double>();
   }
+}
+
+void ApplyGyroScale(const Eigen::Vector3d& scale, SensorLog* log) {
+  if (scale == Eigen::Vector3d::Ones()) return;
+  for (Vec3Sample& g : log->gyro_radps) g.v = g.v.cwiseQuotient(scale);
 }
 
 }  // namespace magmap::cli

@@ -5,7 +5,10 @@
 
 #include <string>
 
+#include <Eigen/Core>
+
 #include "magmap/navcore/navigator.h"
+#include "magmap/navcore/sensor_log.h"
 
 namespace magmap::cli {
 
@@ -21,7 +24,14 @@ void ApplyNavConfig(const std::string& path, NavigatorOptions* options);
 // next (turn-on repeatability of 0.1-1 deg/s is typical), so a bias
 // calibrated in another session is more often wrong than right; by default
 // the navigator finds it in the run itself (still intervals, compass, GNSS).
+// The gyro scale factors the calibration measured (gyro.scale where
+// gyro.scale_measured) go to `gyro_scale` when given (1 for the others): the
+// scale, unlike the bias, is a property of the part that stays put.
 void ApplyDeviceProfile(const std::string& path, NavigatorOptions* options,
-                        bool use_gyro_bias = false);
+                        bool use_gyro_bias = false, Eigen::Vector3d* gyro_scale = nullptr);
+
+// Undoes a gyro scale on a log: gyro = k .* omega + b becomes gyro / k =
+// omega + b / k, a constant bias again (the navigator estimates it).
+void ApplyGyroScale(const Eigen::Vector3d& scale, SensorLog* log);
 
 }  // namespace magmap::cli

@@ -1,5 +1,6 @@
 // Gyroscope calibration: the bias from still intervals found in the log, and
-// the scale factor of the vertical axis from full turns.
+// the scale factor of each axis the device was turned about (vertical) from
+// full turns.
 //
 // Model: gyro = k .* omega_body + b + noise (k the per-axis scale factor,
 // b the bias, rad/s). While the device rests, omega_body = 0 up to the earth
@@ -10,16 +11,24 @@
 // mean is small, merged and kept when long enough.
 //
 // Scale: between two still intervals the device may have been turned about
-// the vertical. The bias-corrected gyro projected on the vertical (tracked
-// from the accelerometer direction of the first interval, propagated with
-// the gyro) integrates to the turn angle theta_g; the true angle is
-// theta = 2 pi n + (psi_2 - psi_1), with psi the tilt-compensated compass
-// heading in the two intervals (or n given: known turns). n is the integer
-// that brings theta closest to theta_g; with |theta| >= 1.5 pi (a full turn,
-// give or take) and at least 95 % of the segment's rotation about the
-// vertical, the segment measures k_up = theta_g / theta. Segments are
-// combined by least squares, k = sum(theta_g theta) / sum(theta^2). The
-// axis whose scale is measured is the body axis closest to the vertical.
+// one axis. The bias-corrected gyro integrates to the vector v = int omega dt;
+// when |v| >= 98 % of int |omega| dt the axis stayed put (a rotation about a
+// fixed axis keeps that axis fixed in the body too), a = v / |v| and the
+// gyro's angle is theta_g = |v|. The true angle about a is
+// theta = 2 pi n + r . a, with r the rotation vector of the orientation
+// change between the two rests measured by the accelerometer and the
+// magnetometer (TRIAD: R_i^T R_{i+1} = Exp(theta a)), and n the integer that
+// brings theta closest to theta_g. To first order the gyro sees
+// theta_g = theta a^T K a = theta sum_i a_i^2 k_i (K = diag(k)), so every
+// full turn (|theta| >= 1.5 pi) about any fixed axis, tilted or not, is one
+// row of a least-squares problem for k. An axis is measured when a turn was
+// made within ~25 deg of it (a_i^2 >= 0.8); the others stay 1. Without a
+// magnetometer the user may give the number of full turns about the
+// vertical (known turns): the gyro projected on the vertical (tracked from
+// the accelerometer direction of the first rest, propagated with the gyro)
+// integrates to theta_g for segments with >= 95 % of their rotation about
+// the vertical, and k of the body axis closest to the vertical is
+// sum theta_g / (2 pi n).
 #pragma once
 
 #include <array>
@@ -69,12 +78,15 @@ struct GyroCalibration {
 };
 
 struct TurnSegment {
-  double t_begin_s = 0.0;      // end of the still interval before
-  double t_end_s = 0.0;        // start of the one after
-  int axis = 2;                // body axis closest to the vertical
-  double gyro_angle_rad = 0.0; // theta_g (about the vertical, counter-clockwise positive)
-  double true_angle_rad = NAN; // theta (NaN: no reference)
-  bool about_vertical = false; // >= 95 % of the rotation was about the vertical
+  double t_begin_s = 0.0;          // end of the still interval before
+  double t_end_s = 0.0;            // start of the one after
+  Eigen::Vector3d axis_body = Eigen::Vector3d::UnitZ();  // a (unit, body frame)
+  int axis = 2;                    // body axis closest to a
+  double gyro_angle_rad = 0.0;     // theta_g = |int omega dt| (about a, positive)
+  double true_angle_rad = NAN;     // theta about a (NaN: no reference)
+  bool fixed_axis = false;         // |int omega dt| >= 98 % of int |omega| dt
+  double vertical_angle_rad = 0.0; // gyro about the vertical, counter-clockwise positive
+  bool about_vertical = false;     // >= 95 % of the rotation was about the vertical
   bool used = false;
 };
 
