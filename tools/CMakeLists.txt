@@ -41,5 +41,6 @@ add_executable(magmap_bench
   bench/bench_calib.cc
   bench/bench_render.cc
   bench/bench_survey.cc
-  bench/bench_map_match.cc)
+  bench/bench_map_match.cc
+  bench/bench_map_ipin.cc)
 target_link_libraries(magmap_bench PRIVATE magmap_cli magmap_warnings)
