@@ -73,27 +73,16 @@ DrShape DeadReckonShape(const SensorLog& log, const ReferenceOptions& options) {
 
   // Level azimuth of the forward axis at each step: run the attitude filter
   // over the gyro with the latest accelerometer sample.
-  AttitudeEstimator att(options.attitude);
-  std::size_t ia = 0, is = 0;
+  LogAttitudeReplay att(log.acc_mps2, options.attitude);
+  std::size_t is = 1;
   const StepLengthModel length_model;
   Eigen::Vector2d pos = Eigen::Vector2d::Zero();
-  double prev_t = log.gyro_radps.front().t_s;
   shape.t_s.push_back(steps.front().t_s);
   shape.p.push_back(pos);
-  is = 1;
   for (const Vec3Sample& g : log.gyro_radps) {
-    while (ia + 1 < log.acc_mps2.size() && log.acc_mps2[ia + 1].t_s <= g.t_s) ++ia;
-    const Eigen::Vector3d& acc = log.acc_mps2[ia].v;
-    if (!att.initialized()) {
-      att.InitializeFromAccel(acc);
-    } else {
-      const double dt = g.t_s - prev_t;
-      // A gap or a repeated time stamp: no propagation over it.
-      if (dt > 0.0 && dt < 0.5) att.Update(g.v, acc, dt);
-    }
-    prev_t = g.t_s;
+    att.Advance(g);
     while (is < steps.size() && steps[is].t_s <= g.t_s) {
-      const double psi = AxisAzimuth(att.R_lvl_body(), fwd, fb);
+      const double psi = AxisAzimuth(att.estimator().R_lvl_body(), fwd, fb);
       const double len = length_model.Length(steps[is]);
       pos += len * Eigen::Vector2d(std::sin(psi), std::cos(psi));
       shape.t_s.push_back(steps[is].t_s);

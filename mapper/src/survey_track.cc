@@ -43,23 +43,12 @@ AttitudeTrack RunAttitude(const SensorLog& log, const AttitudeOptions& options) 
   AttitudeTrack out;
   out.t_s.reserve(log.gyro_radps.size());
   out.q_lvl_body.reserve(log.gyro_radps.size());
-  AttitudeEstimator att(options);
-  std::size_t ia = 0;
-  double prev_t = log.gyro_radps.front().t_s;
+  // Gaps are not integrated over; the heading knots absorb the jump.
+  LogAttitudeReplay att(log.acc_mps2, options);
   for (const Vec3Sample& g : log.gyro_radps) {
-    while (ia + 1 < log.acc_mps2.size() && log.acc_mps2[ia + 1].t_s <= g.t_s) ++ia;
-    const Eigen::Vector3d& acc = log.acc_mps2[ia].v;
-    if (!att.initialized()) {
-      att.InitializeFromAccel(acc);
-    } else {
-      const double dt = g.t_s - prev_t;
-      // Repeated time stamps and long gaps are not integrated over (a gap's
-      // rotation is unknown; the heading knots absorb the jump).
-      if (dt > 0.0 && dt < 0.5) att.Update(g.v, acc, dt);
-    }
-    prev_t = g.t_s;
+    att.Advance(g);
     out.t_s.push_back(g.t_s);
-    out.q_lvl_body.push_back(att.q_lvl_body());
+    out.q_lvl_body.push_back(att.estimator().q_lvl_body());
   }
   return out;
 }

@@ -90,4 +90,17 @@ double AxisAzimuth(const Eigen::Matrix3d& R_lvl_body, const Eigen::Vector3d& axi
   return std::atan2(blend.x(), blend.y());
 }
 
+void LogAttitudeReplay::Advance(const Vec3Sample& gyro) {
+  if (acc_.empty()) return;
+  while (ia_ + 1 < acc_.size() && acc_[ia_ + 1].t_s <= gyro.t_s) ++ia_;
+  const Eigen::Vector3d& acc = acc_[ia_].v;
+  if (!estimator_.initialized()) {
+    estimator_.InitializeFromAccel(acc);
+  } else {
+    const double dt = gyro.t_s - prev_t_s_;
+    if (dt > 0.0 && dt < max_gap_s_) estimator_.Update(gyro.v, acc, dt);
+  }
+  prev_t_s_ = gyro.t_s;
+}
+
 }  // namespace magmap

@@ -38,8 +38,13 @@
 // the filter has no preferred body axis.
 #pragma once
 
+#include <cstddef>
+#include <vector>
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+
+#include "magmap/navcore/sensor_log.h"
 
 namespace magmap {
 
@@ -96,6 +101,31 @@ class AttitudeEstimator {
   Eigen::Vector3d bias_body_radps_ = Eigen::Vector3d::Zero();
   bool initialized_ = false;
   double time_since_init_s_ = 0.0;
+};
+
+// An AttitudeEstimator run over a recorded log, one gyro sample at a time,
+// each with the latest accelerometer sample at or before it: initialised
+// from the accelerometer at the first gyro sample, no propagation over a
+// repeated time stamp or a gap of `max_gap_s` or more (a gap's rotation is
+// unknown; the tilt correction recovers from it). The offline users of the
+// attitude (the survey track, the reference trajectory's dead reckoning)
+// share it; `acc` must outlive it.
+class LogAttitudeReplay {
+ public:
+  LogAttitudeReplay(const std::vector<Vec3Sample>& acc, const AttitudeOptions& options,
+                    double max_gap_s = 0.5)
+      : acc_(acc), estimator_(options), max_gap_s_(max_gap_s) {}
+
+  // The next gyro sample (time order).
+  void Advance(const Vec3Sample& gyro);
+  const AttitudeEstimator& estimator() const { return estimator_; }
+
+ private:
+  const std::vector<Vec3Sample>& acc_;
+  AttitudeEstimator estimator_;
+  double max_gap_s_;
+  std::size_t ia_ = 0;
+  double prev_t_s_ = 0.0;
 };
 
 // Azimuth (rad, clockwise from the frame's y/north axis) of a body axis
