@@ -119,4 +119,5 @@ routes:
     start_offset_s: 1800
     floor: 1
     speed_mps: 1.0
-    lanes: {from_m: [72, 12], to_m: [98, 38], spacing_m: 2.5, along: east}
+    # 1.25 m from B's column rows (y = 14.5 + 7.5 k), not through them.
+    lanes: {from_m: [72, 13.25], to_m: [98, 38], spacing_m: 2.5, along: east}

@@ -12,12 +12,18 @@ steps:
   min_swing_mps2: 0.6         # valley-to-peak
   min_interval_s: 0.3
   max_interval_s: 1.5         # longer: a new walk starts
+  rhythm_min_steps: 3         # a candidate in the walk's rhythm (after this many intervals) ...
+  rhythm_min_frac: 0.75       # ... at 0.75 to 1.5 x the median interval ...
+  rhythm_max_frac: 1.5
+  rhythm_min_peak_mps2: 0.0   # ... needs only this peak: the weak last step of a walk
 step_length:
   model: linear               # linear (L = a + b f + c var) or weinberg (L = K (amax - amin)^1/4)
   a_m: 0.30
   b_m_per_hz: 0.25
   c_m_per_var: 0.0
   weinberg_k: 0.45
+  backward_factor: 1.0        # backward steps: this times the model's length (0.6 typical)
+  side_factor: 1.0            # side steps (left/right; 0.5 typical)
 noise:
   gyro_arw_deg_sqrt_s: 0.2
   gyro_bias_rw_deg_s_sqrt_s: 0.00115
@@ -41,6 +47,10 @@ compass:
   local_max_rel_std: 0.04     # ... and steady: relative std of |m| below this
   local_magnitude_tol_frac: 0.05  # | |m| - local |m| | / local |m|
   local_inclination_tol_deg: 3.4  # | inclination - local inclination |
+  field_fit: true             # learn the device's residual horizontal field error (hard iron, tilt) online
+  field_fit_tau_s: 600.0      # its forgetting time
+  field_fit_min_spread: 0.2   # headings seen: eigenvalue of cov(cos, sin) of the field azimuth (0.5: all around)
+  field_fit_max_rel: 0.05     # bound of the error, fraction of the horizontal field
 gnss:
   min_sigma_m: 1.5
   sigma_scale: 1.0            # reported accuracy x scale = 1 sigma

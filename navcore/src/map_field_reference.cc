@@ -43,8 +43,10 @@ bool MapFieldReference::Lookup(const Eigen::Vector2d& p_en_m, int floor,
     return false;
   }
   const LayerSample sig = sample(layer::kSigmaDeviation);
-  out->deviation_sigma_rad =
-      std::isfinite(sig.value) ? DegToRad(sig.value) : options_.default_sigma_deviation_rad;
+  out->deviation_sigma_rad = std::isfinite(sig.value)
+                                ? options_.sigma_scale * DegToRad(sig.value)
+                                : options_.default_sigma_deviation_rad;
+  if (out->deviation_sigma_rad > options_.max_sigma_deviation_rad) return false;
   if (f.field_enu_uT.allFinite()) {
     const Eigen::Vector3d F = f.field_enu_uT;
     out->magnitude_uT = F.norm();

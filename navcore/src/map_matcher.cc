@@ -138,7 +138,7 @@ FloorTable BuildFloorTable(const FloorMap& fm, const MapMatcherOptions& o) {
     Eigen::Vector3d var = Eigen::Vector3d::Constant(def_var);
     for (int c = 0; c < 3; ++c)
       if (sig[c] != nullptr && std::isfinite(sig[c]->values[k]))
-        var[c] = sig[c]->values[k] * sig[c]->values[k];
+        var[c] = o.map_sigma_scale * o.map_sigma_scale * sig[c]->values[k] * sig[c]->values[k];
     const Eigen::Vector3d u = F / norm;
     t.mag_uT[k] = norm;
     t.up_uT[k] = F.z();
@@ -227,8 +227,9 @@ std::string MapMatcherOptions::Validate() const {
                            max_coverage_m};
   for (double v : nonneg)
     if (!(v >= 0.0 && std::isfinite(v))) return "noise, spread, coverage and lag options: must be >= 0";
-  if (!(meas_sigma_magnitude_uT > 0.0 && meas_sigma_up_uT > 0.0 && default_map_sigma_uT > 0.0))
-    return "meas_sigma_*_uT, default_map_sigma_uT: must be positive";
+  if (!(meas_sigma_magnitude_uT > 0.0 && meas_sigma_up_uT > 0.0 && default_map_sigma_uT > 0.0 &&
+        map_sigma_scale > 0.0 && std::isfinite(map_sigma_scale)))
+    return "meas_sigma_*_uT, default_map_sigma_uT, map_sigma_scale: must be positive";
   if (!(outlier_probability > 0.0 && outlier_probability < 1.0))
     return "outlier_probability: must be within (0, 1)";
   if (!(outlier_width_uT > 0.0)) return "outlier_width_uT: must be positive";
@@ -239,6 +240,8 @@ std::string MapMatcherOptions::Validate() const {
     return "nonforward_*_probability: must be within [0, 1]";
   if (!(nonforward_length_sigma >= 0.0 && nonforward_length_sigma < 5.0))
     return "nonforward_length_sigma: must be within [0, 5)";
+  if (!(min_fix_sigma_m > 0.0 && std::isfinite(min_fix_sigma_m)))
+    return "min_fix_sigma_m: must be positive";
   if (!(min_half_window_s > 0.0 && max_half_window_s >= min_half_window_s))
     return "min_half_window_s, max_half_window_s: need 0 < min <= max";
   return "";
@@ -548,6 +551,39 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
         up.fused = true;
         ++sum.updates_fused;
       }
+    }
+    if (o.use_dr_fixes && pk.gnss_mode) {
+      // The DR anchored by GNSS: its position and covariance weigh the
+      // particles (a Gaussian in the particle's position),
+      //   l_i = exp(-1/2 d_i^T C^-1 d_i),  d_i = p_i - p_DR,
+      // C the DR's position covariance, its diagonal at least
+      // min_fix_sigma_m^2 (a DR that claims centimetres would collapse the
+      // cloud onto one particle).
+      const double f2 = o.min_fix_sigma_m * o.min_fix_sigma_m;
+      const double cee = std::max(pk.sigma_east_m * pk.sigma_east_m, f2);
+      const double cnn = std::max(pk.sigma_north_m * pk.sigma_north_m, f2);
+      // Clamp the correlation below 1: C stays positive definite.
+      const double lim = 0.99 * std::sqrt(cee * cnn);
+      const double cen = std::isfinite(pk.cov_en_m2) ? std::clamp(pk.cov_en_m2, -lim, lim) : 0.0;
+      const double det = cee * cnn - cen * cen;
+      double max_ll = -std::numeric_limits<double>::infinity();
+      for (std::size_t i = 0; i < Nz; ++i) {
+        const double de = s.e_m[i] - dr_m[k].x(), dn = s.n_m[i] - dr_m[k].y();
+        loglik[i] = -0.5 * (cnn * de * de - 2.0 * cen * de * dn + cee * dn * dn) / det;
+        max_ll = std::max(max_ll, loglik[i]);
+      }
+      double wsum = 0.0;
+      for (std::size_t i = 0; i < Nz; ++i) {
+        w[i] *= std::exp(loglik[i] - max_ll);
+        wsum += w[i];
+      }
+      if (!(wsum > 0.0) || !std::isfinite(wsum)) {
+        std::fill(w.begin(), w.end(), 1.0 / N);
+      } else {
+        for (double& x : w) x /= wsum;
+      }
+      up.anchored = true;
+      ++sum.updates_anchored;
     }
     double w2 = 0.0;
     for (double x : w) w2 += x * x;

@@ -236,6 +236,88 @@ struct CompassAccumulator {
   void Reset() { *this = CompassAccumulator{}; }
 };
 
+// The device's residual horizontal field error, learnt online from the
+// magnetometer itself. A horizontal error vector e fixed to the device -
+// the hard iron the calibration left or that drifted since, and the tilt
+// error of an accelerometer bias or misalignment (tilt delta puts Z delta of
+// the vertical field Z into the levelled horizontal field, ~0.4 uT per
+// 0.5 degree at mid latitudes) - adds to the horizontal field H in the
+// device's level frame. With theta the field's azimuth from the device's
+// forward axis (clockwise) and u(theta) = (sin theta, cos theta) in
+// (right, forward) coordinates, to first order in |e| / H:
+//   |h|     = H + e . u(theta)                       (magnitude)
+//   theta_m = theta + e . u'(theta) / H,  u' = (cos theta, -sin theta)
+// so the compass azimuth (beta - theta_m) errs by -e . u'(theta) / H: a
+// heading-dependent error that no constant compass bias absorbs and that,
+// over a closed loop, accumulates into a drift along one direction
+// (about |e| / 2H of the distance walked). The magnitude sees the same e:
+// as the walker turns through the headings, a least-squares fit of
+//   |h| - H_expected = c + e_y cos theta + e_x sin theta
+// over the windows the compass gate accepted (exponentially forgotten over
+// tau, so a drifting hard iron is followed) gives e without any heading
+// reference (the classic "swing" calibration of a compass, done while
+// walking; e.g. Caruso, "Applications of magnetic sensors for low cost
+// compass systems", IEEE PLANS 2000, Sec. on hard-iron compensation).
+// It is applied only once the fitted headings span enough of the circle.
+class HorizontalFieldFit {
+ public:
+  HorizontalFieldFit(double tau_s, double min_spread, double max_rel) :
+      tau_s_(tau_s), min_spread_(min_spread), max_rel_(max_rel) {}
+  // One sample of the current window: residual magnitude and theta.
+  void AddSample(double residual_uT, double theta_rad) {
+    const Eigen::Vector3d h(1.0, std::cos(theta_rad), std::sin(theta_rad));
+    win_N_ += h * h.transpose();
+    win_r_ += h * residual_uT;
+  }
+  // Ends the window at t_s: folds it in when accepted, drops it otherwise.
+  void EndWindow(double t_s, bool accepted) {
+    if (accepted && win_N_(0, 0) > 0.0) {
+      const double decay = last_t_ < 0.0 ? 1.0 : std::exp(-std::max(0.0, t_s - last_t_) / tau_s_);
+      N_ = decay * N_ + win_N_;
+      r_ = decay * r_ + win_r_;
+      last_t_ = t_s;
+      Solve();
+    }
+    win_N_.setZero();
+    win_r_.setZero();
+  }
+  // Compass correction (rad) to add at field azimuth theta (rad from the
+  // forward axis) with horizontal field H (uT); 0 until the fit is usable.
+  double Correction(double theta_rad, double H_uT) const {
+    if (!usable_ || H_uT <= 0.0) return 0.0;
+    // A fit beyond max_rel H is no residual error (a disturbance the gate
+    // let through, a wrong expectation): bounded to it.
+    const double k = std::min(1.0, max_rel_ * H_uT / std::max(1e-9, std::hypot(e_x_, e_y_)));
+    return k * (e_x_ * std::cos(theta_rad) - e_y_ * std::sin(theta_rad)) / H_uT;
+  }
+  bool usable() const { return usable_; }
+
+ private:
+  void Solve() {
+    const double n = N_(0, 0);
+    // Heading spread: the covariance of (cos, sin) theta over the samples
+    // (0.5 I for headings spread evenly; one heading gives 0).
+    const Eigen::Vector2d m = N_.block<2, 1>(1, 0) / n;
+    const Eigen::Matrix2d C = N_.block<2, 2>(1, 1) / n - m * m.transpose();
+    // Its smaller eigenvalue (closed form for a symmetric 2x2).
+    const double half_diff = 0.5 * (C(0, 0) - C(1, 1));
+    const double spread = 0.5 * C.trace() - std::hypot(half_diff, C(0, 1));
+    if (spread < min_spread_) return;  // keep the last usable estimate
+    const Eigen::Vector3d x = N_.ldlt().solve(r_);
+    if (!x.allFinite()) return;
+    e_y_ = x(1);
+    e_x_ = x(2);
+    usable_ = true;
+  }
+
+  double tau_s_, min_spread_, max_rel_;
+  Eigen::Matrix3d N_ = Eigen::Matrix3d::Zero(), win_N_ = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d r_ = Eigen::Vector3d::Zero(), win_r_ = Eigen::Vector3d::Zero();
+  double last_t_ = -1.0;
+  double e_x_ = 0.0, e_y_ = 0.0;
+  bool usable_ = false;
+};
+
 void DefaultAxes(AxisConvention axes, Eigen::Vector3d* fwd, Eigen::Vector3d* fallback) {
   switch (axes) {
     case AxisConvention::kAndroid:
@@ -364,6 +446,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
   YawHistory yaw_hist;
   AccWindow acc_win;
   CompassAccumulator compass_acc;
+  HorizontalFieldFit field_fit(opt.field_fit_tau_s, opt.field_fit_min_spread, opt.field_fit_max_rel);
   bool azimuth_known = std::isfinite(opt.start_azimuth_deg);
 
   Eigen::Vector3d latest_acc = log.acc_mps2.front().v;
@@ -479,6 +562,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
     // The samples' offsets already hold the map's deviation.
     const double z = WrapPi(psi_gyro + w.offset_rad);
     if (!azimuth_known) {
+      field_fit.EndWindow(t, false);
       const bool usable = w.spread_rad <= opt.compass_gate.spread_max_rad;
       if (!usable) return CompassDecision::kSpread;
       filter.ResetSlot(Slot::kAzimuth, WrapPi(z - filter.x()(Slot::kCompassBias)),
@@ -489,6 +573,9 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
     }
     const UpdateStatus test = filter.TestAzimuth(z, 0.0, var, true, opt.compass_gate_chi2);
     const CompassDecision d = gate.Decide(t, w, test.test_ratio <= 1.0, !*map_used);
+    // Only windows the gate passed as they are teach the field fit (a
+    // disturbance must not be learnt as the device's own error).
+    field_fit.EndWindow(t, d == CompassDecision::kFuse);
     if (d == CompassDecision::kFuse) {
       filter.UpdateAzimuth(z, 0.0, var, true, opt.compass_gate_chi2, true);
       ++sum.compass_fused;
@@ -537,6 +624,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
     filter.set_recording(opt.smooth);
     pending_dpsi = 0.0;
     compass_acc.Reset();
+    field_fit.EndWindow(t, false);
     emit(t, false, MotionDirection::kForward, 0.0, CompassDecision::kNone, false);
   };
 
@@ -580,12 +668,21 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
         filter.PropagateGyro(t, pending_dpsi, noise);
         pending_dpsi = 0.0;
         const double interval = step.interval_s > 0.0 ? step.interval_s : last_step_interval;
-        const double win = std::min(1.5, std::max(0.6, 2.0 * interval));
+        // The classifier's window spans about two steps of the current gait.
+        // A step after a hesitation (a long interval, e.g. the first side
+        // step after a backward stretch's last step) takes the pace of the
+        // steps before it, as a first step of a walk does: twice its own
+        // interval would reach back into the previous manoeuvre.
+        const double win = std::min(1.5, std::max(0.6, 2.0 * std::min(interval, last_step_interval)));
         acc_win.Extract(step.t_s - win + 0.1, step.t_s + 0.1, &wv, &wf, &wl);
         const MotionDirection dir = classifier.Classify(wv, wf, wl);
         if (step.interval_s > 0.0) last_step_interval = step.interval_s;
         if (step.first_of_walk || t - last_step_t > 1.5) walk_start_t = step.t_s;
-        const double length = opt.step_length.Length(step);
+        const double length =
+            opt.step_length.Length(step) *
+            (dir == MotionDirection::kBackward ? opt.step_length.backward_factor
+             : dir == MotionDirection::kForward ? 1.0
+                                                : opt.step_length.side_factor);
         last_step_model_length_m = length;
         last_step_model_interval_s = step.interval_s;
         const double w = swing_correction_over(t, interval) + opt.mounting_offset_rad +
@@ -660,7 +757,16 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
           FieldExpectation fe;
           if (filter.initialized()) field_expectation(t, &fe);
           else model_ref.Lookup(start_en, opt.start_floor, &fe);
-          compass_acc.Add(WrapPi(compass + fe.deviation_rad - psi_gyro), m.norm(),
+          double fit_correction = 0.0;
+          if (opt.field_fit) {
+            const double theta = std::atan2(m_lvl.x(), m_lvl.y()) - beta;
+            const double h_exp = fe.magnitude_uT * std::cos(fe.inclination_rad);
+            if (h_exp > 0.0) {
+              field_fit.AddSample(h - h_exp, theta);
+              fit_correction = field_fit.Correction(theta, h_exp);
+            }
+          }
+          compass_acc.Add(WrapPi(compass + fit_correction + fe.deviation_rad - psi_gyro), m.norm(),
                           std::atan2(-m_lvl.z(), h), fe);
         }
       }

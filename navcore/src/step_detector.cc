@@ -88,8 +88,18 @@ bool StepDetector::Add(double t_s, double acc_norm_mps2, StepEvent* step) {
       if (t_peak - last_step_t_ > options_.max_interval_s) recent_swings_.clear();
       const double adaptive =
           recent_swings_.size() >= 3 ? options_.adaptive_fraction * MedianOf(recent_swings_) : 0.0;
-      if (peak_ >= options_.min_peak_mps2 && swing >= options_.min_swing_mps2 &&
-          swing >= adaptive && t_peak - last_step_t_ >= options_.min_interval_s) {
+      // In the walk's rhythm (the header explains why): the peak test relaxes.
+      const double since = t_peak - last_step_t_;
+      const double median_interval = MedianOf(recent_intervals_);
+      const bool in_rhythm =
+          !last_relaxed_ && static_cast<int>(recent_intervals_.size()) >= options_.rhythm_min_steps &&
+          since >= options_.rhythm_min_frac * median_interval &&
+          since <= options_.rhythm_max_frac * median_interval;
+      const bool peak_ok = peak_ >= options_.min_peak_mps2;
+      const bool relaxed_ok = in_rhythm && peak_ >= options_.rhythm_min_peak_mps2;
+      if ((peak_ok || relaxed_ok) && swing >= options_.min_swing_mps2 && swing >= adaptive &&
+          since >= options_.min_interval_s) {
+        last_relaxed_ = !peak_ok;
         StepEvent e;
         e.t_s = t_peak;
         const double interval = t_peak - last_step_t_;
@@ -112,6 +122,10 @@ bool StepDetector::Add(double t_s, double acc_norm_mps2, StepEvent* step) {
         *step = e;
         confirmed = true;
         last_step_t_ = t_peak;
+        // A step that passed only the relaxed test is far weaker than the
+        // gait before it: the gait is changing (a stop, a slower mode), and
+        // the swings of the old gait would reject the new one's first steps.
+        if (last_relaxed_) recent_swings_.clear();
         recent_swings_.push_back(swing);
         if (recent_swings_.size() > 8) recent_swings_.pop_front();
         win_sum_ = win_sum2_ = 0.0;

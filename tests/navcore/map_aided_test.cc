@@ -217,5 +217,36 @@ TEST(MapAidedTest, LookupGivesDeviationGradientAndExpectation) {
   EXPECT_FALSE(ref.Lookup(Eigen::Vector2d(10.0, 0.0), 0, &fe));
 }
 
+TEST(MapAidedTest, SigmaScaleAndPoorMapRejection) {
+  // The map's sigma layer (0.5 deg here) times sigma_scale is what the
+  // navigator adds to the compass variance; above max_sigma_deviation_rad
+  // the map is not trusted and the lookup falls back (returns false).
+  Fixture fx;
+  MapFieldReferenceOptions mo;
+  mo.wmm_declination_rad = std::atan2(fx.wmm.x(), fx.wmm.y());
+  mo.sigma_scale = 3.0;
+  FieldExpectation fe;
+  ASSERT_TRUE(MapFieldReference(fx.map, mo).Lookup(Eigen::Vector2d(20.0, 0.0), 0, &fe));
+  EXPECT_NEAR(fe.deviation_sigma_rad, DegToRad(1.5), 1e-9);
+  mo.max_sigma_deviation_rad = DegToRad(1.0);
+  EXPECT_FALSE(MapFieldReference(fx.map, mo).Lookup(Eigen::Vector2d(20.0, 0.0), 0, &fe));
+  mo.sigma_scale = 1.0;
+  EXPECT_TRUE(MapFieldReference(fx.map, mo).Lookup(Eigen::Vector2d(20.0, 0.0), 0, &fe));
+}
+
+TEST(MapAidedTest, OneFloorOfATallerBuildingServesOnlyItsFloor) {
+  // A map of floor 0 only: by default it serves every floor (a one-floor
+  // building whose barometer drifts); with single_floor_for_all off, a
+  // walker on floor 1 falls back to the model.
+  Fixture fx;
+  MapFieldReferenceOptions mo;
+  mo.wmm_declination_rad = std::atan2(fx.wmm.x(), fx.wmm.y());
+  FieldExpectation fe;
+  EXPECT_TRUE(MapFieldReference(fx.map, mo).Lookup(Eigen::Vector2d(20.0, 0.0), 1, &fe));
+  mo.single_floor_for_all = false;
+  EXPECT_FALSE(MapFieldReference(fx.map, mo).Lookup(Eigen::Vector2d(20.0, 0.0), 1, &fe));
+  EXPECT_TRUE(MapFieldReference(fx.map, mo).Lookup(Eigen::Vector2d(20.0, 0.0), 0, &fe));
+}
+
 }  // namespace
 }  // namespace magmap

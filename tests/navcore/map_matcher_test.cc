@@ -4,7 +4,9 @@
 // scale (independent of the navigator, so the test judges the matcher): the
 // matcher bounds the error and beats the DR; on a flat map (no information)
 // it stays with the DR; it is deterministic for a seed, recovers from a poor
-// start, shrugs off magnetometer disturbances, and refuses bad inputs.
+// start, shrugs off magnetometer disturbances, holds the cloud where the DR
+// is anchored by GNSS, calibrates an overstated map sigma, and refuses bad
+// inputs.
 #include <cmath>
 #include <random>
 
@@ -318,6 +320,53 @@ TEST(MapMatcherTest, OutsideTheMapTheDrIsKept) {
   EXPECT_LT(r.summary.mean_correction_m, 1.5);
 }
 
+TEST(MapMatcherTest, GnssAnchoredDrHoldsTheCloud) {
+  // A flat map (no information) and random walks far larger than the
+  // defaults: on its own the cloud spreads over metres and its mean wanders
+  // off the DR; where the DR is anchored by GNSS (gnss_mode, 0.5 m) its
+  // position weighs the particles and the output stays on it.
+  const World w = MakeWorld(true, 0.0, 0.0);
+  NavResult anchored = w.dr;
+  for (TrajectoryPoint& p : anchored.points) p.gnss_mode = true;
+  MapMatcherOptions o;
+  o.heading_rw_rad_per_sqrt_m = 0.05;   // 0.7 rad after the 216 m walk
+  o.step_scale_rw_per_sqrt_m = 0.02;
+  const auto mean_sigma = [](const MapMatchResult& r) {
+    double s = 0.0;
+    for (const auto& p : r.points) s += std::hypot(p.sigma_east_m, p.sigma_north_m);
+    return s / static_cast<double>(r.points.size());
+  };
+  const MapMatchResult held = MatchToMap(w.log, anchored, MakeMap(true), NavOptions(), o);
+  o.use_dr_fixes = false;
+  const MapMatchResult free = MatchToMap(w.log, anchored, MakeMap(true), NavOptions(), o);
+  constexpr double kHeldSigma_m = 1.0;   // the anchor's 0.5 m per axis (0.7 m seen)
+  constexpr double kFreeSigma_m = 3.0;   // tens of metres by the end
+  EXPECT_LT(mean_sigma(held), kHeldSigma_m);
+  EXPECT_GT(mean_sigma(free), kFreeSigma_m);
+  constexpr double kHeldMeanTol_m = 0.5;  // the DR is the truth here
+  EXPECT_LT(Evaluate(held.points, w.truth).mean_m, kHeldMeanTol_m);
+  EXPECT_GT(held.summary.updates_anchored, 400);
+  EXPECT_EQ(free.summary.updates_anchored, 0);
+}
+
+TEST(MapMatcherTest, MapSigmaScaleCalibratesAnOverstatedMap) {
+  // The map is good to 0.3 uT but its sigma layers claim 3 uT: the
+  // likelihood is flatter than it should be. map_sigma_scale = 0.1 restores
+  // the calibration, and the match is as good as with honest layers.
+  const World w = MakeWorld(false, kDriftDps, kScaleErr);
+  SiteMap map = MakeMap(false);
+  for (const char* name : {layer::kSigmaFieldEast, layer::kSigmaFieldNorth, layer::kSigmaFieldUp})
+    map.floors[0].FindLayer(name)->values.assign(map.floors[0].grid.NodeCount(), 3.0);
+  MapMatcherOptions o;
+  o.map_sigma_scale = 0.1;
+  const Errors scaled = Evaluate(MatchToMap(w.log, w.dr, map, NavOptions(), o).points, w.truth);
+  const Errors honest = Evaluate(MatchToMap(w.log, w.dr, MakeMap(false), NavOptions()).points, w.truth);
+  constexpr double kSameTol_m = 0.05;  // same likelihood, same seed: the same run up to rounding
+  EXPECT_NEAR(scaled.mean_m, honest.mean_m, kSameTol_m);
+  o.map_sigma_scale = 0.0;
+  EXPECT_FALSE(o.Validate().empty());
+}
+
 TEST(MapMatcherTest, BadInputsAreInputErrors) {
   const World w = MakeWorld(false, kDriftDps, kScaleErr);
   const SiteMap map = MakeMap(false);
@@ -353,6 +402,9 @@ TEST(MapMatcherTest, BadInputsAreInputErrors) {
   o = MapMatcherOptions{};
   o.update_distance_m = 0.0;
   EXPECT_FALSE(o.Validate().empty());
+  o = MapMatcherOptions{};
+  o.min_fix_sigma_m = 0.0;
+  EXPECT_THROW(MatchToMap(w.log, w.dr, map, nav, o), InputError);
 }
 
 }  // namespace

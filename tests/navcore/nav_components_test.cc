@@ -91,6 +91,79 @@ TEST(StepDetectorTest, FidgetingBelowTheSwingThresholdIsNotAStep) {
   EXPECT_EQ(StepDetector::DetectAll(t, a).size(), 0u);
 }
 
+// |a| - g of a slow walk (backward or side steps: ~1 m/s^2 each way at
+// 1.45 Hz) of `steps` steps whose last one is weak: a foot set down to stop
+// lifts |a| only `last_peak_mps2` above gravity after a normal valley, and
+// |a| settles with a dip as weak as that peak. Before that dip come
+// `weak_after` cycles with weak peaks and normal valleys; then standing
+// with white noise. Step k's
+// peak is at (k + 0.25) / f.
+struct SlowWalk {
+  std::vector<double> t, a;
+  std::vector<double> step_t_s;
+};
+SlowWalk SlowWalkEndingWeakly(int steps, double last_peak_mps2, int weak_after, double stand_s,
+                              double noise_mps2, unsigned seed) {
+  constexpr double kRate_hz = 100.0, kStep_hz = 1.45, kAmp_mps2 = 1.0;
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0.0, noise_mps2);
+  SlowWalk w;
+  const double walk_s = (steps + weak_after) / kStep_hz;
+  for (int i = 0; i < static_cast<int>((walk_s + stand_s) * kRate_hz); ++i) {
+    const double t = i / kRate_hz;
+    const int cycle = static_cast<int>(t * kStep_hz);
+    double x = 0.0;
+    if (t < walk_s) {
+      const double s = std::sin(2.0 * kPi * kStep_hz * t);
+      // Positive half: the step's peak; negative half: the valley before the next.
+      const bool weak = cycle >= steps - 1;
+      x = s > 0.0 ? (weak ? last_peak_mps2 : kAmp_mps2) * s : kAmp_mps2 * s;
+      // The walker comes to rest: the last valley is as weak as the peak.
+      if (cycle == steps + weak_after - 1 && s < 0.0) x = last_peak_mps2 * s;
+    }
+    w.t.push_back(t);
+    w.a.push_back(kStandardGravity_mps2 + x + noise(rng));
+  }
+  for (int k = 0; k < steps; ++k) w.step_t_s.push_back((k + 0.25) / kStep_hz);
+  return w;
+}
+
+// The filter's delay compensation leaves a few samples of timing error.
+constexpr double kStepTimeTol_s = 0.08;
+
+TEST(StepDetectorTest, FindsTheWeakLastStepOfASlowWalk) {
+  // The last step peaks only 0.1 m/s^2 above gravity (the simulator's
+  // backward stretches end like this), far below min_peak_mps2.
+  const SlowWalk w = SlowWalkEndingWeakly(10, 0.1, 0, 20.0, 0.02, 3);
+  const auto steps = StepDetector::DetectAll(w.t, w.a);
+  ASSERT_EQ(steps.size(), w.step_t_s.size());
+  // The first step of a walk from rest shows no valley before it; from
+  // the second on, each detection lies at its heel strike.
+  for (std::size_t k = 1; k < steps.size(); ++k)
+    EXPECT_NEAR(steps[k].t_s, w.step_t_s[k], kStepTimeTol_s) << "step " << k;
+  // Without the rhythm test the peak threshold alone misses it.
+  StepDetectorOptions no_rhythm;
+  no_rhythm.rhythm_min_steps = 1000;
+  EXPECT_EQ(StepDetector::DetectAll(w.t, w.a, no_rhythm).size(), w.step_t_s.size() - 1);
+}
+
+TEST(StepDetectorTest, OnlyOneWeakStepContinuesAWalk) {
+  // After the weak last step the device keeps bobbing in the walk's rhythm
+  // (peaks 0.1 m/s^2, valleys 1 m/s^2): fidgeting, not a walk. Only the
+  // first weak cycle is taken as the last step.
+  const SlowWalk w = SlowWalkEndingWeakly(10, 0.1, 5, 5.0, 0.02, 4);
+  EXPECT_EQ(StepDetector::DetectAll(w.t, w.a).size(), w.step_t_s.size());
+}
+
+TEST(StepDetectorTest, NoStepsWhileStandingRestlesslyAfterASlowWalk) {
+  // A restless hand after the walk (as NoStepsWhileStandingOrTurningInPlace):
+  // the relaxed test of the last step must not turn noise into steps.
+  const SlowWalk w = SlowWalkEndingWeakly(10, 0.1, 0, 30.0, 0.15, 5);
+  const auto steps = StepDetector::DetectAll(w.t, w.a);
+  EXPECT_EQ(steps.size(), w.step_t_s.size());
+  for (const auto& s : steps) EXPECT_LT(s.t_s, w.step_t_s.back() + kStepTimeTol_s);
+}
+
 TEST(StepLengthTest, LinearAndWeinbergModels) {
   StepLengthModel lin;
   StepEvent e;

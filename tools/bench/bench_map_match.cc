@@ -1,9 +1,8 @@
 // Benchmarks of map matching (navcore/map_matcher.h), section "Map
-// matching": on the simulated demo building, the survey route solved into a
-// map (mapper API, device profile known: what `magmap survey import` + `map
-// solve` do with a calibrated phone), then the separate navigation route
-// walked with no GNSS after the start (the start position given, as a fix
-// at the door would), navigated three ways:
+// matching": on a simulated site, a survey route solved into a map (mapper
+// API, device profile known, the truth trajectory as the survey's
+// reference: what `magmap survey import --reference` + `map solve` do with a
+// calibrated phone), then a separate navigation route navigated four ways:
 //   DR         the navigator, compass against the geomagnetic model only;
 //   DR + map heading   the map's deviation as the compass reference
 //              (MapFieldReference as NavigatorOptions::field_reference);
@@ -12,14 +11,23 @@
 //              and over the plain DR;
 //   truth map  the same matcher with the simulator's static field as the map
 //              (what a perfect map would give: the matcher's own limit).
-// Errors against the simulator's truth trajectory (10 Hz), and the matcher's
-// run time against the walk's duration.
+// Cases: the demo building's navigation route with no GNSS after the start
+// (the start position given, as a fix at the door would), and the campus
+// tour (GNSS outdoors, lost inside the buildings, as the simulator has it)
+// with the map of building B's first floor, judged on the whole tour and
+// inside the mapped floor. Besides the errors against the simulator's truth
+// (10 Hz), the map itself is judged along the route: its error against the
+// truth field and the sigma it claims (the calibration the likelihoods and
+// the compass variance rely on).
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "bench_registry.h"
+#include "bench_tracks.h"
 #include "magmap/mapper/map_solver.h"
 #include "magmap/mapper/survey_track.h"
 #include "magmap/navcore/accuracy.h"
@@ -31,7 +39,6 @@
 #include "magmap/navcore/navigator.h"
 #include "magmap/sim/scenario_yaml.h"
 #include "magmap/sim/simulator.h"
-#include "bench_tracks.h"
 
 namespace magmap::bench {
 namespace {
@@ -47,26 +54,62 @@ const sim::RouteSpec& Route(const sim::Scenario& sc, const std::string& name) {
   return sc.routes.front();
 }
 
-// The demo building, its solved map and the navigation route's simulation.
+// What a case maps and navigates.
+struct WorldSpec {
+  const char* scenario_file;
+  const char* survey_route;
+  const char* nav_route;
+  int floor;                   // the surveyed floor
+  double floor_height_m;       // its height above the ground floor
+  // The map's extent (ENU, m); NaN: the scenario's grid.
+  double min_e_m = NAN, min_n_m = NAN, max_e_m = NAN, max_n_m = NAN;
+  double spacing_m = 0.5;
+  bool nav_gnss = false;       // false: no GNSS after the start
+  double quick_survey_s = 200.0, quick_nav_s = 60.0;  // --quick durations
+  // A one-floor map serves every floor (MapFieldReferenceOptions and
+  // MapMatcherOptions::single_floor_for_all): right for a one-floor
+  // building, wrong for one floor of a taller one.
+  bool single_floor_for_all = true;
+};
+
+// The site, its solved map and the navigation route's simulation.
 struct MatchWorld {
+  WorldSpec spec;
   sim::Scenario scenario;
   std::unique_ptr<sim::MagneticScene> scene;
   SiteMap map;
   SiteMap truth_map;  // the simulator's static field at the walker's phone height
+  MapSolveSummary solve;
+  TrackStats survey_stats;
+  std::size_t survey_samples = 0;
   sim::RouteSimulation nav;
   double solve_s = 0.0;
 };
 
-MatchWorld BuildWorld(bool quick) {
+// Whether a truth sample of the navigation walk is on the mapped floor
+// inside the map's grid.
+bool OnMappedFloor(const MatchWorld& w, const sim::TruthRow& t) {
+  const GridSpec& g = w.map.floors.front().grid;
+  return t.pose.floor == w.spec.floor && ComputeBilinearWeights(g, t.pose.p_enu_m.head<2>()).inside;
+}
+
+MatchWorld BuildWorld(const WorldSpec& spec, bool quick) {
   MatchWorld w;
-  w.scenario = sim::LoadScenario(FindDataFile("demo-building.yaml"));
+  w.spec = spec;
+  w.scenario = sim::LoadScenario(FindDataFile(spec.scenario_file));
   w.scene = std::make_unique<sim::MagneticScene>(sim::BuildScene(w.scenario, Model()));
-  const sim::GridSpec g = sim::ResolveGrid(w.scenario);
-  const GridSpec grid = GridSpec::FromExtent(g.min_m.x(), g.min_m.y(), g.max_m.x(), g.max_m.y(), g.spacing_m);
-  sim::RouteSimulation survey =
-      sim::SimulateScenarioRoute(w.scenario, *w.scene, Route(w.scenario, "survey"), 1, quick ? 200.0 : 0.0);
-  // The truth trajectory as the survey's reference (10 Hz), as `magmap
-  // survey import --reference truth_trajectory.csv` stores it.
+  GridSpec grid;
+  if (std::isnan(spec.min_e_m)) {
+    const sim::GridSpec g = sim::ResolveGrid(w.scenario);
+    grid = GridSpec::FromExtent(g.min_m.x(), g.min_m.y(), g.max_m.x(), g.max_m.y(), g.spacing_m);
+  } else {
+    grid = GridSpec::FromExtent(spec.min_e_m, spec.min_n_m, spec.max_e_m, spec.max_n_m, spec.spacing_m);
+  }
+  const sim::RouteSpec& survey_route = Route(w.scenario, spec.survey_route);
+  sim::RouteSimulation survey = sim::SimulateScenarioRoute(w.scenario, *w.scene, survey_route, 1,
+                                                           quick ? spec.quick_survey_s : 0.0);
+  // The truth trajectory as the survey's reference (10 Hz, with its floor),
+  // as `magmap survey import --reference truth_trajectory.csv` stores it.
   survey.log.reference.clear();
   double next = -1.0;
   for (const sim::TruthRow& t : survey.truth) {
@@ -78,28 +121,43 @@ MatchWorld BuildWorld(bool quick) {
     r.east_m = t.pose.p_enu_m.x();
     r.north_m = t.pose.p_enu_m.y();
     r.up_m = t.pose.p_enu_m.z();
+    r.has_floor = true;
+    r.floor = t.pose.floor;
     survey.log.reference.push_back(r);
   }
-  SurveyTrack track = BuildSurveyTrack(survey.log, TrackOptions{}, nullptr);
+  TrackOptions to;
+  to.floors = {spec.floor};
+  SurveyTrack track = BuildSurveyTrack(survey.log, to, nullptr);
   track.soft_iron = survey.device.mag_soft_iron;
   track.hard_iron_uT = survey.device.mag_hard_iron_uT;
   track.iron_known = true;
   track.id = 1;
-  track.name = "survey";
+  track.name = spec.survey_route;
+  w.survey_stats = track.stats;
+  w.survey_samples = track.samples.size();
   MapSolution sol;
   w.solve_s = TimeSeconds([&] {
-    sol = SolveSurveyMap({track}, {{0, 0.0, grid}}, w.scene->earth().f0_enu_uT, MapSolverOptions{});
+    sol = SolveSurveyMap({track}, {{spec.floor, spec.floor_height_m, grid}}, w.scene->earth().f0_enu_uT,
+                         MapSolverOptions{});
   });
   w.map = std::move(sol.map);
+  w.solve = std::move(sol.summary);
   w.map.origin = w.scenario.site.origin;
-  w.nav = sim::SimulateScenarioRoute(w.scenario, *w.scene, Route(w.scenario, "navigation"), 2,
-                                     quick ? 60.0 : 0.0);
-  // The truth map: the static field at the phone's mean height on the route.
+  w.nav = sim::SimulateScenarioRoute(w.scenario, *w.scene, Route(w.scenario, spec.nav_route), 2,
+                                     quick ? spec.quick_nav_s : 0.0);
+  // The truth map: the static field at the phone's mean height over the
+  // mapped floor on the route.
   double h = 0.0;
-  for (const sim::TruthRow& t : w.nav.truth) h += t.pose.p_enu_m.z();
-  h /= static_cast<double>(w.nav.truth.size());
+  int n = 0;
+  for (const sim::TruthRow& t : w.nav.truth)
+    if (t.pose.floor == spec.floor) {
+      h += t.pose.p_enu_m.z();
+      ++n;
+    }
+  h = n > 0 ? h / n : spec.floor_height_m + 1.3;
   w.truth_map.origin = w.map.origin;
   FloorMap tf;
+  tf.floor_index = spec.floor;
   tf.grid = grid;
   tf.SetLayer(layer::kFieldEast, "uT");
   tf.SetLayer(layer::kFieldNorth, "uT");
@@ -117,13 +175,30 @@ MatchWorld BuildWorld(bool quick) {
   return w;
 }
 
-// Built once per size, on first use (the map solve dominates a run).
-const MatchWorld& World(bool quick) {
+const WorldSpec kDemoSpec{"demo-building.yaml", "survey", "navigation", 0, 0.0};
+// Building B's first floor: the survey lanes (72..98, 13.25..38) and 3 m
+// more. B's columns stand in rows every 7.5 m from y = 14.5; the lanes run
+// every 2.5 m from y = 13.25, so each passes 1.25 m from the column rows, as
+// in demo-building (lanes through the columns, as the scenario first had
+// them, see up to 148 uT and left the solve's residual at 3.2 uT).
+const WorldSpec kCampusSpec{"campus.yaml", "survey-b", "tour", 1, 3.6,
+                            69.0, 9.0, 101.0, 41.0, 0.5, true, 300.0, 0.0, false};
+
+// Built once per case and size, on first use (the map solve dominates).
+const MatchWorld& World(const WorldSpec& spec, bool quick) {
+  if (&spec == &kCampusSpec) {
+    if (quick) {
+      static const MatchWorld small = BuildWorld(spec, true);
+      return small;
+    }
+    static const MatchWorld full = BuildWorld(spec, false);
+    return full;
+  }
   if (quick) {
-    static const MatchWorld small = BuildWorld(true);
+    static const MatchWorld small = BuildWorld(spec, true);
     return small;
   }
-  static const MatchWorld full = BuildWorld(false);
+  static const MatchWorld full = BuildWorld(spec, false);
   return full;
 }
 
@@ -132,95 +207,243 @@ NavigatorOptions NavOptions(const MatchWorld& w) {
   o.model = &Model();
   o.mag_soft_iron = w.nav.device.mag_soft_iron;
   o.mag_hard_iron_uT = w.nav.device.mag_hard_iron_uT;
-  o.use_gnss = false;  // indoors: only the start position
+  o.use_gnss = w.spec.nav_gnss;
   o.start_lat_deg = w.nav.truth.front().geo.lat_deg;
   o.start_lon_deg = w.nav.truth.front().geo.lon_deg;
   o.origin_lat_deg = w.map.origin.lat_deg;
   o.origin_lon_deg = w.map.origin.lon_deg;
   o.origin_height_m = w.map.origin.height_m;
+  o.start_floor = w.nav.truth.front().pose.floor;
+  if (w.scenario.site.floors.size() > 1)
+    o.floor_height_m = w.scenario.site.floors[1].height_m - w.scenario.site.floors[0].height_m;
   return o;
 }
 
-AccuracyReport Judge(const std::vector<TrajectoryPoint>& pts, const sim::RouteSimulation& rs) {
-  const Track est = TrackFromTrajectory(pts);
-  return EvaluateTrack(est, SimTruthTrack(rs));
+AccuracyReport Judge(const std::vector<TrajectoryPoint>& pts, const Track& truth) {
+  return EvaluateTrack(TrackFromTrajectory(pts), truth);
+}
+
+// The truth restricted to the mapped floor (every 10th sample, as
+// SimTruthTrack).
+Track MappedFloorTruth(const MatchWorld& w) {
+  Track full = SimTruthTrack(w.nav), part;
+  std::size_t j = 0;
+  for (const TrackPoint& q : full.points) {
+    while (j + 1 < w.nav.truth.size() && w.nav.truth[j].t_s < q.t_s) ++j;
+    if (OnMappedFloor(w, w.nav.truth[j])) part.points.push_back(q);
+  }
+  return part;
+}
+
+// The map along the navigation route against the truth field: RMS of the
+// error and of the sigma the map claims, for |F|, F_U and the deviation.
+struct MapCalibration {
+  int n = 0;
+  double err_mag_uT = 0, sig_mag_uT = 0, err_up_uT = 0, sig_up_uT = 0;
+  double err_dev_deg = 0, sig_dev_deg = 0;
+};
+
+MapCalibration CalibrateMap(const MatchWorld& w) {
+  MapCalibration c;
+  const FloorMap& fm = w.map.floors.front();
+  for (std::size_t i = 0; i < w.nav.truth.size(); i += 10) {
+    const sim::TruthRow& t = w.nav.truth[i];
+    if (!OnMappedFloor(w, t)) continue;
+    const Eigen::Vector2d p = t.pose.p_enu_m.head<2>();
+    const FieldSample f = fm.LookupField(p);
+    const BilinearWeights bw = ComputeBilinearWeights(fm.grid, p);
+    const auto layer_at = [&](const char* name) {
+      const MapLayer* l = fm.FindLayer(name);
+      return l == nullptr ? NAN : ApplyBilinear(bw, l->values).value;
+    };
+    const double se = layer_at(layer::kSigmaFieldEast), sn = layer_at(layer::kSigmaFieldNorth),
+                 su = layer_at(layer::kSigmaFieldUp), sd = layer_at(layer::kSigmaDeviation);
+    if (!f.field_enu_uT.allFinite() || !std::isfinite(se + sn + su + sd)) continue;
+    const Eigen::Vector3d F = w.scene->StaticFieldAt_uT(t.pose.p_enu_m);
+    const Eigen::Vector3d u = f.field_enu_uT.normalized();
+    const double var_mag = u.x() * u.x() * se * se + u.y() * u.y() * sn * sn + u.z() * u.z() * su * su;
+    const double e_mag = f.field_enu_uT.norm() - F.norm(), e_up = f.field_enu_uT.z() - F.z();
+    const double e_dev = RadToDeg(
+        WrapPi(std::atan2(f.field_enu_uT.x(), f.field_enu_uT.y()) - std::atan2(F.x(), F.y())));
+    c.err_mag_uT += e_mag * e_mag;
+    c.sig_mag_uT += var_mag;
+    c.err_up_uT += e_up * e_up;
+    c.sig_up_uT += su * su;
+    c.err_dev_deg += e_dev * e_dev;
+    c.sig_dev_deg += sd * sd;
+    ++c.n;
+  }
+  if (c.n == 0) return c;
+  for (double* v : {&c.err_mag_uT, &c.sig_mag_uT, &c.err_up_uT, &c.sig_up_uT, &c.err_dev_deg, &c.sig_dev_deg})
+    *v = std::sqrt(*v / c.n);
+  return c;
 }
 
 Measurement Info(const std::string& metric, double v, const std::string& unit) {
   return {metric, v, unit, "", {}};
 }
-Measurement AtMost(const std::string& metric, double v, const std::string& unit, double limit,
-                   const std::string& target) {
-  return {metric, v, unit, target, [limit](double x) { return x <= limit; }};
-}
 
-std::vector<Measurement> BenchDemoRoute(const BenchContext& ctx) {
-  const MatchWorld& w = World(ctx.quick);
+// The runs of one case: the navigator with and without the map, the matcher
+// over each, and the matcher's variants.
+struct CaseRuns {
+  NavResult dr, dr_map;
+  MapMatchResult pf, pf_causal, pf_plain, pf_truth, pf_no_jumps;
+  double pf_s = 0.0;
+  double worst_seed_mean_m = 0.0;
+  int compass_windows = 0, compass_map_windows = 0;
+};
+
+CaseRuns RunCase(const MatchWorld& w, const Track& truth) {
+  CaseRuns r;
   const NavigatorOptions plain = NavOptions(w);
-  const NavResult dr = Navigate(w.nav.log, plain);
+  r.dr = Navigate(w.nav.log, plain);
   MapFieldReferenceOptions mo;
   mo.wmm_declination_rad = std::atan2(w.scene->earth().f0_enu_uT.x(), w.scene->earth().f0_enu_uT.y());
+  mo.single_floor_for_all = w.spec.single_floor_for_all;
   const MapFieldReference ref(w.map, mo);
   NavigatorOptions aided = plain;
   aided.field_reference = &ref;
-  const NavResult dr_map = Navigate(w.nav.log, aided);
-  MapMatchResult pf, pf_causal, pf_plain;
-  const MapMatcherOptions defaults;
-  const double pf_s = TimeSeconds([&] { pf = MatchToMap(w.nav.log, dr_map, w.map, aided, defaults); });
-  MapMatcherOptions causal;
+  r.dr_map = Navigate(w.nav.log, aided);
+  for (const TrajectoryPoint& p : r.dr_map.points) {
+    if (p.compass == CompassDecision::kNone) continue;
+    ++r.compass_windows;
+    r.compass_map_windows += p.map_used;
+  }
+  MapMatcherOptions defaults;
+  defaults.single_floor_for_all = w.spec.single_floor_for_all;
+  r.pf_s = TimeSeconds([&] { r.pf = MatchToMap(w.nav.log, r.dr_map, w.map, aided, defaults); });
+  MapMatcherOptions causal = defaults;
   causal.smoothing_lag_m = 0.0;
-  pf_causal = MatchToMap(w.nav.log, dr_map, w.map, aided, causal);
-  pf_plain = MatchToMap(w.nav.log, dr, w.map, plain);
-  const MapMatchResult pf_truth = MatchToMap(w.nav.log, dr_map, w.truth_map, aided, defaults);
-  MapMatcherOptions no_jumps;
+  r.pf_causal = MatchToMap(w.nav.log, r.dr_map, w.map, aided, causal);
+  r.pf_plain = MatchToMap(w.nav.log, r.dr, w.map, plain, defaults);
+  r.pf_truth = MatchToMap(w.nav.log, r.dr_map, w.truth_map, aided, defaults);
+  MapMatcherOptions no_jumps = defaults;
   no_jumps.nonforward_keep_probability = 1.0;
   no_jumps.nonforward_length_sigma = 0.0;
-  const AccuracyReport g = Judge(MatchToMap(w.nav.log, dr_map, w.map, aided, no_jumps).points, w.nav);
-  const AccuracyReport f = Judge(pf_truth.points, w.nav);
-
-  const AccuracyReport a = Judge(dr.points, w.nav), b = Judge(dr_map.points, w.nav),
-                       c = Judge(pf.points, w.nav), d = Judge(pf_causal.points, w.nav),
-                       e = Judge(pf_plain.points, w.nav);
-  const double walk_s = dr.summary.duration_s;
+  r.pf_no_jumps = MatchToMap(w.nav.log, r.dr_map, w.map, aided, no_jumps);
   // The seed's influence: the same run with seeds 2-5.
-  double worst_seed_mean_m = c.mean_m;
+  r.worst_seed_mean_m = Judge(r.pf.points, truth).mean_m;
   for (std::uint64_t seed = 2; seed <= 5; ++seed) {
     MapMatcherOptions o = defaults;
     o.seed = seed;
-    worst_seed_mean_m =
-        std::max(worst_seed_mean_m, Judge(MatchToMap(w.nav.log, dr_map, w.map, aided, o).points, w.nav).mean_m);
+    r.worst_seed_mean_m =
+        std::max(r.worst_seed_mean_m, Judge(MatchToMap(w.nav.log, r.dr_map, w.map, aided, o).points, truth).mean_m);
   }
+  return r;
+}
+
+// Which of the issue's targets a set of error rows is judged by.
+struct Targets {
+  bool distance = false;  // mean error <= 1 % of the distance travelled
+  bool heading = false;   // heading RMS <= 2 deg
+  bool cut = false;       // the map cuts the mean error >= 3x
+};
+
+// The error rows of every run against `truth`, prefixed by `scope` ("" or
+// "mapped floor: "); the targets judge the main run (map heading + particle
+// filter) and its cut against the DR alone.
+void ErrorRows(const CaseRuns& r, const Track& truth, const std::string& scope, const Targets& targets,
+               std::vector<Measurement>* m) {
+  struct Run {
+    const char* label;
+    const std::vector<TrajectoryPoint>* points;
+    bool detail;  // p95 and heading RMS too
+  };
+  const Run runs[] = {
+      {"DR alone", &r.dr.points, true},
+      {"DR + map heading", &r.dr_map.points, true},
+      {"DR + map heading + particle filter", &r.pf.points, true},
+      {"same, causal filter (no smoothing lag)", &r.pf_causal.points, false},
+      {"particle filter over the DR alone (no map heading)", &r.pf_plain.points, false},
+      {"particle filter with the truth field as map", &r.pf_truth.points, false},
+      {"particle filter without the non-forward step hypotheses", &r.pf_no_jumps.points, false},
+  };
+  constexpr std::size_t kMain = 2;  // the issue's targets judge this run
+  std::vector<AccuracyReport> acc;
+  for (const Run& run : runs) acc.push_back(Judge(*run.points, truth));
+  const double distance_m = acc[0].truth_distance_m;
+  for (std::size_t i = 0; i < acc.size(); ++i) {
+    const AccuracyReport& a = acc[i];
+    const std::string p = scope + runs[i].label + ": ";
+    const bool main = i == kMain;
+    if (main && targets.distance) {
+      m->push_back({p + "mean horizontal error", a.mean_m, "m", "<= 1 % of distance",
+                    [distance_m](double x) { return x <= 0.01 * distance_m; }});
+    } else {
+      m->push_back(Info(p + "mean horizontal error", a.mean_m, "m"));
+    }
+    m->push_back(Info(p + "max horizontal error", a.max_m, "m"));
+    if (!runs[i].detail) continue;
+    m->push_back(Info(p + "p95 horizontal error", a.p95_m, "m"));
+    if (main && targets.heading) {
+      m->push_back({p + "heading RMS", a.heading_rms_deg, "deg", "<= 2 deg", [](double x) { return x <= 2.0; }});
+    } else {
+      m->push_back(Info(p + "heading RMS", a.heading_rms_deg, "deg"));
+    }
+  }
+  const AccuracyReport &dr = acc[0], &dr_map = acc[1], &pf = acc[kMain];
+  m->push_back(Info(scope + "position measurement on top of map heading: mean error cut", dr_map.mean_m / pf.mean_m, "x"));
+  const std::string cut = scope + "map (heading + particle filter) against no map: mean error cut";
+  if (targets.cut) {
+    m->push_back({cut, dr.mean_m / pf.mean_m, "x", ">= 3 x", [](double x) { return x >= 3.0; }});
+  } else {
+    m->push_back(Info(cut, dr.mean_m / pf.mean_m, "x"));
+  }
+  m->push_back(Info(scope + "same with the truth field as map: mean error cut", dr.mean_m / acc[5].mean_m, "x"));
+  m->push_back(Info(scope + "distance travelled (truth)", dr.truth_distance_m, "m"));
+}
+
+void MapRows(const MatchWorld& w, const CaseRuns& r, std::vector<Measurement>* m) {
+  const MapCalibration c = CalibrateMap(w);
+  const struct {
+    const char* what;
+    double err, sig;
+    const char* unit;
+  } cal[] = {{"the magnitude", c.err_mag_uT, c.sig_mag_uT, "uT"},
+             {"F_U", c.err_up_uT, c.sig_up_uT, "uT"},
+             {"the deviation", c.err_dev_deg, c.sig_dev_deg, "deg"}};
+  for (const auto& k : cal) {
+    m->push_back(Info(std::string("map along the route: RMS error of ") + k.what, k.err, k.unit));
+    m->push_back(Info(std::string("map along the route: RMS sigma of ") + k.what + " (claimed)", k.sig, k.unit));
+  }
+  m->push_back(Info("map solve: residual RMS before", w.solve.rms_before_uT, "uT"));
+  m->push_back(Info("map solve: residual RMS after", w.solve.rms_after_uT, "uT"));
+  m->push_back(Info("survey samples on the mapped floor", static_cast<double>(w.survey_samples), ""));
+  m->push_back(Info("survey samples dropped (not on the floor)", static_cast<double>(w.survey_stats.not_on_floor), ""));
+  m->push_back(Info("compass windows served by the map",
+                    100.0 * r.compass_map_windows / std::max(1, r.compass_windows), "%"));
+  m->push_back(Info("updates weighed against the map",
+                    100.0 * r.pf.summary.updates_fused / std::max(1, r.pf.summary.updates), "%"));
+  m->push_back(Info("particles", r.pf.summary.particles, ""));
+  m->push_back(Info("matcher run time", r.pf_s, "s"));
+  m->push_back({"matcher run time / walk duration", r.pf_s / r.dr.summary.duration_s, "", "<= 0.05 (20x real time)",
+                [](double x) { return x <= 0.05; }});
+  m->push_back(Info("map solve time (setup, not matched)", w.solve_s, "s"));
+}
+
+std::vector<Measurement> BenchDemoRoute(const BenchContext& ctx) {
+  const MatchWorld& w = World(kDemoSpec, ctx.quick);
+  const Track truth = SimTruthTrack(w.nav);
+  const CaseRuns r = RunCase(w, truth);
   std::vector<Measurement> m;
-  m.push_back(Info("DR alone: mean horizontal error", a.mean_m, "m"));
-  m.push_back(Info("DR alone: max horizontal error", a.max_m, "m"));
-  m.push_back(Info("DR alone: heading RMS", a.heading_rms_deg, "deg"));
-  m.push_back(Info("DR + map heading: mean horizontal error", b.mean_m, "m"));
-  m.push_back(Info("DR + map heading: max horizontal error", b.max_m, "m"));
-  m.push_back(Info("DR + map heading: heading RMS", b.heading_rms_deg, "deg"));
-  m.push_back(AtMost("DR + map heading + particle filter: mean horizontal error", c.mean_m, "m",
-                     0.01 * a.truth_distance_m, "<= 1 % of distance"));
-  m.push_back(Info("DR + map heading + particle filter: max horizontal error", c.max_m, "m"));
-  m.push_back(Info("DR + map heading + particle filter: p95 horizontal error", c.p95_m, "m"));
-  m.push_back(Info("DR + map heading + particle filter: heading RMS", c.heading_rms_deg, "deg"));
-  m.push_back(Info("same, causal filter (no smoothing lag): mean error", d.mean_m, "m"));
-  m.push_back(Info("same, causal filter: max error", d.max_m, "m"));
-  m.push_back(Info("particle filter over the DR alone (no map heading): mean error", e.mean_m, "m"));
-  m.push_back(Info("particle filter over the DR alone: max error", e.max_m, "m"));
-  m.push_back(Info("particle filter with the truth field as map: mean error", f.mean_m, "m"));
-  m.push_back(Info("particle filter with the truth field as map: max error", f.max_m, "m"));
-  m.push_back(Info("particle filter without the non-forward step hypotheses: mean error", g.mean_m, "m"));
-  m.push_back(Info("particle filter without the non-forward step hypotheses: max error", g.max_m, "m"));
-  m.push_back(Info("particle filter, seeds 1-5: worst mean error", worst_seed_mean_m, "m"));
-  m.push_back(Info("position measurement on top of map heading: mean error cut", b.mean_m / c.mean_m, "x"));
-  m.push_back({"map (heading + particle filter) against no map: mean error cut", a.mean_m / c.mean_m,
-               "x", ">= 3 x", [](double x) { return x >= 3.0; }});
-  m.push_back(Info("distance travelled (truth)", a.truth_distance_m, "m"));
-  m.push_back(Info("updates weighed against the map", 100.0 * pf.summary.updates_fused /
-                                                          std::max(1, pf.summary.updates), "%"));
-  m.push_back(Info("particles", pf.summary.particles, ""));
-  m.push_back(Info("matcher run time", pf_s, "s"));
-  m.push_back(AtMost("matcher run time / walk duration", pf_s / walk_s, "", 0.05, "<= 0.05 (20x real time)"));
-  m.push_back(Info("map solve time (setup, not matched)", w.solve_s, "s"));
+  ErrorRows(r, truth, "", {true, true, true}, &m);
+  m.push_back(Info("particle filter, seeds 1-5: worst mean error", r.worst_seed_mean_m, "m"));
+  MapRows(w, r, &m);
+  return m;
+}
+
+std::vector<Measurement> BenchCampusTour(const BenchContext& ctx) {
+  const MatchWorld& w = World(kCampusSpec, ctx.quick);
+  const Track truth = SimTruthTrack(w.nav);
+  const CaseRuns r = RunCase(w, truth);
+  std::vector<Measurement> m;
+  // The distance and heading targets over the tour, the map's cut where
+  // the map is (elsewhere both runs are the same DR).
+  ErrorRows(r, truth, "whole tour: ", {true, true, false}, &m);
+  const Track part = MappedFloorTruth(w);
+  if (part.points.size() >= 2) ErrorRows(r, part, "mapped floor: ", {false, true, true}, &m);
+  m.push_back(Info("particle filter, seeds 1-5: worst mean error (whole tour)", r.worst_seed_mean_m, "m"));
+  MapRows(w, r, &m);
   return m;
 }
 
@@ -231,6 +454,13 @@ MAGMAP_BENCH_CASE({"Map matching", "demo building, navigation route, no GNSS aft
                    "(MapFieldReference), and MatchToMap over it (defaults: 5000 particles, 0.5 m "
                    "updates, 10 m smoothing lag, seed 1)",
                    BenchDemoRoute});
+MAGMAP_BENCH_CASE({"Map matching", "campus tour, map of building B floor 1",
+                   "maps/campus.yaml: the survey-b lanes (off the column rows; truth reference with its floor, device profile) solved into a 0.5 m map "
+                   "of B's first floor (69..101 x 9..41 m, floor 1 only); the tour (three "
+                   "buildings, two floors each) navigated with GNSS outdoors (lost inside the "
+                   "outlines): errors over the tour and on the mapped floor",
+                   BenchCampusTour});
 
 }  // namespace
 }  // namespace magmap::bench
+

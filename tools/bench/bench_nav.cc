@@ -229,15 +229,26 @@ std::vector<Measurement> BenchResidential(const BenchContext& ctx) {
 
 std::vector<Measurement> BenchDrLoop(const BenchContext& ctx) {
   const NavRun r = RunScenario("dr-loop", "", 1, ctx.quick ? 60.0 : 0.0, true);
-  return Concat({{"travelled distance error", std::abs(r.acc.distance_error_pct), "%", "<= 1 % (classic: 1.3 %)",
-                  [](double v) { return v <= 1.0; }},
-                 {"final error (loop closure) / distance", r.acc.final_error_pct_of_distance, "%",
-                  "<= 0.15 % (classic: 0.2 %)", [](double v) { return v <= 0.15; }},
-                 {"final error", r.acc.final_m, "m", "", {}},
-                 {"final gyro bias estimate", r.summary.final_gyro_bias_deg_s, "deg/s", "", {}},
-                 {"final step scale", r.summary.final_step_scale, "", "", {}},
-                 {"time in dead reckoning", r.summary.time_dr_s, "s", "", {}}},
-                StepRows(r.steps, false));
+  std::vector<Measurement> m =
+      Concat({{"travelled distance error", std::abs(r.acc.distance_error_pct), "%", "<= 1 % (classic: 1.3 %)",
+               [](double v) { return v <= 1.0; }},
+              {"final error (loop closure) / distance", r.acc.final_error_pct_of_distance, "%",
+               "<= 0.15 % (classic: 0.2 %)", [](double v) { return v <= 0.15; }},
+              {"final error", r.acc.final_m, "m", "", {}},
+              {"final gyro bias estimate", r.summary.final_gyro_bias_deg_s, "deg/s", "", {}},
+              {"final step scale", r.summary.final_step_scale, "", "", {}},
+              {"time in dead reckoning", r.summary.time_dr_s, "s", "", {}}},
+             StepRows(r.steps, false));
+  // The loop closure over seeds 1-3 (new turn-on biases, drifts, walker and
+  // noise each): the worst seed, so the figure does not rest on one walk.
+  if (!ctx.quick) {
+    double worst = r.acc.final_error_pct_of_distance;
+    for (std::uint64_t seed = 2; seed <= 3; ++seed)
+      worst = std::max(worst, RunScenario("dr-loop", "", seed, 0.0, true).acc.final_error_pct_of_distance);
+    m.push_back({"final error (loop closure) / distance (worst of seeds 1-3)", worst, "%",
+                 "<= 0.15 % (classic: 0.2 %)", [](double v) { return v <= 0.15; }});
+  }
+  return m;
 }
 
 // The demo building's navigation route: indoors (no GNSS), forward legs,

@@ -37,10 +37,16 @@ std::map<std::string, std::function<void(double, NavigatorOptions*)>> NumericKey
   m["steps.min_swing_mps2"] = [](double v, NavigatorOptions* o) { o->steps.min_swing_mps2 = v; };
   m["steps.min_interval_s"] = [](double v, NavigatorOptions* o) { o->steps.min_interval_s = v; };
   m["steps.max_interval_s"] = [](double v, NavigatorOptions* o) { o->steps.max_interval_s = v; };
+  m["steps.rhythm_min_steps"] = [](double v, NavigatorOptions* o) { o->steps.rhythm_min_steps = static_cast<int>(v); };
+  m["steps.rhythm_min_frac"] = [](double v, NavigatorOptions* o) { o->steps.rhythm_min_frac = v; };
+  m["steps.rhythm_max_frac"] = [](double v, NavigatorOptions* o) { o->steps.rhythm_max_frac = v; };
+  m["steps.rhythm_min_peak_mps2"] = [](double v, NavigatorOptions* o) { o->steps.rhythm_min_peak_mps2 = v; };
   m["step_length.a_m"] = [](double v, NavigatorOptions* o) { o->step_length.a_m = v; };
   m["step_length.b_m_per_hz"] = [](double v, NavigatorOptions* o) { o->step_length.b_m_per_hz = v; };
   m["step_length.c_m_per_var"] = [](double v, NavigatorOptions* o) { o->step_length.c_m_per_var = v; };
   m["step_length.weinberg_k"] = [](double v, NavigatorOptions* o) { o->step_length.weinberg_k = v; };
+  m["step_length.backward_factor"] = [](double v, NavigatorOptions* o) { o->step_length.backward_factor = v; };
+  m["step_length.side_factor"] = [](double v, NavigatorOptions* o) { o->step_length.side_factor = v; };
   m["noise.gyro_arw_deg_sqrt_s"] = [](double v, NavigatorOptions* o) { o->noise.gyro_arw_rad_sqrt_s = DegToRad(v); };
   m["noise.gyro_bias_rw_deg_s_sqrt_s"] = [](double v, NavigatorOptions* o) { o->noise.gyro_bias_rw_rad_s_sqrt_s = DegToRad(v); };
   m["noise.step_scale_rw_per_sqrt_s"] = [](double v, NavigatorOptions* o) { o->noise.step_scale_rw_per_sqrt_s = v; };
@@ -60,6 +66,9 @@ std::map<std::string, std::function<void(double, NavigatorOptions*)>> NumericKey
   m["compass.local_min_time_s"] = [](double v, NavigatorOptions* o) { o->compass_gate.local_min_time_s = v; };
   m["compass.local_max_rel_std"] = [](double v, NavigatorOptions* o) { o->compass_gate.local_max_rel_std = v; };
   m["compass.local_magnitude_tol_frac"] = [](double v, NavigatorOptions* o) { o->compass_gate.local_magnitude_tol_frac = v; };
+  m["compass.field_fit_tau_s"] = [](double v, NavigatorOptions* o) { o->field_fit_tau_s = v; };
+  m["compass.field_fit_min_spread"] = [](double v, NavigatorOptions* o) { o->field_fit_min_spread = v; };
+  m["compass.field_fit_max_rel"] = [](double v, NavigatorOptions* o) { o->field_fit_max_rel = v; };
   m["compass.local_inclination_tol_deg"] = [](double v, NavigatorOptions* o) { o->compass_gate.local_inclination_tol_rad = DegToRad(v); };
   m["gnss.min_sigma_m"] = [](double v, NavigatorOptions* o) { o->gnss_min_sigma_m = v; };
   m["gnss.sigma_scale"] = [](double v, NavigatorOptions* o) { o->gnss_sigma_scale = v; };
@@ -126,6 +135,10 @@ void ApplyNavConfig(const std::string& path, NavigatorOptions* o) {
       if (key == "gnss.use_velocity" || key == "compass.adaptive_field") {
         const bool b = As<bool>(kv.second, path, key);
         (key == "gnss.use_velocity" ? o->use_gnss_velocity : o->compass_gate.adaptive_field) = b;
+        continue;
+      }
+      if (key == "compass.field_fit") {
+        o->field_fit = As<bool>(kv.second, path, key);
         continue;
       }
       if (key == "step_length.model") {

@@ -10,11 +10,16 @@
 //                   update where the deviation changes fast is trusted less
 //                   when the position is uncertain,
 //   |F|(p), I(p)    expected magnitude and inclination for the gate.
+// The map's sigma layers are multiplied by `sigma_scale` (a calibration:
+// the bench compares them with the map's actual error along a route).
 // Outside the floor's grid, on a floor the map does not have, where the
 // coverage layer says the nearest survey sample is farther than
-// `max_coverage_m`, or where a layer has no value, Lookup() returns false
-// and the navigator falls back to the global model.
+// `max_coverage_m`, where the (scaled) deviation sigma exceeds
+// `max_sigma_deviation_rad`, or where a layer has no value, Lookup()
+// returns false and the navigator falls back to the global model.
 #pragma once
+
+#include <cmath>
 
 #include "magmap/navcore/field_reference.h"
 #include "magmap/navcore/site_map.h"
@@ -26,6 +31,8 @@ struct MapFieldReferenceOptions {
   double default_sigma_deviation_rad = 0.035;  // ~2 deg when the map has no sigma layer
   double default_sigma_magnitude_uT = 1.0;
   double wmm_declination_rad = 0.0;        // D_WMM at the site, for maps without a deviation layer
+  double sigma_scale = 1.0;                // multiplies the map's sigma_deviation layer
+  double max_sigma_deviation_rad = INFINITY;  // a poorer map there: not trusted (fallback)
   bool single_floor_for_all = true;        // a one-floor map serves every floor
 };
 

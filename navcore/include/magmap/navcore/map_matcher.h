@@ -40,6 +40,9 @@
 // where the coverage layer says the nearest survey sample is farther than
 // `max_coverage_m`, gets the likelihood of a residual of `off_map_sigmas`
 // standard deviations: neutral information, slightly below a good match.
+// Where the DR is anchored by GNSS (its gnss_mode epochs), the DR's
+// position and covariance weigh the particles as well (a Gaussian), so a
+// walk between mapped buildings keeps the cloud where GNSS puts it.
 // Weights multiply the likelihoods; when the effective sample size
 // N_eff = 1 / sum w_i^2 drops under `resample_ess_fraction` N, the cloud is
 // resampled systematically (Kitagawa 1996; Doucet & Johansen, "A tutorial
@@ -90,6 +93,7 @@ struct MapMatcherOptions {
   double meas_sigma_magnitude_uT = 1.0;
   double meas_sigma_up_uT = 1.0;
   double default_map_sigma_uT = 1.0;
+  double map_sigma_scale = 1.0;        // multiplies the map's sigma layers (calibration)
   double max_coverage_m = 3.0;         // farther from the survey: off the map
   bool single_floor_for_all = true;    // a one-floor map serves every floor
   // Device-minus-map offset of each component: prior and random walk.
@@ -113,6 +117,11 @@ struct MapMatcherOptions {
   double nonforward_keep_probability = 0.5;
   double nonforward_switch_probability = 0.2;  // per step, within a stretch
   double nonforward_length_sigma = 0.4;
+  // Where the DR is anchored by GNSS (TrajectoryPoint::gnss_mode), its
+  // position weighs the particles too (outdoors between mapped buildings:
+  // without it the cloud would drift as the DR without GNSS would).
+  bool use_dr_fixes = true;
+  double min_fix_sigma_m = 0.5;        // floor of the DR's position sigma there
 
   // Empty when valid, else "field: problem" for the first bad option.
   std::string Validate() const;
@@ -122,6 +131,7 @@ struct MapMatcherOptions {
 struct MapMatchUpdate {
   double t_s = 0.0;
   bool fused = false;                 // a measurement existed and particles were on the map
+  bool anchored = false;              // weighed by the DR's GNSS-anchored position
   double magnitude_uT = NAN;          // measured |m| (window mean)
   double up_uT = NAN;                 // measured levelled vertical component
   double expected_magnitude_uT = NAN; // weighted mean of h(p_i) + b_i before the update
@@ -138,6 +148,7 @@ struct MapMatchSummary {
   int particles = 0;
   int updates = 0;                    // weightings attempted
   int updates_fused = 0;
+  int updates_anchored = 0;           // weighed by the DR's GNSS-anchored position
   int resamples = 0;
   double mean_ess_fraction = 0.0;     // over the fused updates
   double mean_on_map_fraction = 0.0;  // over all updates

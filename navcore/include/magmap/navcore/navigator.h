@@ -9,7 +9,9 @@
 //   acc   -> step detector; level-frame accelerations for the motion
 //            direction classifier
 //   mag   -> device-calibrated, tilt-compensated compass azimuth of the
-//            device's forward axis, declination (+ map deviation) added;
+//            device's forward axis, declination (+ map deviation) added,
+//            the online fit of the device's residual horizontal field
+//            error (hard iron, tilt error) removed;
 //            c = compass - psi_gyro collected for the compass gate
 //   step  -> epoch: propagate, PropagateStep, compass window -> gate ->
 //            update, record
@@ -83,6 +85,18 @@ struct NavigatorOptions {
   const GeomagneticModel* model = nullptr;  // nullptr: declination 0, no field gate
   double decimal_year = NAN;
   const FieldReference* field_reference = nullptr;  // the site map, or nullptr
+
+  // Online fit of the device's residual horizontal field error (hard iron
+  // left by the calibration or drifted since, accelerometer tilt error)
+  // from the field magnitude against the field's azimuth in the device
+  // frame (navigator.cc, HorizontalFieldFit): forgetting time, the least
+  // spread of the headings seen (covariance eigenvalue of (cos, sin) theta;
+  // 0.5 for headings spread evenly) before it is applied, and its bound as
+  // a fraction of the horizontal field.
+  bool field_fit = true;
+  double field_fit_tau_s = 600.0;
+  double field_fit_min_spread = 0.2;
+  double field_fit_max_rel = 0.05;
 
   // Measurement noise and gates.
   double compass_sigma_rad = 0.05;        // per window (~3 degrees)

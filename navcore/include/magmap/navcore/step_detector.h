@@ -14,6 +14,22 @@
 // `adaptive_fraction` of the median swing of the recent steps, which keeps
 // small secondary peaks (the second bump of the double-support phase) out.
 //
+// The last step of a walk (the walker stops, a short step onto the other
+// foot) lifts |a| much less than the steps before it: after a slow
+// backward or side-step stretch its peak can stay below 0.1 m/s^2 above
+// gravity, while its rise from the previous step's valley is still half a
+// normal swing. A candidate in the walk's rhythm, i.e. with ongoing
+// steps (`rhythm_min_steps` recent intervals) and an interval within
+// [`rhythm_min_frac`, `rhythm_max_frac`] of their median, therefore needs
+// only `rhythm_min_peak_mps2` above gravity; the swing tests (absolute and
+// adaptive) apply as always. Only one relaxed step may follow a step that
+// passed the full test, so a relaxed step never vouches for the next one
+// (fidgeting after a stop does not continue the walk), and standing still
+// or fidgeting without a walk never meets the relaxed test at all. Such a
+// weak step means the gait is changing, so the recent swings restart
+// after it (the adaptive threshold of a brisk gait would reject the first
+// steps of a slower one).
+//
 // Per step it reports the features the step-length model and the motion
 // direction classifier use: step frequency, acceleration variance and
 // peak-to-peak over the step.
@@ -34,6 +50,11 @@ struct StepDetectorOptions {
   double min_interval_s = 0.3;
   double max_interval_s = 1.5;     // longer: the walker stopped; frequency not from it
   double adaptive_fraction = 0.4;  // of the median recent swing
+  // A candidate in the walk's rhythm (see above).
+  int rhythm_min_steps = 3;            // recent intervals that make a rhythm
+  double rhythm_min_frac = 0.75;       // of the median recent interval
+  double rhythm_max_frac = 1.5;
+  double rhythm_min_peak_mps2 = 0.0;   // |a| above gravity: a foot still lands
   double gravity_mps2 = 9.80665;
 };
 
@@ -85,6 +106,7 @@ class StepDetector {
   double win_sum_ = 0.0, win_sum2_ = 0.0;
   int win_n_ = 0;
   double win_max_ = -1e9, win_min_ = 1e9;
+  bool last_relaxed_ = false;  // the last step passed the relaxed test only
   std::deque<double> recent_swings_;
   std::deque<double> recent_intervals_;
 };

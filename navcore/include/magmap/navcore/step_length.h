@@ -32,6 +32,14 @@ struct StepLengthModel {
   // Bounds that keep a misdetected step from moving the walker absurdly.
   double min_length_m = 0.2;
   double max_length_m = 1.6;
+  // Backward and side steps are shorter than forward ones at the same
+  // cadence (about 30-40 % shorter backward, about half sideways, in gait
+  // studies); the model's length is scaled by these for them. Off (1) by
+  // default for now: 0.6 / 0.5 halve the demo walk's DR error (mean 1.41 ->
+  // 0.60 m), but map matching then no longer improves on that DR (issue #9,
+  // docs/navigation.md), and the two are to be switched on together.
+  double backward_factor = 1.0;
+  double side_factor = 1.0;
 
   double Length(const StepEvent& step) const;
 };
