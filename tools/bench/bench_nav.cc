@@ -111,7 +111,7 @@ double TruthAzimuthRateBias(const sim::RouteSimulation& rs, double t_s) {
 
 // route: the route's name, or "" for the scenario's first route.
 NavRun RunScenario(const std::string& name, const std::string& route, std::uint64_t seed,
-                   double duration_s, bool use_gnss) {
+                   double duration_s, bool use_gnss, bool smooth = false) {
   static const GeomagneticModel model = GeomagneticModel::LoadDefault();
   const sim::Scenario sc = sim::LoadScenario(FindDataFile(name + ".yaml"));
   const sim::MagneticScene scene = sim::BuildScene(sc, model);
@@ -124,6 +124,7 @@ NavRun RunScenario(const std::string& name, const std::string& route, std::uint6
   o.mag_soft_iron = rs.device.mag_soft_iron;
   o.mag_hard_iron_uT = rs.device.mag_hard_iron_uT;
   o.use_gnss = use_gnss && !rs.log.gnss.empty();
+  o.smooth = smooth;
   if (!o.use_gnss) {
     // No GNSS (indoors): start at the route's first checkpoint, facing as
     // the walker does (as POSI and --start-azimuth give it on a real log).
@@ -216,8 +217,24 @@ std::vector<Measurement> BenchResidential(const BenchContext& ctx) {
   double worst_ratio = 0.0;
   for (std::size_t k = 0; k < r.gnss_only_pcts.size(); ++k)
     worst_ratio = std::max(worst_ratio, r.nav_pcts[k] / std::max(1e-9, r.gnss_only_pcts[k]));
+  // The largest errors sit where the simulated GNSS error (3 m per axis,
+  // 45 s correlation) is at 2-2.5 sigma for tens of seconds: a forward
+  // filter has nothing to hold against it; the offline RTS smoother
+  // (`navigate --smooth`) has the later fixes.
+  double worst_forward = r.acc.max_m, worst_smoothed = 0.0;
+  const double dur = ctx.quick ? 60.0 : 0.0;
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    if (seed > 1)
+      worst_forward = std::max(worst_forward, RunScenario("residential-loop", "", seed, dur, true).acc.max_m);
+    worst_smoothed = std::max(worst_smoothed,
+                              RunScenario("residential-loop", "", seed, dur, true, true).acc.max_m);
+  }
   return Concat({{"max horizontal error (GNSS + compass)", r.acc.max_m, "m", "<= 4 m (classic: 5.2 m)",
                   [](double v) { return v <= 4.0; }},
+                 {"max horizontal error, worst of seeds 1-3", worst_forward, "m", "<= 4 m",
+                  [](double v) { return v <= 4.0; }},
+                 {"max horizontal error, RTS smoother (--smooth), worst of seeds 1-3", worst_smoothed,
+                  "m", "<= 4 m", [](double v) { return v <= 4.0; }},
                  {"p95 horizontal error", r.acc.p95_m, "m", "", {}},
                  {"mean horizontal error", r.acc.mean_m, "m", "", {}},
                  {"max error of GNSS alone", r.gnss_only_max_m, "m", "", {}},
