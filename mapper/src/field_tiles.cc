@@ -48,7 +48,8 @@ double RobustCostOf(RobustLoss loss, double scale, double s) {
 // The constant part (smoothness, curl, prior) of a grid's normal equations.
 void AddPriorTerms(const GridSpec& g, const FieldTerms& t, Triplets* K, Eigen::VectorXd* rhs) {
   const double s = g.spacing_m;
-  const double w_prior = 1.0 / (t.wmm_prior_sigma_uT * t.wmm_prior_sigma_uT);
+  const double w_prior_h = 1.0 / (t.wmm_prior_sigma_uT * t.wmm_prior_sigma_uT);
+  const double w_prior_u = 1.0 / (t.wmm_prior_sigma_up_uT * t.wmm_prior_sigma_up_uT);
   const double w_first = 1.0 / (t.gradient_roughness_uT * t.gradient_roughness_uT);
   const double w_second = 1.0 / std::pow(s * t.curvature_roughness_uT_per_m, 2);
   const double w_mixed = 2.0 / std::pow(s * t.curvature_roughness_uT_per_m, 2);
@@ -69,6 +70,7 @@ void AddPriorTerms(const GridSpec& g, const FieldTerms& t, Triplets* K, Eigen::V
     for (int i = 0; i < g.nx; ++i) {
       const std::size_t c = g.Index(i, j);
       for (int a = 0; a < 3; ++a) {
+        const double w_prior = a == 2 ? w_prior_u : w_prior_h;
         K->emplace_back(static_cast<int>(3 * c) + a, static_cast<int>(3 * c) + a, w_prior);
         (*rhs)(static_cast<Eigen::Index>(3 * c) + a) += w_prior * t.prior_enu_uT[a];
       }

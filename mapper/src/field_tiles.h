@@ -39,7 +39,8 @@ struct LinearWindow {
 struct FieldTerms {
   double curvature_roughness_uT_per_m = 3.0;
   double gradient_roughness_uT = 30.0;
-  double wmm_prior_sigma_uT = 25.0;
+  double wmm_prior_sigma_uT = 25.0;     // E and N
+  double wmm_prior_sigma_up_uT = 25.0;  // U
   double curl_sigma_uT = 0.05;  // 0: no curl term
   Eigen::Vector3d prior_enu_uT = Eigen::Vector3d::Zero();
   RobustLoss loss = RobustLoss::kCauchy;

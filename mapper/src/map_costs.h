@@ -73,7 +73,8 @@ struct BodyFieldSampleCost {
 //   second difference     c = (1, -2, 1)          thin-plate energy, see below
 //   mixed difference      c = (1, -1, -1, 1)      (the cross term of it)
 //   first difference      c = (-1, 1)             membrane energy
-//   prior                 c = (1), offset = F_WMM
+//   prior                 c = (1), offset = F_WMM (tiled solve; NodePriorCost
+//                         in the joint one)
 //   heading random walk   c = (1, -2, 1) on knots (bias change)
 //   heading rate          c = (-1, 1) on knots (bias magnitude)
 //   hard/soft iron prior  c = (1), offset = the profile's value
@@ -112,6 +113,56 @@ class LinearCombinationCost : public ceres::CostFunction {
   std::vector<double> offset_;
   int d_;
   double inv_sigma_;
+};
+
+// The prior of a node toward the main (WMM) field, a sigma per axis:
+//   r_a = (F_a - F0_a) / sigma_a,   a = E, N, U.
+// The vertical sigma is the smaller one: with the hard iron estimated from
+// a level walk, a uniform F_U and the hard iron along the device's up axis
+// trade one for the other (m = S M^T (F + c e_U) + h - c S M^T e_U, M^T e_U
+// nearly constant), and only this prior fixes c (the mean vertical
+// disturbance of a floor, which the field of dipoles averages down).
+class NodePriorCost : public ceres::SizedCostFunction<3, 3> {
+ public:
+  NodePriorCost(const Eigen::Vector3d& prior_enu_uT, const Eigen::Vector3d& sigma_uT)
+      : f0_(prior_enu_uT), inv_sigma_(sigma_uT.cwiseInverse()) {}
+
+  bool Evaluate(double const* const* p, double* residuals, double** jacobians) const override {
+    for (int a = 0; a < 3; ++a) residuals[a] = (p[0][a] - f0_[a]) * inv_sigma_[a];
+    if (jacobians != nullptr && jacobians[0] != nullptr)
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) jacobians[0][r * 3 + c] = r == c ? inv_sigma_[r] : 0.0;
+    return true;
+  }
+
+ private:
+  Eigen::Vector3d f0_;
+  Eigen::Vector3d inv_sigma_;
+};
+
+// The isotropic scale of the soft iron, (tr S - tr S0) / 3, against that of
+// the prior S0 (identity or the profile's):
+//   r = (s00 + s11 + s22 - tr S0) / (3 sigma),   sigma relative.
+// The samples m = S M^T F + h cannot tell (k S, F / k) from (S, F): a
+// scale of S is a scale of the whole map. Left free, the smoothness prior,
+// which penalises the field's variation, would shrink the map and grow S;
+// this prior holds the scale where the device's calibration put it.
+class SoftIronScaleCost : public ceres::SizedCostFunction<1, 6> {
+ public:
+  SoftIronScaleCost(double trace0, double sigma) : trace0_(trace0), k_(1.0 / (3.0 * sigma)) {}
+
+  bool Evaluate(double const* const* p, double* residuals, double** jacobians) const override {
+    residuals[0] = (p[0][0] + p[0][3] + p[0][5] - trace0_) * k_;
+    if (jacobians != nullptr && jacobians[0] != nullptr) {
+      static constexpr double kDiag[6] = {1.0, 0.0, 0.0, 1.0, 0.0, 1.0};
+      for (int c = 0; c < 6; ++c) jacobians[0][c] = kDiag[c] * k_;
+    }
+    return true;
+  }
+
+ private:
+  double trace0_;
+  double k_;
 };
 
 // Absolute heading from the direction of travel (survey_track.h):

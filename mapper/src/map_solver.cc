@@ -1,9 +1,10 @@
 // The survey map solve (see map_solver.h and docs/ARCHITECTURE.md, "Survey
 // mode"). Order of work: assign windows to floors and cells, initialise
 // (field = WMM, heading knots from the direction of travel, hard iron from
-// the mean residual), build the Ceres problem, solve in two stages (plain
-// least squares from the start, then the robust loss), and derive the
-// layers and the uncertainty from the solution.
+// the mean residual), build the Ceres problem, solve in stages (the field
+// alone; plain least squares from the start, soft iron held; the heading
+// sigmas re-estimated; then the robust loss with everything free), and
+// derive the layers and the uncertainty from the solution.
 #include "magmap/mapper/map_solver.h"
 
 #include <algorithm>
@@ -27,8 +28,17 @@ namespace {
 using mapper_internal::BodyFieldSampleCost;
 using mapper_internal::CurlFreeCost;
 using mapper_internal::LinearCombinationCost;
+using mapper_internal::NodePriorCost;
+using mapper_internal::SoftIronScaleCost;
 using mapper_internal::TravelHeadingCost;
 using Clock = std::chrono::steady_clock;
+
+// Fewer direction-of-travel observations than this leave the sigma a track
+// was built with (the estimate of a variance from a handful is too loose).
+constexpr std::size_t kMinHeadingObservationsForSigma = 20;
+// Robust iterations before that estimate: the first two take the corrupted
+// windows out (their weight falls below a tenth); later ones only polish.
+constexpr int kRobustIterationsBeforeSigma = 2;
 
 double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
@@ -59,6 +69,9 @@ struct TrackState {
   double s[6] = {1.0, 0.0, 0.0, 1.0, 0.0, 1.0};
   bool est_h = false, est_s = false;
   std::vector<std::size_t> windows;
+  // The direction-of-travel sigmas scaled by this factor (variance
+  // component estimate after stage 1; 1 before).
+  double heading_sigma_factor = 1.0;
 
   void Knot(double t, int* k, double* u) const {
     const int last = static_cast<int>(theta.size()) - 2;
@@ -117,6 +130,16 @@ ceres::LossFunction* MakeLoss(RobustLoss loss, double scale) {
     case RobustLoss::kCauchy: return new ceres::CauchyLoss(scale);
   }
   return nullptr;
+}
+
+// The sigma of the per-node prior on F_U: the tighter one only when a body
+// track's hard iron is estimated, the one case where a uniform F_U is not
+// observed (map_costs.h, NodePriorCost); else the horizontal one.
+double PriorSigmaUp_uT(const std::vector<TrackState>& states, const MapSolverOptions& options) {
+  for (const TrackState& st : states)
+    if (st.body && st.est_h && !st.windows.empty())
+      return std::min(options.wmm_prior_sigma_uT, options.wmm_prior_sigma_up_uT);
+  return options.wmm_prior_sigma_uT;
 }
 
 // The whitened residual of a window at the current values (the cost
@@ -185,13 +208,12 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
     const double s = g.spacing_m;
     const double rho = options.curvature_roughness_uT_per_m;
     const double gamma = options.gradient_roughness_uT;
-    const std::vector<double> f0 = {wmm_field_enu_uT.x(), wmm_field_enu_uT.y(),
-                                    wmm_field_enu_uT.z()};
+    const Eigen::Vector3d prior_sigma(options.wmm_prior_sigma_uT, options.wmm_prior_sigma_uT,
+                                      PriorSigmaUp_uT(states, options));
     for (int j = 0; j < g.ny; ++j)
       for (int i = 0; i < g.nx; ++i) {
         double* c = fl.Node(g.Index(i, j));
-        problem.AddResidualBlock(new LinearCombinationCost({1.0}, 3, f0, options.wmm_prior_sigma_uT),
-                                 nullptr, {c});
+        problem.AddResidualBlock(new NodePriorCost(wmm_field_enu_uT, prior_sigma), nullptr, {c});
         if (i + 1 < g.nx)
           problem.AddResidualBlock(new LinearCombinationCost({-1.0, 1.0}, 3, {}, gamma), nullptr,
                                    {c, fl.Node(g.Index(i + 1, j))});
@@ -220,20 +242,26 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
   }
 
   // Heading: direction of travel, bias random walk and size; iron priors.
+  // The direction-of-travel terms of a track share one loss wrapper: the
+  // variance component estimate after stage 1 rescales them (ScaledLoss).
   bool any_heading = false;
-  for (TrackState& st : states) {
+  std::vector<std::unique_ptr<ceres::LossFunctionWrapper>> heading_loss(states.size());
+  std::vector<std::vector<ceres::ResidualBlockId>> heading_blocks(states.size());
+  for (std::size_t ti = 0; ti < states.size(); ++ti) {
+    TrackState& st = states[ti];
     if (!st.body) continue;
     const SurveyTrack& t = *st.track;
+    heading_loss[ti] = std::make_unique<ceres::LossFunctionWrapper>(nullptr, ceres::TAKE_OWNERSHIP);
     for (const HeadingObservation& h : t.headings) {
       int k = 0;
       double u = 0.0;
       st.Knot(h.t_s, &k, &u);
-      problem.AddResidualBlock(
+      heading_blocks[ti].push_back(problem.AddResidualBlock(
           new TravelHeadingCost(h.travel_azimuth_rad - t.mounting_offset_rad, h.level_azimuth_rad,
                                 u, h.sigma_rad),
-          nullptr,
+          heading_loss[ti].get(),
           {&st.theta[static_cast<std::size_t>(k)], &st.theta[static_cast<std::size_t>(k) + 1],
-           &mount_delta});
+           &mount_delta}));
       any_heading = true;
     }
     const double dt = st.dt;
@@ -266,6 +294,8 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
                                     {S(0, 0), S(0, 1), S(0, 2), S(1, 1), S(1, 2), S(2, 2)},
                                     options.soft_iron_sigma),
           nullptr, {st.s});
+      problem.AddResidualBlock(new SoftIronScaleCost(S.trace(), options.soft_iron_scale_sigma),
+                               nullptr, {st.s});
     } else {
       problem.SetParameterBlockConstant(st.s);
     }
@@ -314,17 +344,109 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
   // Stage 1: plain least squares from the start, where a robust loss would
   // take the still-unexplained field (an unknown hard iron, the heading
   // drift) for outliers and never let them in.
+  // Stage 0: the field alone, the headings and the iron held at their
+  // initial values. The field enters linearly, so one Gauss-Newton step
+  // solves it; without it the first joint step moves the field from the
+  // WMM and the headings and iron from their guesses at once, the bilinear
+  // terms it neglects are large, and the next steps are rejected (each a
+  // wasted factorisation).
+  double initial_cost = NAN;
+  int stage0_iterations = 0;
+  if (options.field_first) {
+    std::vector<double*> held;
+    for (TrackState& st : states) {
+      if (!st.body || st.windows.empty()) continue;
+      for (double& th : st.theta) held.push_back(&th);
+      if (st.est_h) held.push_back(st.h);
+      if (st.est_s) held.push_back(st.s);
+    }
+    if (!held.empty()) {  // world-frame tracks only: nothing to hold
+      for (double* b : held) problem.SetParameterBlockConstant(b);
+      ceres::Solver::Options o0 = sopt;
+      o0.max_num_iterations = 1;
+      ceres::Solver::Summary s0;
+      ceres::Solve(o0, &problem, &s0);
+      initial_cost = s0.initial_cost;
+      stage0_iterations = static_cast<int>(s0.iterations.size()) - 1;
+      for (double* b : held) problem.SetParameterBlockVariable(b);
+    }
+  }
+  // The soft iron only from stage 2: in plain least squares the windows
+  // next to steel, which no grid resolves, leave residuals of many sigmas,
+  // and with them the Gauss-Newton model of the product S F is poor (its
+  // steps are rejected one after another); under the robust loss they
+  // weigh little.
+  std::vector<double*> soft_held;
+  for (TrackState& st : states)
+    if (st.body && !st.windows.empty() && st.est_s) soft_held.push_back(st.s);
+  const bool soft_later = options.loss != RobustLoss::kNone &&
+                          options.max_iterations > options.start_iterations;
+  if (soft_later)
+    for (double* b : soft_held) problem.SetParameterBlockConstant(b);
   sopt.max_num_iterations = std::max(1, std::min(options.start_iterations, options.max_iterations));
   sopt.callbacks = {&cb1};
   ceres::Solve(sopt, &problem, &s1);
-  sum.iterations = static_cast<int>(s1.iterations.size()) - 1;
-  sum.initial_cost = s1.initial_cost;
+  sum.iterations = stage0_iterations + static_cast<int>(s1.iterations.size()) - 1;
+  sum.initial_cost = std::isnan(initial_cost) ? s1.initial_cost : initial_cost;
   ceres::Solver::Summary* last = &s1;
-  if (s1.IsSolutionUsable() && options.loss != RobustLoss::kNone &&
-      options.max_iterations > sopt.max_num_iterations) {
+  // Variance component estimate of the direction-of-travel sigmas, per
+  // track (Koch, "Parameter Estimation and Hypothesis Testing in Linear
+  // Models", 1999, sect. 3.6.4, the iterated estimate in its simplest
+  // form): the factor f^2 = sum (r_i / sigma_i)^2 / (n - k) of the
+  // residuals, n observations, k the knots they determine, with the robust
+  // scale 1.4826 median |r_i / sigma_i| for the root mean square. The sigma
+  // a survey track is built with (gait sway, a device held off the path) is
+  // a guess; the travel directions of the walk itself measure it. Taken
+  // after the first robust iterations: in the plain least squares of stage 1
+  // a stretch of corrupted samples bends the headings around it (on the
+  // demo survey with 5 % corrupted, f = 1.12 there against 0.36 clean).
+  // Bounded so that a short track cannot take its headings for exact or
+  // worthless.
+  const auto estimate_heading_sigma = [&]() {
+    for (std::size_t ti = 0; ti < states.size(); ++ti) {
+      TrackState& st = states[ti];
+      const std::size_t n = heading_blocks[ti].size();
+      const std::size_t k = st.theta.size();
+      if (!st.body || n < 2 * k || n < kMinHeadingObservationsForSigma) continue;
+      std::vector<double> abs_r;
+      abs_r.reserve(n);
+      for (ceres::ResidualBlockId id : heading_blocks[ti]) {
+        double r = 0.0, cost = 0.0;
+        problem.EvaluateResidualBlock(id, false, &cost, &r, nullptr);
+        abs_r.push_back(std::abs(r));
+      }
+      std::nth_element(abs_r.begin(), abs_r.begin() + static_cast<std::ptrdiff_t>(n / 2),
+                       abs_r.end());
+      const double f = 1.4826 * abs_r[n / 2] *
+                       std::sqrt(static_cast<double>(n) / static_cast<double>(n - k));
+      st.heading_sigma_factor =
+          std::clamp(f, options.heading_sigma_factor_min, options.heading_sigma_factor_max);
+      heading_loss[ti]->Reset(
+          new ceres::ScaledLoss(nullptr, 1.0 / (st.heading_sigma_factor * st.heading_sigma_factor),
+                                ceres::TAKE_OWNERSHIP),
+          ceres::TAKE_OWNERSHIP);
+    }
+  };
+  const bool robust_stage = s1.IsSolutionUsable() && options.loss != RobustLoss::kNone &&
+                            options.max_iterations > sopt.max_num_iterations;
+  if (s1.IsSolutionUsable() && options.estimate_heading_sigma && !robust_stage)
+    estimate_heading_sigma();
+  if (robust_stage) {
     loss->Reset(MakeLoss(options.loss, options.loss_scale), ceres::TAKE_OWNERSHIP);
-    sopt.max_num_iterations = options.max_iterations - sopt.max_num_iterations;
+    if (soft_later)
+      for (double* b : soft_held) problem.SetParameterBlockVariable(b);
+    int remaining = options.max_iterations - sopt.max_num_iterations;
     sopt.callbacks = {&cb2};
+    if (options.estimate_heading_sigma && remaining > kRobustIterationsBeforeSigma) {
+      // Stage 2a: the robust loss with the built sigmas, then the estimate.
+      sopt.max_num_iterations = kRobustIterationsBeforeSigma;
+      ceres::Solver::Summary s2a;
+      ceres::Solve(sopt, &problem, &s2a);
+      sum.iterations += static_cast<int>(s2a.iterations.size()) - 1;
+      remaining -= static_cast<int>(s2a.iterations.size()) - 1;
+      if (s2a.IsSolutionUsable()) estimate_heading_sigma();
+    }
+    sopt.max_num_iterations = std::max(1, remaining);
     ceres::Solve(sopt, &problem, &s2);
     sum.iterations += static_cast<int>(s2.iterations.size()) - 1;
     last = &s2;
@@ -392,6 +514,7 @@ void SolveTiled(std::vector<FloorState>& floors, std::vector<TrackState>& states
   terms.curvature_roughness_uT_per_m = options.curvature_roughness_uT_per_m;
   terms.gradient_roughness_uT = options.gradient_roughness_uT;
   terms.wmm_prior_sigma_uT = options.wmm_prior_sigma_uT;
+  terms.wmm_prior_sigma_up_uT = PriorSigmaUp_uT(states, options);
   terms.curl_sigma_uT = options.curl_sigma_uT;
   terms.prior_enu_uT = wmm_field_enu_uT;
   terms.loss = options.loss;
@@ -625,7 +748,8 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
     // averages down over the survey).
     const bool known = t.iron_known;
     IronEstimation mode = options.iron;
-    if (mode == IronEstimation::kAuto) mode = known ? IronEstimation::kNone : IronEstimation::kHard;
+    if (mode == IronEstimation::kAuto)
+      mode = known ? IronEstimation::kNone : IronEstimation::kHardSoft;
     st.est_h = mode == IronEstimation::kHard || mode == IronEstimation::kHardSoft;
     st.est_s = mode == IronEstimation::kHardSoft;
     const Eigen::Matrix3d S = t.soft_iron;
@@ -754,7 +878,8 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
         const double r = WrapPi(h.travel_azimuth_rad - t.mounting_offset_rad -
                                 h.level_azimuth_rad + th - mount_delta);
         hsq += r * r;
-        info += 1.0 / (h.sigma_rad * h.sigma_rad);
+        const double sig = h.sigma_rad * st.heading_sigma_factor;
+        info += 1.0 / (sig * sig);
       }
       if (!t.headings.empty()) {
         ts.heading_residual_rms_deg =
@@ -764,6 +889,7 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
         heading_var_sum += static_cast<double>(st.windows.size()) / info;
         heading_var_n += st.windows.size();
       }
+      ts.heading_sigma_factor = st.heading_sigma_factor;
       ts.hard_iron_uT = Eigen::Vector3d(st.h[0], st.h[1], st.h[2]);
       ts.soft_iron = SymFromSix(st.s);
       ts.iron_estimated = st.est_h || st.est_s;

@@ -20,6 +20,8 @@ namespace {
 using mapper_internal::BodyFieldSampleCost;
 using mapper_internal::CurlFreeCost;
 using mapper_internal::LinearCombinationCost;
+using mapper_internal::NodePriorCost;
+using mapper_internal::SoftIronScaleCost;
 using mapper_internal::TravelHeadingCost;
 
 // Analytic and automatic Jacobians agree with central differences to this
@@ -194,6 +196,39 @@ TEST(MapCostsTest, CurlFreeJacobiansAndPhysics) {
     // r = curl * s / sigma.
     EXPECT_NEAR(r, rotational ? 2.0 * s / 0.05 : 0.0, 1e-9);
   }
+}
+
+TEST(MapCostsTest, NodePriorJacobiansAndPerAxisSigma) {
+  const Eigen::Vector3d f0(1.2, 22.0, -42.6), sigma(25.0, 25.0, 5.0);
+  const NodePriorCost cost(f0, sigma);
+  std::vector<std::vector<double>> params = {{3.2, 17.0, -32.6}};
+  std::string log;
+  EXPECT_TRUE(CheckGradients(cost, &params, &log)) << log;
+  const double* p[1] = {params[0].data()};
+  double r[3] = {0.0, 0.0, 0.0};
+  ASSERT_TRUE(cost.Evaluate(p, r, nullptr));
+  EXPECT_NEAR(r[0], 2.0 / 25.0, 1e-12);
+  EXPECT_NEAR(r[1], -5.0 / 25.0, 1e-12);
+  EXPECT_NEAR(r[2], 10.0 / 5.0, 1e-12);  // the vertical axis under its own sigma
+}
+
+TEST(MapCostsTest, SoftIronScaleSeesOnlyTheTrace) {
+  const double sigma = 0.002;
+  const SoftIronScaleCost cost(3.0, sigma);
+  // Upper triangle s00 s01 s02 s11 s12 s22 of S = diag(1.03, 0.97, 1.00)
+  // plus off-diagonal terms: the same trace as the identity, zero residual.
+  std::vector<std::vector<double>> params = {{1.03, 0.02, -0.01, 0.97, 0.015, 1.0}};
+  std::string log;
+  EXPECT_TRUE(CheckGradients(cost, &params, &log)) << log;
+  const double* p[1] = {params[0].data()};
+  double r = 1.0;
+  ASSERT_TRUE(cost.Evaluate(p, &r, nullptr));
+  EXPECT_NEAR(r, 0.0, 1e-9);
+  // A 1 % isotropic scale: (tr - 3) / 3 = 0.01, i.e. 5 sigma.
+  std::vector<double> scaled = {1.01, 0.0, 0.0, 1.01, 0.0, 1.01};
+  p[0] = scaled.data();
+  ASSERT_TRUE(cost.Evaluate(p, &r, nullptr));
+  EXPECT_NEAR(r, 0.01 / sigma, 1e-9);
 }
 
 }  // namespace

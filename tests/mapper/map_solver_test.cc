@@ -214,6 +214,9 @@ TEST(MapSolverTest, TiledSolveMatchesTheJointSolveOnWorldFrameSamples) {
   const GridSpec grid = GridSpec::FromExtent(0.0, 0.0, 40.0, 30.0, 0.5);
   MapSolverOptions opt;
   opt.linear_solver = LinearSolver::kSparseCholesky;
+  // Both converged: the default tolerance stops the joint solve a few
+  // hundredths of a uT short of the optimum the tiles reach.
+  opt.function_tolerance = 1e-6;
   const MapSolution joint = SolveSurveyMap({t}, {{0, 0.0, grid}}, so.earth_enu_uT, opt);
   // Automatic choice above tile_above_nodes.
   opt.linear_solver = LinearSolver::kAuto;
@@ -231,6 +234,70 @@ TEST(MapSolverTest, TiledSolveMatchesTheJointSolveOnWorldFrameSamples) {
   EXPECT_NEAR(tiled.summary.outlier_share, 0.02, 0.005);
   // Every layer is there, as from the joint solve.
   EXPECT_EQ(tiled.map.floors.front().layers.size(), joint.map.floors.front().layers.size());
+}
+
+// Soft iron estimated in the survey (IronEstimation::kAuto without a
+// profile): a device with 4 % of horizontal anisotropy and a cross term.
+// Held at the identity, that soft iron is a heading-dependent error of the
+// map; estimated, the map and S come closer to the truth. The walk is
+// level (z up), so only the horizontal block of S is observable, and only
+// through the turns and the smoothness between lanes walked both ways.
+constexpr double kSoftIronGain = 0.6;  // |S_est - S| below 60 % of |I - S| (horizontal block)
+
+TEST(MapSolverTest, EstimatesTheSoftIronWhenNoProfileIsGiven) {
+  SynthOptions so;
+  so.soft_iron << 1.04, 0.02, 0.0, 0.02, 0.96, 0.0, 0.0, 0.0, 1.0;  // trace 3
+  MapSolverOptions held;
+  held.iron = IronEstimation::kHard;
+  const SynthErrors h = SolveSynth(so, held);
+  const SynthErrors e = SolveSynth(so, MapSolverOptions{});  // auto: hard and soft
+  ASSERT_TRUE(e.solution.summary.success) << e.solution.summary.message;
+  const TrackSolution& t = e.solution.summary.tracks.front();
+  const Eigen::Matrix2d S = so.soft_iron.topLeftCorner<2, 2>();
+  const double err_est = (t.soft_iron.topLeftCorner<2, 2>() - S).norm();
+  const double err_id = (Eigen::Matrix2d::Identity() - S).norm();
+  std::printf("soft iron: |S - S_true| %.4f (identity: %.4f); deviation %.3f deg (S held: %.3f), "
+              "horizontal %.3f uT (S held: %.3f)\n",
+              err_est, err_id, e.deviation_median_deg, h.deviation_median_deg,
+              e.horizontal_median_uT, h.horizontal_median_uT);
+  EXPECT_LT(err_est, kSoftIronGain * err_id);
+  EXPECT_LT(e.horizontal_median_uT, h.horizontal_median_uT);
+  EXPECT_LT(e.deviation_median_deg, kDeviationTol_deg);
+  // The isotropic scale is the map's and stays where the prior put it.
+  EXPECT_NEAR(t.soft_iron.trace(), 3.0, 10.0 * 3.0 * MapSolverOptions{}.soft_iron_scale_sigma);
+}
+
+// The direction-of-travel sigma is a guess of the track builder; the
+// variance component estimate measures it from the walk. The synthetic
+// walk has no sway (its travel directions are good to a few hundredths of
+// a degree), so white noise of a known sigma added to them is what the
+// estimate must find, whatever sigma the track was built with.
+constexpr double kInjectedHeadingNoise_deg = 1.5;
+constexpr double kSigmaEstimateRelTol = 0.3;  // a robust scale from ~80 observations
+
+TEST(MapSolverTest, HeadingSigmaIsEstimatedFromTheWalk) {
+  const SynthOptions so;
+  const test::SynthSurvey s = MakeSynthSurvey(so);
+  SurveyTrack track = BuildSurveyTrack(s.log, TrackOptions{}, nullptr);
+  track.id = 1;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, DegToRad(kInjectedHeadingNoise_deg));
+  for (HeadingObservation& h : track.headings) h.travel_azimuth_rad += noise(rng);
+  // Built 3x too small to 4x too large (the factor is bounded to [0.2, 4]).
+  for (double built_deg : {0.5, 4.0, 6.0}) {
+    SurveyTrack t = track;
+    for (HeadingObservation& h : t.headings) h.sigma_rad = DegToRad(built_deg);
+    const MapSolution sol = SolveSurveyMap({t}, {{0, 0.0, SynthGrid()}}, so.earth_enu_uT);
+    const double f = sol.summary.tracks.front().heading_sigma_factor;
+    std::printf("heading sigma built %.1f deg: factor %.3f, estimated %.2f deg (%zu observations)\n",
+                built_deg, f, built_deg * f, t.headings.size());
+    EXPECT_NEAR(built_deg * f, kInjectedHeadingNoise_deg,
+                kSigmaEstimateRelTol * kInjectedHeadingNoise_deg);
+  }
+  MapSolverOptions opt;
+  opt.estimate_heading_sigma = false;
+  const MapSolution fixed = SolveSurveyMap({track}, {{0, 0.0, SynthGrid()}}, so.earth_enu_uT, opt);
+  EXPECT_EQ(fixed.summary.tracks.front().heading_sigma_factor, 1.0);
 }
 
 // A body track: the headings and the hard iron come from the coarse global

@@ -410,7 +410,24 @@ ScalePoint SolveScaleHere(int n, double samples_per_node, LinearSolver solver) {
   return p;
 }
 
+// Threads of this process (/proc/self/status), 0 when unknown.
+int ThreadCount() {
+  std::FILE* f = std::fopen("/proc/self/status", "r");
+  if (f == nullptr) return 0;
+  char line[256];
+  int n = 0;
+  while (std::fgets(line, sizeof line, f) != nullptr)
+    if (std::sscanf(line, "Threads: %d", &n) == 1) break;
+  std::fclose(f);
+  return n;
+}
+
 ScalePoint SolveScale(int n, double samples_per_node, LinearSolver solver) {
+  // A child forked from a process that has run threads (an earlier case's
+  // solve: Ceres' pool, CHOLMOD's OpenMP) can hang on a lock one of them
+  // held; then solve here (the peak RSS is then the process's so far). Run
+  // the scaling sections on their own (--filter) for per-point figures.
+  if (ThreadCount() != 1) return SolveScaleHere(n, samples_per_node, solver);
   int fd[2];
   if (pipe(fd) != 0) return SolveScaleHere(n, samples_per_node, solver);
   const pid_t pid = fork();
@@ -490,11 +507,12 @@ MAGMAP_BENCH_CASE({"Survey map scaling", "world-frame samples, square grids",
 
 // The large case, run for real: 1M nodes (1000 x 1000 at 0.5 m, a
 // 500 x 500 m campus floor) from 10M samples. Minutes of work: run it with
-// `--filter "Survey map 1M" --repeats 1`; --quick solves 100k nodes instead.
+// `--filter "Survey map 1M" --repeats 1`; --quick solves 10k nodes instead
+// (tiled all the same: a smoke run of seconds).
 std::vector<Measurement> BenchMillion(const BenchContext& ctx) {
-  const int n = ctx.quick ? 316 : 1000;
-  const ScalePoint p = SolveScale(n, 10.0, LinearSolver::kAuto);
-  const std::string what = ctx.quick ? "100k nodes, 1M samples" : "1M nodes, 10M samples";
+  const int n = ctx.quick ? 100 : 1000;
+  const ScalePoint p = SolveScale(n, 10.0, ctx.quick ? LinearSolver::kTiled : LinearSolver::kAuto);
+  const std::string what = ctx.quick ? "10k nodes, 100k samples" : "1M nodes, 10M samples";
   return {AtMost(what + ": wall time (automatic choice: tiled)", p.ok ? p.seconds : NAN, "s",
                  600.0),
           Info(what + ": CPU time", p.ok ? p.cpu : NAN, "s"),

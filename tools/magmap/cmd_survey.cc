@@ -162,6 +162,10 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
       {"curvature_roughness_uT_per_m", &s.curvature_roughness_uT_per_m},
       {"gradient_roughness_uT", &s.gradient_roughness_uT},
       {"wmm_prior_sigma_uT", &s.wmm_prior_sigma_uT},
+      {"wmm_prior_sigma_up_uT", &s.wmm_prior_sigma_up_uT},
+      {"heading_sigma_factor_min", &s.heading_sigma_factor_min},
+      {"heading_sigma_factor_max", &s.heading_sigma_factor_max},
+      {"soft_iron_scale_sigma", &s.soft_iron_scale_sigma},
       {"model_sigma_uT", &s.model_sigma_uT},
       {"position_gradient_uT_per_m", &s.position_gradient_uT_per_m},
       {"knot_interval_s", &s.knot_interval_s},
@@ -203,6 +207,10 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
         *ints[key] = x;
       } else if (key == "estimate_mounting_offset") {
         s.estimate_mounting_offset = v.as<bool>();
+      } else if (key == "estimate_heading_sigma") {
+        s.estimate_heading_sigma = v.as<bool>();
+      } else if (key == "field_first") {
+        s.field_first = v.as<bool>();
       } else if (key == "loss") {
         if (!ParseRobustLoss(v.as<std::string>(), &s.loss))
           throw InputError(path, line, key, "expected none, huber or cauchy");
@@ -230,9 +238,12 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
   }
   if (s.loss_scale <= 0.0 || s.knot_interval_s <= 0.0 || s.curvature_roughness_uT_per_m <= 0.0 ||
       s.gradient_roughness_uT <= 0.0 || s.wmm_prior_sigma_uT <= 0.0 ||
+      s.wmm_prior_sigma_up_uT <= 0.0 || s.soft_iron_scale_sigma <= 0.0 ||
+      s.heading_sigma_factor_min <= 0.0 || s.heading_sigma_factor_max < s.heading_sigma_factor_min ||
       s.gyro_bias_rw_radps_per_sqrt_s <= 0.0 || s.gyro_bias_sigma_radps <= 0.0)
     throw InputError(path, 0, "",
-                     "loss_scale, knot_interval_s, the roughness, prior and gyro sigmas must be > 0");
+                     "loss_scale, knot_interval_s, the roughness, prior and gyro sigmas must be > 0 "
+                     "(and heading_sigma_factor_max >= heading_sigma_factor_min)");
 }
 
 nlohmann::json SettingsJson(const SolveConfig& c) {
@@ -241,12 +252,18 @@ nlohmann::json SettingsJson(const SolveConfig& c) {
   return {{"curvature_roughness_uT_per_m", s.curvature_roughness_uT_per_m},
           {"gradient_roughness_uT", s.gradient_roughness_uT},
           {"wmm_prior_sigma_uT", s.wmm_prior_sigma_uT},
+          {"wmm_prior_sigma_up_uT", s.wmm_prior_sigma_up_uT},
           {"model_sigma_uT", s.model_sigma_uT},
           {"position_gradient_uT_per_m", s.position_gradient_uT_per_m},
           {"knot_interval_s", s.knot_interval_s},
           {"gyro_bias_rw_radps_per_sqrt_s", s.gyro_bias_rw_radps_per_sqrt_s},
           {"gyro_bias_sigma_radps", s.gyro_bias_sigma_radps},
           {"estimate_mounting_offset", s.estimate_mounting_offset},
+          {"estimate_heading_sigma", s.estimate_heading_sigma},
+          {"heading_sigma_factor_min", s.heading_sigma_factor_min},
+          {"heading_sigma_factor_max", s.heading_sigma_factor_max},
+          {"soft_iron_scale_sigma", s.soft_iron_scale_sigma},
+          {"field_first", s.field_first},
           {"iron", IronEstimationName(s.iron)},
           {"loss", RobustLossName(s.loss)},
           {"loss_scale", s.loss_scale},

@@ -14,8 +14,9 @@
 // Residuals: each magnetometer window against S M^T Rz^T F(p) + h (or F(p)
 // for world-frame tracks) under a robust loss; thin-plate and membrane
 // smoothness between neighbouring nodes; a weak per-node prior toward the
-// WMM field; a random walk on the gyro bias and a weak prior on its size;
-// the direction of travel. Sparse normal Cholesky (SuiteSparse) for the
+// WMM field (tighter on F_U); a random walk on the gyro bias and a weak
+// prior on its size; the direction of travel, its sigma re-estimated per
+// track from the walk; priors on the iron (and on the isotropic scale of S). Sparse normal Cholesky (SuiteSparse) for the
 // normal equations, CGNR with a Jacobi preconditioner for very large grids.
 //
 // The result is a SiteMap with the field layers and every derived layer
@@ -54,7 +55,7 @@ const char* LinearSolverName(LinearSolver s);  // "auto", "sparse_cholesky", "cg
 bool ParseLinearSolver(const std::string& text, LinearSolver* out);
 
 enum class IronEstimation {
-  kAuto,      // hard iron when the track's iron is not known, nothing otherwise
+  kAuto,      // hard and soft iron when the track's iron is not known, nothing otherwise
   kNone,      // hold the track's S and h
   kHard,      // estimate h (S held)
   kHardSoft,  // estimate h and S
@@ -80,7 +81,12 @@ struct MapSolverOptions {
   // on the grid, so their weight does not depend on the spacing.
   double curvature_roughness_uT_per_m = 3.0;
   double gradient_roughness_uT = 30.0;
-  double wmm_prior_sigma_uT = 25.0;  // per node: only where data are thin does it matter
+  double wmm_prior_sigma_uT = 25.0;  // per node, E and N: only where data are thin does it matter
+  // Per node, U, when a body track's hard iron is estimated (else U takes
+  // wmm_prior_sigma_uT too). Smaller: with the hard iron estimated from a
+  // level walk it is what fixes the uniform part of F_U (map_costs.h,
+  // NodePriorCost); at a node with data the data still outweigh it by far.
+  double wmm_prior_sigma_up_uT = 5.0;
   // The curl-free constraint dF_N/dE = dF_E/dN per cell (map_costs.h), its
   // sigma in uT over a cell; 0 leaves it out.
   double curl_sigma_uT = 0.05;
@@ -93,6 +99,12 @@ struct MapSolverOptions {
   double knot_interval_s = 20.0;
   double gyro_bias_rw_radps_per_sqrt_s = 5e-5;  // random walk of the vertical bias
   double gyro_bias_sigma_radps = 0.02;          // prior on its size (~1 deg/s)
+  // Rescale each track's direction-of-travel sigmas by the variance
+  // component estimate from the stage-1 residuals (map_solver.cc), the
+  // factor bounded to [min, max].
+  bool estimate_heading_sigma = true;
+  double heading_sigma_factor_min = 0.2;
+  double heading_sigma_factor_max = 4.0;
   bool estimate_mounting_offset = false;
   double mounting_offset_sigma_rad = 0.2;       // prior around the tracks' value
 
@@ -100,7 +112,14 @@ struct MapSolverOptions {
   IronEstimation iron = IronEstimation::kAuto;
   double hard_iron_sigma_uT = 200.0;          // prior when the iron is unknown (free)
   double known_hard_iron_sigma_uT = 2.0;      // prior around a profile's h
-  double soft_iron_sigma = 0.02;              // prior around S (identity or the profile's)
+  // Prior around S (identity or the profile's), per element. A level walk
+  // observes S only through its turns and the smoothness between lanes
+  // walked both ways: tighter than the few % a device may have, so that the
+  // smoothness prior cannot trade the map's anisotropy for S's.
+  double soft_iron_sigma = 0.01;
+  // Prior on the isotropic scale tr(S)/3 of an estimated S, relative: the
+  // survey cannot observe it (a scale of S is a scale of the map).
+  double soft_iron_scale_sigma = 0.002;
 
   // Robust loss on the magnetometer windows, scale in sigmas (whitened).
   RobustLoss loss = RobustLoss::kCauchy;
@@ -109,7 +128,10 @@ struct MapSolverOptions {
   // Solver.
   int max_iterations = 12;
   int start_iterations = 5;  // stage 1 (no robust loss) before stage 2
-  double function_tolerance = 1e-6;
+  // Stage 0: one linear solve of the field alone (headings and iron held)
+  // before the joint stages (map_solver.cc says why).
+  bool field_first = true;
+  double function_tolerance = 1e-3;
   LinearSolver linear_solver = LinearSolver::kAuto;
   std::size_t cgnr_above_nodes = 400000;  // auto: CGNR above this many nodes
   // auto: the tiled solve when a floor has more nodes than this (before
@@ -142,6 +164,7 @@ struct TrackSolution {
   std::vector<double> knot_heading_deg;
   std::vector<double> gyro_bias_deg_s;  // per knot interval
   double heading_residual_rms_deg = NAN;
+  double heading_sigma_factor = 1.0;   // the variance component estimate (1: not estimated)
   Eigen::Vector3d hard_iron_uT = Eigen::Vector3d::Zero();
   Eigen::Matrix3d soft_iron = Eigen::Matrix3d::Identity();
   bool iron_estimated = false;
