@@ -393,6 +393,21 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
   const double R_mag = o.meas_sigma_magnitude_uT * o.meas_sigma_magnitude_uT;
   const double R_up = o.meas_sigma_up_uT * o.meas_sigma_up_uT;
   const double def_var = o.default_map_sigma_uT * o.default_map_sigma_uT;
+  // Multiplies the weights by exp(loglik - max_ll) and normalises them.
+  // The sum is at least the best particle's weight: never zero unless every
+  // weight underflowed; then the cloud starts afresh uniformly.
+  const auto reweigh = [&](double max_ll) {
+    double wsum = 0.0;
+    for (std::size_t i = 0; i < Nz; ++i) {
+      w[i] *= std::exp(loglik[i] - max_ll);
+      wsum += w[i];
+    }
+    if (!(wsum > 0.0) || !std::isfinite(wsum)) {
+      std::fill(w.begin(), w.end(), 1.0 / N);
+    } else {
+      for (double& x : w) x /= wsum;
+    }
+  };
   double travel = 0.0, t_last_update = dr.points.front().t_s;
   double walked_m = 0.0;  // DR travel since the start (the smoothing lag's clock)
   double since_snap_m = 0.0;  // DR travel since the last snapshot (the random walks' clock)
@@ -536,18 +551,7 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
           }
           max_ll = std::max(max_ll, loglik[i]);
         }
-        double wsum = 0.0;
-        for (std::size_t i = 0; i < Nz; ++i) {
-          w[i] *= std::exp(loglik[i] - max_ll);
-          wsum += w[i];
-        }
-        // wsum >= the weight of the best particle times 1: never zero
-        // unless every weight underflowed; then start afresh uniformly.
-        if (!(wsum > 0.0) || !std::isfinite(wsum)) {
-          std::fill(w.begin(), w.end(), 1.0 / N);
-        } else {
-          for (double& x : w) x /= wsum;
-        }
+        reweigh(max_ll);
         up.fused = true;
         ++sum.updates_fused;
       }
@@ -572,16 +576,7 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
         loglik[i] = -0.5 * (cnn * de * de - 2.0 * cen * de * dn + cee * dn * dn) / det;
         max_ll = std::max(max_ll, loglik[i]);
       }
-      double wsum = 0.0;
-      for (std::size_t i = 0; i < Nz; ++i) {
-        w[i] *= std::exp(loglik[i] - max_ll);
-        wsum += w[i];
-      }
-      if (!(wsum > 0.0) || !std::isfinite(wsum)) {
-        std::fill(w.begin(), w.end(), 1.0 / N);
-      } else {
-        for (double& x : w) x /= wsum;
-      }
+      reweigh(max_ll);
       up.anchored = true;
       ++sum.updates_anchored;
     }

@@ -28,6 +28,7 @@
 #include <map>
 
 #include "bench_registry.h"
+#include "bench_tracks.h"
 #include "magmap/mapper/map_solver.h"
 #include "magmap/mapper/survey_track.h"
 #include "magmap/navcore/accuracy.h"
@@ -50,25 +51,6 @@ constexpr double kGridMargin_m = 4.0;
 
 std::string TrialPath(const char* name) {
   return SharedDataDir() + "/real/ipin2023_t3/logfiles/" + name;
-}
-
-// IPIN score and friends of a trajectory against the log's later POSI.
-AccuracyReport Score(const std::vector<TrajectoryPoint>& points, const SensorLog& log) {
-  Track est, truth;
-  for (const TrajectoryPoint& p : points) {
-    TrackPoint q;
-    q.t_s = p.t_s;
-    q.has_latlon = true;
-    q.lat_deg = p.lat_deg;
-    q.lon_deg = p.lon_deg;
-    q.has_floor = true;
-    q.floor = p.floor;
-    q.heading_rad = p.heading_rad;
-    est.points.push_back(q);
-  }
-  for (std::size_t i = 1; i < log.reference.size(); ++i)
-    truth.points.push_back(TrackPointFromReference(log.reference[i]));
-  return EvaluateTrack(est, truth);
 }
 
 // The samples of every stream with t in [t0_s, t1_s] (times kept).
@@ -159,9 +141,9 @@ MapRuns NavigateWithAndWithout(const SensorLog& log, const SiteMap& map,
   mo.single_floor_for_all = false;
   const MapMatchResult matched = MatchToMap(log, heading, map, with_map, mo);
   MapRuns r;
-  r.plain = Score(plain.points, log);
-  r.heading = Score(heading.points, log);
-  r.matched = Score(matched.points, log);
+  r.plain = ScoreAtLaterReferences(plain.points, log);
+  r.heading = ScoreAtLaterReferences(heading.points, log);
+  r.matched = ScoreAtLaterReferences(matched.points, log);
   std::size_t used = 0, windows = 0;
   for (const TrajectoryPoint& p : heading.points) {
     if (p.compass == CompassDecision::kNone) continue;

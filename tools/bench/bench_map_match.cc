@@ -48,12 +48,6 @@ const GeomagneticModel& Model() {
   return m;
 }
 
-const sim::RouteSpec& Route(const sim::Scenario& sc, const std::string& name) {
-  for (const sim::RouteSpec& r : sc.routes)
-    if (r.name == name) return r;
-  return sc.routes.front();
-}
-
 // What a case maps and navigates.
 struct WorldSpec {
   const char* scenario_file;
@@ -108,23 +102,7 @@ MatchWorld BuildWorld(const WorldSpec& spec, bool quick) {
   const sim::RouteSpec& survey_route = Route(w.scenario, spec.survey_route);
   sim::RouteSimulation survey = sim::SimulateScenarioRoute(w.scenario, *w.scene, survey_route, 1,
                                                            quick ? spec.quick_survey_s : 0.0);
-  // The truth trajectory as the survey's reference (10 Hz, with its floor),
-  // as `magmap survey import --reference truth_trajectory.csv` stores it.
-  survey.log.reference.clear();
-  double next = -1.0;
-  for (const sim::TruthRow& t : survey.truth) {
-    if (t.t_s < next) continue;
-    next = t.t_s + 0.1;
-    ReferencePoint r;
-    r.t_s = t.t_s;
-    r.has_local = true;
-    r.east_m = t.pose.p_enu_m.x();
-    r.north_m = t.pose.p_enu_m.y();
-    r.up_m = t.pose.p_enu_m.z();
-    r.has_floor = true;
-    r.floor = t.pose.floor;
-    survey.log.reference.push_back(r);
-  }
+  AttachTruthReference(&survey);
   TrackOptions to;
   to.floors = {spec.floor};
   SurveyTrack track = BuildSurveyTrack(survey.log, to, nullptr);

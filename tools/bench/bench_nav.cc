@@ -349,25 +349,8 @@ struct RealRun {
 
 RealRun NavigateReal(const SensorLog& log, const NavigatorOptions& o) {
   const NavResult r = Navigate(log, o);
-  Track est, truth;
-  for (const auto& p : r.points) {
-    TrackPoint q;
-    q.t_s = p.t_s;
-    q.has_latlon = true;
-    q.lat_deg = p.lat_deg;
-    q.lon_deg = p.lon_deg;
-    q.has_en = true;
-    q.east_m = p.east_m;
-    q.north_m = p.north_m;
-    q.has_floor = true;
-    q.floor = p.floor;
-    q.heading_rad = p.heading_rad;
-    est.points.push_back(q);
-  }
-  for (std::size_t i = 1; i < log.reference.size(); ++i)
-    truth.points.push_back(TrackPointFromReference(log.reference[i]));
   RealRun run;
-  run.acc = EvaluateTrack(est, truth);
+  run.acc = ScoreAtLaterReferences(r.points, log);
   run.summary = r.summary;
   return run;
 }

@@ -28,6 +28,7 @@
 #include <Eigen/Dense>
 
 #include "bench_registry.h"
+#include "bench_tracks.h"
 #include "magmap/mapper/map_solver.h"
 #include "magmap/mapper/reference_trajectory.h"
 #include "magmap/mapper/survey_track.h"
@@ -97,30 +98,6 @@ const DemoWorld& Demo() {
     return d;
   }();
   return w;
-}
-
-const sim::RouteSpec& Route(const sim::Scenario& sc, const std::string& name) {
-  for (const sim::RouteSpec& r : sc.routes)
-    if (r.name == name) return r;
-  return sc.routes.front();
-}
-
-// The truth trajectory as the log's reference stream (10 Hz), as `magmap
-// survey import --reference truth_trajectory.csv` stores it.
-void AttachTruthReference(sim::RouteSimulation* rs) {
-  rs->log.reference.clear();
-  double next = -1.0;
-  for (const sim::TruthRow& t : rs->truth) {
-    if (t.t_s < next) continue;
-    next = t.t_s + 0.1;
-    ReferencePoint r;
-    r.t_s = t.t_s;
-    r.has_local = true;
-    r.east_m = t.pose.p_enu_m.x();
-    r.north_m = t.pose.p_enu_m.y();
-    r.up_m = t.pose.p_enu_m.z();
-    rs->log.reference.push_back(r);
-  }
 }
 
 // Replaces `fraction` of the magnetometer samples by corrupted ones: bursts
