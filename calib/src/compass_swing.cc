@@ -49,17 +49,26 @@ Eigen::Vector3d ForwardAxis(AxisConvention axes) {
   return axes == AxisConvention::kAndroid ? Eigen::Vector3d::UnitY() : Eigen::Vector3d::UnitX();
 }
 
-double TiltCompensatedHeading(const Eigen::Vector3d& mag_body, const Eigen::Vector3d& acc_body,
-                              const Eigen::Vector3d& forward_body) {
+Eigen::Matrix3d TriadAttitude(const Eigen::Vector3d& acc_body, const Eigen::Vector3d& mag_body) {
   const double g = acc_body.norm();
-  if (!(g > 0.0)) return NAN;
+  if (!(g > 0.0)) return Eigen::Matrix3d::Constant(NAN);
   const Eigen::Vector3d up = acc_body / g;
   const Eigen::Vector3d horizontal = mag_body - mag_body.dot(up) * up;
   // A field within ~0.1 % of vertical has no usable horizontal direction.
-  if (!(horizontal.norm() > 1e-3 * mag_body.norm())) return NAN;
+  if (!(horizontal.norm() > 1e-3 * mag_body.norm())) return Eigen::Matrix3d::Constant(NAN);
   const Eigen::Vector3d north = horizontal.normalized();
-  const Eigen::Vector3d east = north.cross(up);  // ENU: north x up = east
-  return std::atan2(forward_body.dot(east), forward_body.dot(north));
+  Eigen::Matrix3d R;
+  R.row(0) = north.cross(up).transpose();  // ENU: north x up = east
+  R.row(1) = north.transpose();
+  R.row(2) = up.transpose();
+  return R;
+}
+
+double TiltCompensatedHeading(const Eigen::Vector3d& mag_body, const Eigen::Vector3d& acc_body,
+                              const Eigen::Vector3d& forward_body) {
+  const Eigen::Matrix3d R = TriadAttitude(acc_body, mag_body);
+  if (!R.allFinite()) return NAN;
+  return std::atan2(R.row(0).dot(forward_body), R.row(1).dot(forward_body));
 }
 
 CompassSwingSummary FitCompassSwing(const std::vector<double>& compass_heading_rad,

@@ -48,21 +48,6 @@ Eigen::Vector3d MeanIn(const std::vector<Vec3Sample>& s, double t0, double t1, s
                    : Eigen::Vector3d::Constant(NAN);
 }
 
-// R_world_body from a rest's specific force (up) and magnetic field (north
-// from its horizontal part; magnetic north, the declination cancels in the
-// orientation changes it is used for). Rows: east, north, up in the body.
-Eigen::Matrix3d TriadAttitude(const Eigen::Vector3d& acc_body, const Eigen::Vector3d& mag_body) {
-  const Eigen::Vector3d up = acc_body.normalized();
-  const Eigen::Vector3d horizontal = mag_body - mag_body.dot(up) * up;
-  if (!(horizontal.norm() > 1e-3 * mag_body.norm())) return Eigen::Matrix3d::Constant(NAN);
-  const Eigen::Vector3d north = horizontal.normalized();
-  Eigen::Matrix3d R;
-  R.row(0) = north.cross(up).transpose();
-  R.row(1) = north.transpose();
-  R.row(2) = up.transpose();
-  return R;
-}
-
 }  // namespace
 
 std::vector<StillInterval> DetectStillIntervals(const SensorLog& log,

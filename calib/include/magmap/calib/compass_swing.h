@@ -62,10 +62,16 @@ struct CompassSwingSummary {
 CompassSwingSummary FitCompassSwing(const std::vector<double>& compass_heading_rad,
                                     const std::vector<double>& gyro_heading_rad);
 
+// The attitude R_world_body (rows: east, north, up seen in the body) from a
+// specific-force sample (up, at rest) and a field sample (magnetic north
+// from its horizontal part): TRIAD. All NaN when the specific force is zero
+// or the field within ~0.1 % of the vertical.
+Eigen::Matrix3d TriadAttitude(const Eigen::Vector3d& acc_body, const Eigen::Vector3d& mag_body);
+
 // Tilt-compensated heading (rad, clockwise from magnetic north) of the body
 // axis `forward_body` from a field and a specific-force sample (body frame,
-// any units; the specific force at rest points up). NaN when the field is
-// parallel to the vertical.
+// any units; the specific force at rest points up): the azimuth of the axis
+// in TriadAttitude's frame. NaN when the field is parallel to the vertical.
 double TiltCompensatedHeading(const Eigen::Vector3d& mag_body, const Eigen::Vector3d& acc_body,
                               const Eigen::Vector3d& forward_body);
 
