@@ -8,6 +8,7 @@
 // orientations in this file.
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <random>
 
 #include <Eigen/Geometry>
@@ -196,6 +197,19 @@ std::vector<Measurement> BenchNexus5(const BenchContext&) {
   const MagCalibrationSummary s = CalibrateMagnetometer(mag, options);
   const MagnitudeSpreadSplit android = SplitMagnitudeSpread(Values(log.mag_uT));
   const Eigen::Vector3d android_bias(58.98, -56.18, 409.82);  // README: Android's final bias
+  // Autocorrelation of the calibrated magnitude at short lags: white noise
+  // smoothed over about two readings gives ~0.5 at lag 1 and ~0 from lag 3.
+  // A calibration error or an axis timing skew follows the rotation, which
+  // lasts tens of samples, and would keep the correlation up at lag 3.
+  std::vector<double> r;
+  for (const auto& m : mag) r.push_back(s.calibration.Correct(m).norm());
+  const double r_mean = std::accumulate(r.begin(), r.end(), 0.0) / static_cast<double>(r.size());
+  auto autocorr = [&](std::size_t lag) {
+    double c0 = 0.0, ck = 0.0;
+    for (std::size_t i = 0; i < r.size(); ++i) c0 += (r[i] - r_mean) * (r[i] - r_mean);
+    for (std::size_t i = 0; i + lag < r.size(); ++i) ck += (r[i] - r_mean) * (r[i + lag] - r_mean);
+    return ck / c0;
+  };
   return {{"field magnitude spread before", s.raw_magnitude_spread_pct, "%", "", {}},
           {"spread after, per sample (the target's figure)", s.calibrated_magnitude_spread_pct,
            "%", "< 1 % (issue; unreachable: noise alone is ~1.5 %)",
@@ -205,6 +219,8 @@ std::vector<Measurement> BenchNexus5(const BenchContext&) {
            s.calibrated_spread_above_noise_pct, "%", "", {}},
           {"spread after, means of 10 samples", s.calibrated_magnitude_spread_block_pct, "%", "",
            {}},
+          {"calibrated magnitude autocorrelation, lag 1 (20 ms)", autocorr(1), "", "", {}},
+          {"calibrated magnitude autocorrelation, lag 3 (60 ms)", autocorr(3), "", "", {}},
           {"Android's calibrated stream, per sample", android.total_pct, "%", "", {}},
           {"Android's calibrated stream, slow part", android.slow_pct, "%", "", {}},
           {"distance to Android's bias", (s.calibration.hard_iron_uT - android_bias).norm(), "uT",
