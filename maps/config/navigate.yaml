@@ -48,12 +48,15 @@ compass:
   local_magnitude_tol_frac: 0.05  # | |m| - local |m| | / local |m|
   local_inclination_tol_deg: 3.4  # | inclination - local inclination |
   field_fit: true             # learn the device's residual horizontal field error (hard iron, tilt) online
-  field_fit_tau_s: 600.0      # its forgetting time
-  field_fit_min_spread: 0.2   # headings seen: eigenvalue of cov(cos, sin) of the field azimuth (0.5: all around)
+  field_fit_block_s: 10.0     # one measurement of the fit per this much of accepted compass windows
+  field_fit_drift_uT_sqrt_s: 0.01        # random walk of the device's field error (0.6 uT per hour)
+  field_fit_offset_drift_uT_sqrt_s: 0.003  # random walk of the local |h| offset from the expectation
+  field_fit_block_sigma_uT: 0.2          # noise of one block's mean |h| (street disturbance, gait)
   field_fit_max_rel: 0.05     # bound of the error, fraction of the horizontal field
+  field_fit_max_turn_deg: 5.7 # gyro turn over the attitude's settling time above this: the sample does not teach the fit
 gnss:
   min_sigma_m: 1.5
-  sigma_scale: 1.0            # reported accuracy x scale = 1 sigma
+  sigma_scale: 0.66           # reported accuracy x scale = 1 sigma per axis (a 68 % radius / 1.51)
   max_accuracy_m: 50.0        # worse fixes are ignored
   gate_chi2: 13.8             # 2 dof, 99.9 %
   recover_after: 5            # consecutive rejections, then fused anyway

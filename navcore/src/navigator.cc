@@ -251,70 +251,109 @@ struct CompassAccumulator {
 // heading-dependent error that no constant compass bias absorbs and that,
 // over a closed loop, accumulates into a drift along one direction
 // (about |e| / 2H of the distance walked). The magnitude sees the same e:
-// as the walker turns through the headings, a least-squares fit of
+// as the walker turns through the headings,
 //   |h| - H_expected = c + e_y cos theta + e_x sin theta
-// over the windows the compass gate accepted (exponentially forgotten over
-// tau, so a drifting hard iron is followed) gives e without any heading
-// reference (the classic "swing" calibration of a compass, done while
-// walking; e.g. Caruso, "Applications of magnetic sensors for low cost
-// compass systems", IEEE PLANS 2000, Sec. on hard-iron compensation).
-// It is applied only once the fitted headings span enough of the circle.
+// gives e without any heading reference (the classic "swing" calibration
+// of a compass, done while walking; e.g. Caruso, "Applications of magnetic
+// sensors for low cost compass systems", IEEE PLANS 2000, Sec. on
+// hard-iron compensation). c is the offset of the local horizontal
+// magnitude from the expectation (the model's error, the regional anomaly).
+//
+// Both drift: the magnetometer's offset with temperature and time, c along
+// the route. A small Kalman filter tracks x = [c, e_y, e_x] (uT) as random
+// walks (q_c, q_e per sqrt(s); Groves, 2nd ed., Sec. 3.4, a random-walk
+// state model) from one scalar measurement per block of `block_s` seconds
+// of the windows the compass gate accepted:
+//   z = mean(|h| - H_expected) = H x + v,   H = mean(1, cos theta, sin theta),
+//   var(v) = sigma_b^2,
+// the block long enough that the gait's own step-periodic tilt and yaw
+// swing average out of it (per step they are correlated with each other
+// and would be learnt as e). An exponentially forgotten least-squares fit
+// (one memory for c and e) followed a 0.4-uT offset drift of the simulated
+// dr-loop a few hundred seconds late: loop closure 0.47 % against 0.25 %
+// over seeds 1-6, worst seed.
 class HorizontalFieldFit {
  public:
-  HorizontalFieldFit(double tau_s, double min_spread, double max_rel) :
-      tau_s_(tau_s), min_spread_(min_spread), max_rel_(max_rel) {}
+  struct Options {
+    double block_s = 10.0;
+    double offset_drift_uT_sqrt_s = 0.003;  // q_c
+    double error_drift_uT_sqrt_s = 0.01;    // q_e
+    double block_sigma_uT = 0.2;            // sigma_b
+    double prior_offset_sigma_uT = 2.0;     // c at the start
+    double prior_error_sigma_uT = 1.0;      // e at the start (~5 % of H)
+    double max_rel = 0.05;
+  };
+  explicit HorizontalFieldFit(const Options& o) : o_(o) {
+    P_ = Eigen::Vector3d(o.prior_offset_sigma_uT * o.prior_offset_sigma_uT,
+                         o.prior_error_sigma_uT * o.prior_error_sigma_uT,
+                         o.prior_error_sigma_uT * o.prior_error_sigma_uT)
+             .asDiagonal();
+  }
   // One sample of the current window: residual magnitude and theta.
   void AddSample(double residual_uT, double theta_rad) {
-    const Eigen::Vector3d h(1.0, std::cos(theta_rad), std::sin(theta_rad));
-    win_N_ += h * h.transpose();
-    win_r_ += h * residual_uT;
+    win_h_ += Eigen::Vector3d(1.0, std::cos(theta_rad), std::sin(theta_rad));
+    win_r_ += residual_uT;
   }
-  // Ends the window at t_s: folds it in when accepted, drops it otherwise.
+  // Ends the window at t_s: adds it to the block when accepted; a rejected
+  // window ends the block unused (a disturbance must not be learnt).
   void EndWindow(double t_s, bool accepted) {
-    if (accepted && win_N_(0, 0) > 0.0) {
-      const double decay = last_t_ < 0.0 ? 1.0 : std::exp(-std::max(0.0, t_s - last_t_) / tau_s_);
-      N_ = decay * N_ + win_N_;
-      r_ = decay * r_ + win_r_;
-      last_t_ = t_s;
-      Solve();
+    if (accepted && win_h_(0) > 0.0) {
+      if (block_t0_ < 0.0) block_t0_ = t_s;
+      block_h_ += win_h_;
+      block_r_ += win_r_;
+      if (t_s - block_t0_ >= o_.block_s) Update(t_s);
+    } else if (!accepted) {
+      ResetBlock();
     }
-    win_N_.setZero();
-    win_r_.setZero();
+    win_h_.setZero();
+    win_r_ = 0.0;
   }
   // Compass correction (rad) to add at field azimuth theta (rad from the
-  // forward axis) with horizontal field H (uT); 0 until the fit is usable.
+  // forward axis) with horizontal field H (uT); 0 before the first block.
   double Correction(double theta_rad, double H_uT) const {
     if (!usable_ || H_uT <= 0.0) return 0.0;
+    const double e_y = x_(1), e_x = x_(2);
     // A fit beyond max_rel H is no residual error (a disturbance the gate
     // let through, a wrong expectation): bounded to it.
-    const double k = std::min(1.0, max_rel_ * H_uT / std::max(1e-9, std::hypot(e_x_, e_y_)));
-    return k * (e_x_ * std::cos(theta_rad) - e_y_ * std::sin(theta_rad)) / H_uT;
+    const double k = std::min(1.0, o_.max_rel * H_uT / std::max(1e-9, std::hypot(e_x, e_y)));
+    return k * (e_x * std::cos(theta_rad) - e_y * std::sin(theta_rad)) / H_uT;
   }
   bool usable() const { return usable_; }
 
  private:
-  void Solve() {
-    const double n = N_(0, 0);
-    // Heading spread: the covariance of (cos, sin) theta over the samples
-    // (0.5 I for headings spread evenly; one heading gives 0).
-    const Eigen::Vector2d m = N_.block<2, 1>(1, 0) / n;
-    const Eigen::Matrix2d C = N_.block<2, 2>(1, 1) / n - m * m.transpose();
-    // Its smaller eigenvalue (closed form for a symmetric 2x2).
-    const double half_diff = 0.5 * (C(0, 0) - C(1, 1));
-    const double spread = 0.5 * C.trace() - std::hypot(half_diff, C(0, 1));
-    if (spread < min_spread_) return;  // keep the last usable estimate
-    const Eigen::Vector3d x = N_.ldlt().solve(r_);
-    if (!x.allFinite()) return;
-    e_y_ = x(1);
-    e_x_ = x(2);
-    usable_ = true;
+  void ResetBlock() {
+    block_h_.setZero();
+    block_r_ = 0.0;
+    block_t0_ = -1.0;
+  }
+  void Update(double t_s) {
+    if (last_t_ >= 0.0) {
+      const double dt = std::max(0.0, t_s - last_t_);
+      const double qc = o_.offset_drift_uT_sqrt_s, qe = o_.error_drift_uT_sqrt_s;
+      P_ += Eigen::Vector3d(qc * qc * dt, qe * qe * dt, qe * qe * dt).asDiagonal();
+    }
+    last_t_ = t_s;
+    const double n = block_h_(0);
+    const Eigen::Vector3d H = block_h_ / n;
+    const double z = block_r_ / n;
+    const double R = o_.block_sigma_uT * o_.block_sigma_uT;
+    ResetBlock();
+    const double S = H.dot(P_ * H) + R;
+    const Eigen::Vector3d K = P_ * H / S;
+    x_ += K * (z - H.dot(x_));
+    // Joseph form: stays symmetric positive definite.
+    const Eigen::Matrix3d IKH = Eigen::Matrix3d::Identity() - K * H.transpose();
+    P_ = IKH * P_ * IKH.transpose() + R * K * K.transpose();
+    usable_ = x_.allFinite();
+    if (!usable_) x_.setZero();
   }
 
-  double tau_s_, min_spread_, max_rel_;
-  Eigen::Matrix3d N_ = Eigen::Matrix3d::Zero(), win_N_ = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d r_ = Eigen::Vector3d::Zero(), win_r_ = Eigen::Vector3d::Zero();
-  double last_t_ = -1.0;
-  double e_x_ = 0.0, e_y_ = 0.0;
+  Options o_;
+  Eigen::Vector3d x_ = Eigen::Vector3d::Zero();  // c, e_y (forward), e_x (right), uT
+  Eigen::Matrix3d P_;
+  Eigen::Vector3d win_h_ = Eigen::Vector3d::Zero(), block_h_ = Eigen::Vector3d::Zero();
+  double win_r_ = 0.0, block_r_ = 0.0;
+  double block_t0_ = -1.0, last_t_ = -1.0;
   bool usable_ = false;
 };
 
@@ -446,7 +485,15 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
   YawHistory yaw_hist;
   AccWindow acc_win;
   CompassAccumulator compass_acc;
-  HorizontalFieldFit field_fit(opt.field_fit_tau_s, opt.field_fit_min_spread, opt.field_fit_max_rel);
+  HorizontalFieldFit::Options fit_options;
+  fit_options.block_s = opt.field_fit_block_s;
+  fit_options.offset_drift_uT_sqrt_s = opt.field_fit_offset_drift_uT_sqrt_s;
+  fit_options.error_drift_uT_sqrt_s = opt.field_fit_drift_uT_sqrt_s;
+  fit_options.block_sigma_uT = opt.field_fit_block_sigma_uT;
+  fit_options.max_rel = opt.field_fit_max_rel;
+  HorizontalFieldFit field_fit(fit_options);
+  const double attitude_settle_s =
+      opt.attitude.gravity_tau_s + 1.0 / std::max(1e-3, opt.attitude.tilt_gain_per_s);
   bool azimuth_known = std::isfinite(opt.start_azimuth_deg);
 
   Eigen::Vector3d latest_acc = log.acc_mps2.front().v;
@@ -761,8 +808,18 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
           if (opt.field_fit) {
             const double theta = std::atan2(m_lvl.x(), m_lvl.y()) - beta;
             const double h_exp = fe.magnitude_uT * std::cos(fe.inclination_rad);
+            // Not in or just after a turn: the centripetal acceleration of
+            // a turn tilts the attitude filter's level frame toward the
+            // turn's centre until the filter settles (its gravity low-pass
+            // plus 1 / tilt gain, 3 s by default), which moves |h| by the
+            // vertical field times that tilt (dr-loop: 1 degree, 0.9 uT in
+            // its right turns), and a loop's turns go mostly one way, so
+            // the fit would learn the turns' tilt as the device's error.
+            const bool turning =
+                std::abs(psi_gyro - yaw_hist.ValueAt(t - attitude_settle_s, psi_gyro)) >
+                opt.field_fit_max_turn_rad;
             if (h_exp > 0.0) {
-              field_fit.AddSample(h - h_exp, theta);
+              if (!turning) field_fit.AddSample(h - h_exp, theta);
               fit_correction = field_fit.Correction(theta, h_exp);
             }
           }

@@ -175,6 +175,33 @@ TEST(PdrFilterTest, FieldFitRemovesTheCompassErrorOfAResidualHardIron) {
   EXPECT_LT(ef.heading_rms_deg, en.heading_rms_deg);
 }
 
+// The same error drifting (a magnetometer offset changing with temperature
+// during the walk): the fit tracks it as a random walk instead of
+// averaging the start and the end.
+TEST(PdrFilterTest, FieldFitFollowsADriftingHardIron) {
+  test::WalkConfig c = BaseConfig();
+  c.gyro_bias_dps = 0.2;
+  test::WalkTruth truth;
+  SensorLog log = test::SimulateWalk(Square(60, 6), c, &truth);
+  const double t_end = log.mag_uT.back().t_s;
+  // 0.5 uT in 17 minutes, ~3 times the drift the fit is set for.
+  const Eigen::Vector3d start_uT(0.6, -0.45, 0.3), end_uT(0.3, -0.05, 0.3);
+  for (auto& m : log.mag_uT) m.v += start_uT + (end_uT - start_uT) * (m.t_s / t_end);
+  NavigatorOptions o = BaseOptions();
+  o.start_lat_deg = 46.5191;
+  o.start_lon_deg = 6.5668;
+  o.start_azimuth_deg = 0.0;
+  const NavResult with_fit = Navigate(log, o);
+  o.field_fit = false;
+  const NavResult without = Navigate(log, o);
+  const Errors ef = Evaluate(with_fit, truth, c.rate_hz);
+  const Errors en = Evaluate(without, truth, c.rate_hz);
+  EXPECT_GT(en.final_m, 0.008 * truth.distance_m) << en.final_m;  // the error is there
+  EXPECT_LT(ef.final_m, 0.3 * en.final_m) << ef.final_m << " vs " << en.final_m;
+  EXPECT_LT(ef.final_m, 0.005 * truth.distance_m) << ef.final_m;
+  EXPECT_LT(ef.heading_rms_deg, en.heading_rms_deg);
+}
+
 TEST(PdrFilterTest, SmootherIsNeverWorseThanTheFilter) {
   for (unsigned seed : {3u, 4u, 5u}) {
     test::WalkConfig c = BaseConfig();

@@ -126,7 +126,9 @@ inline SensorLog SimulateWalk(const std::vector<WalkSegment>& segments, const Wa
       fix.lat_deg = c.lat0_deg + (n + c.gnss_sigma_m * n01(rng)) / m_per_deg_lat;
       fix.lon_deg = c.lon0_deg + (e + c.gnss_sigma_m * n01(rng)) / m_per_deg_lon;
       fix.height_m = 400.0;
-      fix.h_accuracy_m = c.gnss_sigma_m;
+      // Reported as a phone reports it: the radius of 68 % confidence
+      // (1.51 sigma for a circular Gaussian; NavigatorOptions::gnss_sigma_scale).
+      fix.h_accuracy_m = 1.51 * c.gnss_sigma_m;
       log.gnss.push_back(fix);
       next_gnss += 1.0 / c.gnss_rate_hz;
     }

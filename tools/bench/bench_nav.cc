@@ -221,15 +221,27 @@ std::vector<Measurement> BenchResidential(const BenchContext& ctx) {
   // 45 s correlation) is at 2-2.5 sigma for tens of seconds: a forward
   // filter has nothing to hold against it; the offline RTS smoother
   // (`navigate --smooth`) has the later fixes.
+  // Seed 1's largest error is at t ~ 20 s, before any dead reckoning can
+  // hold against the fixes (they start 5 m off and drift to 7 m): the
+  // per-seed rows show it.
   double worst_forward = r.acc.max_m, worst_smoothed = 0.0;
+  std::vector<double> forward_max = {r.acc.max_m}, smoothed_max;
   const double dur = ctx.quick ? 60.0 : 0.0;
   for (std::uint64_t seed = 1; seed <= 3; ++seed) {
-    if (seed > 1)
-      worst_forward = std::max(worst_forward, RunScenario("residential-loop", "", seed, dur, true).acc.max_m);
-    worst_smoothed = std::max(worst_smoothed,
-                              RunScenario("residential-loop", "", seed, dur, true, true).acc.max_m);
+    if (seed > 1) {
+      forward_max.push_back(RunScenario("residential-loop", "", seed, dur, true).acc.max_m);
+      worst_forward = std::max(worst_forward, forward_max.back());
+    }
+    smoothed_max.push_back(RunScenario("residential-loop", "", seed, dur, true, true).acc.max_m);
+    worst_smoothed = std::max(worst_smoothed, smoothed_max.back());
   }
-  return Concat({{"max horizontal error (GNSS + compass)", r.acc.max_m, "m", "<= 4 m (classic: 5.2 m)",
+  std::vector<Measurement> per_seed;
+  for (std::size_t k = 1; k < forward_max.size(); ++k)
+    per_seed.push_back({"max horizontal error, seed " + std::to_string(k + 1), forward_max[k], "m", "", {}});
+  for (std::size_t k = 0; k < smoothed_max.size(); ++k)
+    per_seed.push_back({"max horizontal error, RTS smoother, seed " + std::to_string(k + 1), smoothed_max[k],
+                        "m", "", {}});
+  return Concat(Concat({{"max horizontal error (GNSS + compass)", r.acc.max_m, "m", "<= 4 m (classic: 5.2 m)",
                   [](double v) { return v <= 4.0; }},
                  {"max horizontal error, worst of seeds 1-3", worst_forward, "m", "<= 4 m",
                   [](double v) { return v <= 4.0; }},
@@ -241,7 +253,7 @@ std::vector<Measurement> BenchResidential(const BenchContext& ctx) {
                  {"worst ratio to GNSS alone over p50/p75/p95/max", worst_ratio, "", "< 1",
                   [](double v) { return v < 1.0; }},
                  {"time without GNSS", r.summary.time_dr_s, "s", "", {}}},
-                StepRows(r.steps, false));
+                StepRows(r.steps, false)), per_seed);
 }
 
 std::vector<Measurement> BenchDrLoop(const BenchContext& ctx) {
@@ -260,10 +272,16 @@ std::vector<Measurement> BenchDrLoop(const BenchContext& ctx) {
   // noise each): the worst seed, so the figure does not rest on one walk.
   if (!ctx.quick) {
     double worst = r.acc.final_error_pct_of_distance;
-    for (std::uint64_t seed = 2; seed <= 3; ++seed)
-      worst = std::max(worst, RunScenario("dr-loop", "", seed, 0.0, true).acc.final_error_pct_of_distance);
+    std::vector<double> per_seed;
+    for (std::uint64_t seed = 2; seed <= 3; ++seed) {
+      per_seed.push_back(RunScenario("dr-loop", "", seed, 0.0, true).acc.final_error_pct_of_distance);
+      worst = std::max(worst, per_seed.back());
+    }
     m.push_back({"final error (loop closure) / distance (worst of seeds 1-3)", worst, "%",
                  "<= 0.15 % (classic: 0.2 %)", [](double v) { return v <= 0.15; }});
+    for (std::size_t k = 0; k < per_seed.size(); ++k)
+      m.push_back({"final error (loop closure) / distance, seed " + std::to_string(k + 2), per_seed[k], "%",
+                   "", {}});
   }
   return m;
 }

@@ -66,9 +66,12 @@ std::map<std::string, std::function<void(double, NavigatorOptions*)>> NumericKey
   m["compass.local_min_time_s"] = [](double v, NavigatorOptions* o) { o->compass_gate.local_min_time_s = v; };
   m["compass.local_max_rel_std"] = [](double v, NavigatorOptions* o) { o->compass_gate.local_max_rel_std = v; };
   m["compass.local_magnitude_tol_frac"] = [](double v, NavigatorOptions* o) { o->compass_gate.local_magnitude_tol_frac = v; };
-  m["compass.field_fit_tau_s"] = [](double v, NavigatorOptions* o) { o->field_fit_tau_s = v; };
-  m["compass.field_fit_min_spread"] = [](double v, NavigatorOptions* o) { o->field_fit_min_spread = v; };
+  m["compass.field_fit_block_s"] = [](double v, NavigatorOptions* o) { o->field_fit_block_s = v; };
+  m["compass.field_fit_drift_uT_sqrt_s"] = [](double v, NavigatorOptions* o) { o->field_fit_drift_uT_sqrt_s = v; };
+  m["compass.field_fit_offset_drift_uT_sqrt_s"] = [](double v, NavigatorOptions* o) { o->field_fit_offset_drift_uT_sqrt_s = v; };
+  m["compass.field_fit_block_sigma_uT"] = [](double v, NavigatorOptions* o) { o->field_fit_block_sigma_uT = v; };
   m["compass.field_fit_max_rel"] = [](double v, NavigatorOptions* o) { o->field_fit_max_rel = v; };
+  m["compass.field_fit_max_turn_deg"] = [](double v, NavigatorOptions* o) { o->field_fit_max_turn_rad = DegToRad(v); };
   m["compass.local_inclination_tol_deg"] = [](double v, NavigatorOptions* o) { o->compass_gate.local_inclination_tol_rad = DegToRad(v); };
   m["gnss.min_sigma_m"] = [](double v, NavigatorOptions* o) { o->gnss_min_sigma_m = v; };
   m["gnss.sigma_scale"] = [](double v, NavigatorOptions* o) { o->gnss_sigma_scale = v; };

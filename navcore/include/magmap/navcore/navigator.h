@@ -89,21 +89,37 @@ struct NavigatorOptions {
   // Online fit of the device's residual horizontal field error (hard iron
   // left by the calibration or drifted since, accelerometer tilt error)
   // from the field magnitude against the field's azimuth in the device
-  // frame (navigator.cc, HorizontalFieldFit): forgetting time, the least
-  // spread of the headings seen (covariance eigenvalue of (cos, sin) theta;
-  // 0.5 for headings spread evenly) before it is applied, and its bound as
-  // a fraction of the horizontal field.
+  // frame (navigator.cc, HorizontalFieldFit, a Kalman filter of the error
+  // and the local magnitude offset as random walks): one measurement per
+  // block of accepted compass windows (s), the drift of the error and of
+  // the offset (uT/sqrt(s)), a block's noise (uT), the bound of the error
+  // as a fraction of the horizontal field, and the gyro turn over the
+  // attitude filter's settling time (attitude.gravity_tau_s + 1 /
+  // tilt_gain_per_s) above which a magnetometer sample does not teach the
+  // fit (a turn's centripetal acceleration tilts the level frame until it
+  // settles).
   bool field_fit = true;
-  double field_fit_tau_s = 600.0;
-  double field_fit_min_spread = 0.2;
+  double field_fit_block_s = 10.0;
+  double field_fit_drift_uT_sqrt_s = 0.01;         // ~0.6 uT per hour
+  double field_fit_offset_drift_uT_sqrt_s = 0.003;
+  double field_fit_block_sigma_uT = 0.2;
   double field_fit_max_rel = 0.05;
+  double field_fit_max_turn_rad = 0.1;
 
   // Measurement noise and gates.
   double compass_sigma_rad = 0.05;        // per window (~3 degrees)
   double compass_gate_chi2 = 9.0;         // 1 dof, 3 sigma
   double compass_epoch_standing_s = 1.0;  // compass window while standing
   double gnss_min_sigma_m = 1.5;
-  double gnss_sigma_scale = 1.0;          // reported accuracy * scale = 1 sigma
+  // Reported accuracy * scale = the 1-sigma error per horizontal axis. A
+  // phone's accuracy (Android Location.getAccuracy, and the IPIN logs'
+  // GNSS lines) is the radius of 68 % confidence; for a circular Gaussian
+  // with sigma per axis P(r <= k sigma) = 1 - exp(-k^2 / 2) = 0.68 gives
+  // k = 1.51, so sigma = accuracy / 1.51. Taking the radius as the
+  // per-axis sigma overstated the fixes' noise 1.5 times (residential-loop
+  // RTS smoother, worst of seeds 1-3: 4.29 -> 3.46 m, before the field
+  // fit became a Kalman filter; 3.97 m with it).
+  double gnss_sigma_scale = 0.66;
   double gnss_max_accuracy_m = 50.0;      // fixes worse than this are ignored
   double gnss_gate_chi2 = 13.8;           // 2 dof, 99.9 %
   // Share of the fix's variance that is correlated in time (the filter's
