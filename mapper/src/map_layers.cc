@@ -241,9 +241,27 @@ void ComputeUncertaintyLayers(FloorMap* floor, const std::vector<double>& varian
   std::vector<double>& su = floor->FindLayer(layer::kSigmaFieldUp)->values;
   std::vector<double>& sd = floor->FindLayer(layer::kSigmaDeviation)->values;
   const double half_s2 = 0.25 * g.spacing_m * g.spacing_m;
+  const auto cover = [&](std::size_t k) {
+    return std::isfinite(coverage_m[k]) ? coverage_m[k] : far_m;
+  };
+  // D: the half gap between the data on either side of the node, the
+  // largest coverage distance within the patch (between two lanes it peaks
+  // at their midpoint); at least d itself (beyond the survey's edge the
+  // node is extrapolated, and the bound below becomes d^2).
+  const int r = std::max(1, options.patch_radius);
+  std::vector<double> half_gap(g.NodeCount(), 0.0);
+  for (int j = 0; j < g.ny; ++j)
+    for (int i = 0; i < g.nx; ++i) {
+      double m = 0.0;
+      for (int jb = std::max(0, j - r); jb <= std::min(g.ny - 1, j + r); ++jb)
+        for (int ib = std::max(0, i - r); ib <= std::min(g.nx - 1, i + r); ++ib)
+          m = std::max(m, cover(g.Index(ib, jb)));
+      half_gap[g.Index(i, j)] = m;
+    }
   for (std::size_t k = 0; k < g.NodeCount(); ++k) {
-    const double d = std::isfinite(coverage_m[k]) ? coverage_m[k] : far_m;
-    const double res = options.resolution_gain * kappa[k] * (d * d + half_s2);
+    const double d = cover(k);
+    const double D = std::max(d, half_gap[k]);
+    const double res = options.resolution_gain * 0.5 * kappa[k] * (d * (2.0 * D - d) + half_s2);
     const double var = variance_uT2[k] + res * res + gradient_sigma_uT[k] * gradient_sigma_uT[k];
     const double sigma = std::sqrt(var);
     se[k] = sn[k] = su[k] = sigma;

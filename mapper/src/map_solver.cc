@@ -166,11 +166,55 @@ Eigen::Vector3d WindowResidual(const Window& w, const std::vector<TrackState>& s
   return r;
 }
 
+// Marks the windows that the robust loss has already called outliers, and
+// the rest of the burst around them, as dropped (`dropped` sized to the
+// windows). A corrupted stretch (an elevator passing, a phone call) is a
+// run of windows offset by tens of uT in the body frame. Under the Cauchy
+// loss each still pulls with rho'(s) r = c^2 / r per residual (c the loss
+// scale): small, but the hundreds of them of a 5 % corruption all pull the
+// device iron, which a level walk observes only weakly (the anisotropy of S
+// through the turns alone), and the headings with it. Removed, the problem
+// is the clean one without those windows. A window is an outlier beyond
+// `drop_outlier_scales` loss scales; a window next to one in time (same
+// track) joins it beyond one scale, so that the partly corrupted windows at
+// a burst's edges go with it.
+void DropOutlierWindows(const std::vector<Window>& windows, const std::vector<TrackState>& states,
+                        const std::vector<FloorState>& floors, const MapSolverOptions& options,
+                        std::vector<char>* dropped) {
+  dropped->assign(windows.size(), 0);
+  if (options.drop_outlier_scales <= 0.0 || options.loss == RobustLoss::kNone) return;
+  // World-frame windows stay under the loss: they pull only the nodes
+  // around them, no parameter common to the whole survey, and a rough field
+  // (Aalto: a robot above steel) leaves true windows many sigmas off.
+  const double c2 = options.loss_scale * options.loss_scale;
+  const double s_out = options.drop_outlier_scales * options.drop_outlier_scales * c2;
+  std::vector<double> s(windows.size(), 0.0);
+  for (std::size_t wi = 0; wi < windows.size(); ++wi) {
+    if (!states[static_cast<std::size_t>(windows[wi].track)].body) continue;
+    s[wi] = WindowResidual(windows[wi], states, floors).squaredNorm();
+    (*dropped)[wi] = s[wi] > s_out ? 1 : 0;
+  }
+  // Grow each burst by one window on either side (same track, in time
+  // order) where that window is beyond one loss scale: the partly
+  // corrupted windows at its edges. One only: chained, the rule would
+  // follow any stretch the solve has not yet fitted.
+  std::vector<char> grown = *dropped;
+  for (const TrackState& st : states) {
+    const std::vector<std::size_t>& tw = st.windows;
+    for (std::size_t k = 0; k < tw.size(); ++k) {
+      if (!(*dropped)[tw[k]]) continue;
+      if (k > 0 && s[tw[k - 1]] > c2) grown[tw[k - 1]] = 1;
+      if (k + 1 < tw.size() && s[tw[k + 1]] > c2) grown[tw[k + 1]] = 1;
+    }
+  }
+  *dropped = std::move(grown);
+}
+
 // The joint nonlinear problem in Ceres (every unknown at once).
 void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& states,
                     const std::vector<Window>& windows, const Eigen::Vector3d& wmm_field_enu_uT,
                     const MapSolverOptions& options, LinearSolver ls, Clock::time_point t_start,
-                    double& mount_delta, MapSolveSummary& sum) {
+                    double& mount_delta, std::vector<char>& dropped, MapSolveSummary& sum) {
   // ---- The problem ----------------------------------------------------------
   ceres::Problem::Options popt;
   popt.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -339,7 +383,7 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
   sopt.minimizer_progress_to_stdout = false;
   sopt.update_state_every_iteration = false;
 
-  ceres::Solver::Summary s1, s2;
+  ceres::Solver::Summary s1, s2, s3;
   ProgressCallback cb1(&options.progress, 1, t_solve), cb2(&options.progress, 2, t_solve);
   // Stage 1: plain least squares from the start, where a robust loss would
   // take the still-unexplained field (an unknown hard iron, the heading
@@ -450,6 +494,29 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
     ceres::Solve(sopt, &problem, &s2);
     sum.iterations += static_cast<int>(s2.iterations.size()) - 1;
     last = &s2;
+    // Stage 3: the outlier windows of body tracks out, a few more
+    // iterations (DropOutlierWindows says why; only at the robust
+    // solution do the outliers stand out: after stage 1 the bursts have bent
+    // the whole solution and a third of the windows are beyond 3 scales).
+    if (s2.IsSolutionUsable() && options.drop_outlier_iterations > 0) {
+      DropOutlierWindows(windows, states, floors, options, &dropped);
+      std::size_t n_drop = 0;
+      for (std::size_t wi = 0; wi < windows.size(); ++wi)
+        if (dropped[wi]) {
+          problem.RemoveResidualBlock(window_blocks[wi]);
+          ++n_drop;
+        }
+      sum.dropped_windows = n_drop;
+      if (n_drop > 0) {
+        // The travel sigmas again: the first estimate saw the headings the
+        // bursts had bent.
+        if (options.estimate_heading_sigma) estimate_heading_sigma();
+        sopt.max_num_iterations = options.drop_outlier_iterations;
+        ceres::Solve(sopt, &problem, &s3);
+        sum.iterations += static_cast<int>(s3.iterations.size()) - 1;
+        last = &s3;
+      }
+    }
   }
   sum.final_cost = last->final_cost;
   sum.message = last->message;
@@ -803,6 +870,7 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
   // ---- Solve ----------------------------------------------------------------
   std::size_t floor_nodes = 0;
   for (const FloorState& fl : floors) floor_nodes = std::max(floor_nodes, fl.spec.grid.NodeCount());
+  std::vector<char> dropped(windows.size(), 0);  // by the robust stage (DropOutlierWindows)
   LinearSolver ls = options.linear_solver;
   if (ls == LinearSolver::kAuto)
     ls = floor_nodes > options.tile_above_nodes  ? LinearSolver::kTiled
@@ -812,7 +880,8 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
     SolveTiled(floors, states, windows, tracks, floor_specs, wmm_field_enu_uT, options, t_start,
                wsq_before, mount_delta, sum);
   else
-    SolveWithCeres(floors, states, windows, wmm_field_enu_uT, options, ls, t_start, mount_delta, sum);
+    SolveWithCeres(floors, states, windows, wmm_field_enu_uT, options, ls, t_start, mount_delta,
+                   dropped, sum);
 
   // ---- Results --------------------------------------------------------------
   const Clock::time_point t_layers = Clock::now();
@@ -927,7 +996,7 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
     std::vector<Eigen::Vector2d> points;
     for (std::size_t wi = 0; wi < windows.size(); ++wi) {
       const Window& w = windows[wi];
-      if (w.floor != static_cast<int>(fi)) continue;
+      if (w.floor != static_cast<int>(fi) || dropped[wi]) continue;
       const TrackSample& s = states[static_cast<std::size_t>(w.track)].track->samples[w.sample];
       points.push_back(s.p_en_m);
       const double rw = RobustWeight(options.loss, options.loss_scale, wsq[wi]);

@@ -267,6 +267,52 @@ TEST(MapSolverTest, EstimatesTheSoftIronWhenNoProfileIsGiven) {
   EXPECT_NEAR(t.soft_iron.trace(), 3.0, 10.0 * 3.0 * MapSolverOptions{}.soft_iron_scale_sigma);
 }
 
+// Bursts of corrupted samples against the device iron: under the Cauchy
+// loss each corrupted window still pulls with c^2 / r, and hundreds of them
+// move the weakly observed soft iron. Dropped at the robust solution, the
+// corrupted survey gives the clean survey's iron and heading offset. 3 %
+// soft iron as the demo device; bursts of 40 uT (about 100 window sigmas,
+// beyond the 10-scale drop threshold) over 5 % of the time.
+constexpr double kBurstIronTol_uT = 0.15;    // hard iron, corrupted vs clean (horizontal)
+constexpr double kBurstSoftIronTol = 0.004;  // soft iron element, corrupted vs clean
+constexpr double kBurstOffsetTol_deg = 0.1;  // heading offset, corrupted vs clean
+
+TEST(MapSolverTest, BurstsOfCorruptedSamplesAreDroppedBeforeTheIronSettles) {
+  SynthOptions clean;
+  clean.soft_iron << 1.03, 0.02, 0.0, 0.02, 0.97, 0.0, 0.0, 0.0, 1.0;
+  SynthOptions bad = clean;
+  bad.outlier_fraction = 0.05;
+  bad.outlier_uT = 40.0;
+  bad.burst_s = 2.0;
+  const SynthErrors ref = SolveSynth(clean, MapSolverOptions{});
+  const SynthErrors dropped = SolveSynth(bad, MapSolverOptions{});
+  MapSolverOptions keep;
+  keep.drop_outlier_scales = 0.0;
+  const SynthErrors kept = SolveSynth(bad, keep);
+  const TrackSolution& r = ref.solution.summary.tracks.front();
+  const TrackSolution& d = dropped.solution.summary.tracks.front();
+  const TrackSolution& k = kept.solution.summary.tracks.front();
+  const auto soft_diff = [](const TrackSolution& a, const TrackSolution& b) {
+    return (a.soft_iron - b.soft_iron).cwiseAbs().maxCoeff();
+  };
+  std::printf("vs clean: dropped |dh| %.3f uT |dS| %.4f d offset %.3f deg (%zu windows dropped); "
+              "kept |dh| %.3f uT |dS| %.4f d offset %.3f deg\n",
+              (d.hard_iron_uT - r.hard_iron_uT).head<2>().norm(), soft_diff(d, r),
+              std::abs(d.heading_offset_deg - r.heading_offset_deg),
+              dropped.solution.summary.dropped_windows,
+              (k.hard_iron_uT - r.hard_iron_uT).head<2>().norm(), soft_diff(k, r),
+              std::abs(k.heading_offset_deg - r.heading_offset_deg));
+  ASSERT_TRUE(dropped.solution.summary.success) << dropped.solution.summary.message;
+  EXPECT_EQ(ref.solution.summary.dropped_windows, 0u);  // nothing to drop in a clean survey
+  const double share = static_cast<double>(dropped.solution.summary.dropped_windows) /
+                       static_cast<double>(dropped.solution.summary.windows);
+  EXPECT_NEAR(share, bad.outlier_fraction, 0.02);
+  EXPECT_LT((d.hard_iron_uT - r.hard_iron_uT).head<2>().norm(), kBurstIronTol_uT);
+  EXPECT_LT(soft_diff(d, r), kBurstSoftIronTol);
+  EXPECT_LT(std::abs(d.heading_offset_deg - r.heading_offset_deg), kBurstOffsetTol_deg);
+  EXPECT_LT(dropped.horizontal_median_uT, 1.1 * ref.horizontal_median_uT + 0.02);
+}
+
 // The direction-of-travel sigma is a guess of the track builder; the
 // variance component estimate measures it from the walk. The synthetic
 // walk has no sway (its travel directions are good to a few hundredths of
@@ -396,6 +442,9 @@ TEST(MapLayersTest, PatchVarianceOfAPriorAloneIsThePriorVariance) {
 // |delta - delta_true| <= 2 sigma at >= 90 % of the nodes within 1 m of the
 // survey path. The first four minutes of the demo building's survey (its
 // southern lanes, past the racks, the UPS and the columns).
+constexpr double kFieldWithin2SigmaMin = 0.90;
+constexpr double kFieldWithin2SigmaMax = 0.99;
+
 TEST(MapSolverTest, DeviationUncertaintyIsCalibratedOnSimulatorTruth) {
   const GeomagneticModel model = GeomagneticModel::LoadDefault();
   const sim::Scenario sc = sim::LoadScenario(test::SourcePath("maps/demo-building.yaml"));
@@ -426,7 +475,13 @@ TEST(MapSolverTest, DeviationUncertaintyIsCalibratedOnSimulatorTruth) {
   const std::vector<double>& cov = f.FindLayer(layer::kCoverage)->values;
   const std::vector<double>& dev = f.FindLayer(layer::kDeviation)->values;
   const std::vector<double>& sig = f.FindLayer(layer::kSigmaDeviation)->values;
-  std::size_t n = 0, within = 0;
+  const std::vector<double>* field[3] = {&f.FindLayer(layer::kFieldEast)->values,
+                                         &f.FindLayer(layer::kFieldNorth)->values,
+                                         &f.FindLayer(layer::kFieldUp)->values};
+  const std::vector<double>* field_sigma[3] = {&f.FindLayer(layer::kSigmaFieldEast)->values,
+                                               &f.FindLayer(layer::kSigmaFieldNorth)->values,
+                                               &f.FindLayer(layer::kSigmaFieldUp)->values};
+  std::size_t n = 0, within = 0, field_within[3] = {0, 0, 0};
   std::vector<double> sigmas;
   for (std::size_t k = 0; k < g.NodeCount(); ++k) {
     if (!(cov[k] <= 1.0)) continue;
@@ -437,12 +492,23 @@ TEST(MapSolverTest, DeviationUncertaintyIsCalibratedOnSimulatorTruth) {
     ++n;
     within += err <= 2.0 * sig[k] ? 1 : 0;
     sigmas.push_back(sig[k]);
+    for (int a = 0; a < 3; ++a)
+      field_within[a] += std::abs((*field[a])[k] - t[a]) <= 2.0 * (*field_sigma[a])[k] ? 1 : 0;
   }
+  std::printf("field within 2 sigma: E %zu N %zu U %zu of %zu nodes\n", field_within[0],
+              field_within[1], field_within[2], n);
   std::printf("within 2 sigma: %zu of %zu nodes, median sigma %.2f deg\n", within, n, Median(sigmas));
   ASSERT_GT(n, 1000u);
   EXPECT_GE(static_cast<double>(within) / static_cast<double>(n), 0.90);
   // And not by being useless: the typical sigma stays a few degrees.
   EXPECT_LT(Median(sigmas), 6.0);
+  // The field sigma per component too, neither overconfident nor so wide
+  // that every node is inside (a Gaussian gives 95.4 % within 2 sigma).
+  for (int a = 0; a < 3; ++a) {
+    const double share = static_cast<double>(field_within[a]) / static_cast<double>(n);
+    EXPECT_GE(share, kFieldWithin2SigmaMin) << "component " << a;
+    EXPECT_LE(share, kFieldWithin2SigmaMax) << "component " << a;
+  }
 }
 
 }  // namespace

@@ -3,7 +3,8 @@
 //   - the demo building (maps/demo-building.yaml, simulated in memory): the
 //     survey route solved into a map, judged against the simulator's truth
 //     along the separate navigation route and at the nodes within 1 m of the
-//     survey path, the uncertainty calibration, the recovered gyro bias, and
+//     survey path, the uncertainty calibration (of the deviation and, per
+//     component, of the field, also along the route), the recovered gyro bias, and
 //     the same with 5 % of the samples corrupted;
 //   - speed: a 60 x 40 m floor at 0.5 m from a 20-minute 50 Hz survey;
 //   - real data: aalto_magnetic_data (fit sequences 1-2, predict 3, beside a
@@ -76,6 +77,12 @@ Measurement AtLeast(const std::string& metric, double v, const std::string& unit
 Measurement Info(const std::string& metric, double v, const std::string& unit) {
   return {metric, v, unit, "", {}};
 }
+Measurement Between(const std::string& metric, double v, const std::string& unit, double lo,
+                    double hi) {
+  char t[64];
+  std::snprintf(t, sizeof t, "%g to %g %s", lo, hi, unit.c_str());
+  return {metric, v, unit, t, [lo, hi](double x) { return x >= lo && x <= hi; }};
+}
 
 // ---- The demo building ------------------------------------------------------
 
@@ -122,6 +129,14 @@ struct DemoResult {
   double node_median_deg = NAN, node_p90_deg = NAN, node_rms_deg = NAN;
   double field_median_uT = NAN, field_rms_uT = NAN;
   double calibrated_share = NAN, median_sigma_deg = NAN;
+  // The field sigma layers against the truth: the share of points with
+  // |F_a error| <= 2 sigma_F_a per component (E, N, U; a calibrated
+  // Gaussian sigma gives 95 %, the target band 90-99 % says neither
+  // overconfident nor useless), the median sigma (the layers hold one value
+  // for the three components) and the median field vector error.
+  double node_field_2sigma[3] = {NAN, NAN, NAN}, nav_field_2sigma[3] = {NAN, NAN, NAN};
+  double node_field_sigma_median_uT = NAN, nav_field_sigma_median_uT = NAN;
+  double nav_field_median_uT = NAN;
   double bias_error_deg_s = NAN, bias_rms_error_deg_s = NAN;
   double solve_s = NAN, rms_after_uT = NAN, outlier_share = NAN;
   std::size_t nodes_near = 0;
@@ -161,15 +176,29 @@ DemoResult RunDemo(double duration_s, double corrupt_fraction, bool with_profile
   if (duration_s <= 0.0) {
     const sim::RouteSimulation nav = sim::SimulateScenarioRoute(
         w.scenario, *w.scene, Route(w.scenario, "navigation"), 2, 0.0);
-    std::vector<double> err;
+    std::vector<double> err, ferr, fsig;
+    std::size_t within[3] = {0, 0, 0};
     for (std::size_t k = 0; k < nav.truth.size(); k += 10) {
       const Eigen::Vector3d p = nav.truth[k].pose.p_enu_m;
       const FieldSample fs = fm.LookupField(p.head<2>());
       if (!fs.inside) continue;
-      err.push_back(std::abs(WrapPi(DegToRad(deviation(fs.field_enu_uT) -
-                                             deviation(w.scene->StaticFieldAt_uT(p))))) *
+      const Eigen::Vector3d truth = w.scene->StaticFieldAt_uT(p);
+      err.push_back(std::abs(WrapPi(DegToRad(deviation(fs.field_enu_uT) - deviation(truth)))) *
                     kDegPerRad);
+      ferr.push_back((fs.field_enu_uT - truth).norm());
+      int a = 0;
+      for (const char* name :
+           {layer::kSigmaFieldEast, layer::kSigmaFieldNorth, layer::kSigmaFieldUp}) {
+        const double sg = fm.Lookup(name, p.head<2>()).value;
+        if (a == 0) fsig.push_back(sg);
+        within[a] += std::abs(fs.field_enu_uT[a] - truth[a]) <= 2.0 * sg ? 1 : 0;
+        ++a;
+      }
     }
+    for (int a = 0; a < 3; ++a)
+      r.nav_field_2sigma[a] = ferr.empty() ? NAN : static_cast<double>(within[a]) / ferr.size();
+    r.nav_field_sigma_median_uT = Quantile(fsig, 0.5);
+    r.nav_field_median_uT = Quantile(ferr, 0.5);
     r.nav_median_deg = Quantile(err, 0.5);
     r.nav_p90_deg = Quantile(err, 0.9);
     r.nav_rms_deg = Rms(err);
@@ -184,8 +213,11 @@ DemoResult RunDemo(double duration_s, double corrupt_fraction, bool with_profile
   const std::vector<double>& fe = fm.FindLayer(layer::kFieldEast)->values;
   const std::vector<double>& fn = fm.FindLayer(layer::kFieldNorth)->values;
   const std::vector<double>& fu = fm.FindLayer(layer::kFieldUp)->values;
-  std::vector<double> derr, ferr, sigmas;
-  std::size_t ok = 0;
+  const std::vector<double>* fsig[3] = {&fm.FindLayer(layer::kSigmaFieldEast)->values,
+                                        &fm.FindLayer(layer::kSigmaFieldNorth)->values,
+                                        &fm.FindLayer(layer::kSigmaFieldUp)->values};
+  std::vector<double> derr, ferr, sigmas, fsigmas;
+  std::size_t ok = 0, fok[3] = {0, 0, 0};
   for (std::size_t k = 0; k < fm.grid.NodeCount(); ++k) {
     if (!(cov[k] <= 1.0)) continue;
     const Eigen::Vector2d p = fm.grid.NodePosition(k);
@@ -196,7 +228,13 @@ DemoResult RunDemo(double duration_s, double corrupt_fraction, bool with_profile
     ferr.push_back((est - truth).norm());
     sigmas.push_back(sig[k]);
     ok += e <= 2.0 * sig[k] ? 1 : 0;
+    fsigmas.push_back((*fsig[0])[k]);
+    for (int a = 0; a < 3; ++a)
+      fok[a] += std::abs(est[a] - truth[a]) <= 2.0 * (*fsig[a])[k] ? 1 : 0;
   }
+  for (int a = 0; a < 3; ++a)
+    r.node_field_2sigma[a] = derr.empty() ? NAN : static_cast<double>(fok[a]) / derr.size();
+  r.node_field_sigma_median_uT = Quantile(fsigmas, 0.5);
   r.nodes_near = derr.size();
   r.node_median_deg = Quantile(derr, 0.5);
   r.node_p90_deg = Quantile(derr, 0.9);
@@ -244,6 +282,13 @@ std::vector<Measurement> DemoMeasurements(const BenchContext& ctx, bool with_pro
     m.push_back(AtMost("navigation route: deviation error, 90th percentile", a.nav_p90_deg,
                        "deg", 4.0));
     m.push_back(Info("navigation route: deviation error, RMS", a.nav_rms_deg, "deg"));
+    m.push_back(Info("navigation route: field vector error, median", a.nav_field_median_uT, "uT"));
+    m.push_back(Info("navigation route: median sigma_F (per component)",
+                     a.nav_field_sigma_median_uT, "uT"));
+    int c = 0;
+    for (const char* axis : {"E", "N", "U"})
+      m.push_back(Between(std::string("navigation route: |F_") + axis + " error| <= 2 sigma",
+                          100.0 * a.nav_field_2sigma[c++], "%", 90.0, 99.0));
   }
   m.push_back(AtMost("nodes within 1 m of the path: deviation error, median", a.node_median_deg,
                      "deg", 1.0));
@@ -254,6 +299,14 @@ std::vector<Measurement> DemoMeasurements(const BenchContext& ctx, bool with_pro
   m.push_back(AtLeast("nodes within 1 m: |delta error| <= 2 sigma", 100.0 * a.calibrated_share,
                       "%", 90.0));
   m.push_back(Info("nodes within 1 m: median sigma of delta", a.median_sigma_deg, "deg"));
+  m.push_back(Info("nodes within 1 m: median sigma_F (per component)",
+                   a.node_field_sigma_median_uT, "uT"));
+  {
+    int c = 0;
+    for (const char* axis : {"E", "N", "U"})
+      m.push_back(Between(std::string("nodes within 1 m: |F_") + axis + " error| <= 2 sigma",
+                          100.0 * a.node_field_2sigma[c++], "%", 90.0, 99.0));
+  }
   m.push_back(Info("nodes within 1 m", static_cast<double>(a.nodes_near), ""));
   m.push_back(AtMost("gyro bias (vertical), mean over the survey: error", a.bias_error_deg_s,
                      "deg/s", 0.05));

@@ -176,6 +176,7 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
       {"known_hard_iron_sigma_uT", &s.known_hard_iron_sigma_uT},
       {"soft_iron_sigma", &s.soft_iron_sigma},
       {"loss_scale", &s.loss_scale},
+      {"drop_outlier_scales", &s.drop_outlier_scales},
       {"function_tolerance", &s.function_tolerance},
       {"resolution_gain", &s.uncertainty.resolution_gain},
       {"window_max_s", &t.window_max_s},
@@ -190,6 +191,7 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
   };
   std::map<std::string, int*> ints = {{"max_iterations", &s.max_iterations},
                                       {"start_iterations", &s.start_iterations},
+                                      {"drop_outlier_iterations", &s.drop_outlier_iterations},
                                       {"num_threads", &s.num_threads},
                                       {"patch_radius", &s.uncertainty.patch_radius}};
   for (const auto& kv : root) {
@@ -240,10 +242,11 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
       s.gradient_roughness_uT <= 0.0 || s.wmm_prior_sigma_uT <= 0.0 ||
       s.wmm_prior_sigma_up_uT <= 0.0 || s.soft_iron_scale_sigma <= 0.0 ||
       s.heading_sigma_factor_min <= 0.0 || s.heading_sigma_factor_max < s.heading_sigma_factor_min ||
-      s.gyro_bias_rw_radps_per_sqrt_s <= 0.0 || s.gyro_bias_sigma_radps <= 0.0)
+      s.gyro_bias_rw_radps_per_sqrt_s <= 0.0 || s.gyro_bias_sigma_radps <= 0.0 ||
+      s.drop_outlier_scales < 0.0 || s.drop_outlier_iterations < 0)
     throw InputError(path, 0, "",
                      "loss_scale, knot_interval_s, the roughness, prior and gyro sigmas must be > 0 "
-                     "(and heading_sigma_factor_max >= heading_sigma_factor_min)");
+                     "(heading_sigma_factor_max >= heading_sigma_factor_min, drop_outlier_* >= 0)");
 }
 
 nlohmann::json SettingsJson(const SolveConfig& c) {
@@ -267,6 +270,8 @@ nlohmann::json SettingsJson(const SolveConfig& c) {
           {"iron", IronEstimationName(s.iron)},
           {"loss", RobustLossName(s.loss)},
           {"loss_scale", s.loss_scale},
+          {"drop_outlier_scales", s.drop_outlier_scales},
+          {"drop_outlier_iterations", s.drop_outlier_iterations},
           {"max_iterations", s.max_iterations},
           {"start_iterations", s.start_iterations},
           {"linear_solver", LinearSolverName(s.linear_solver)},
@@ -314,6 +319,7 @@ nlohmann::json ReportJson(const MapSolveSummary& s) {
           {"rms_before_uT", Num(s.rms_before_uT)},
           {"rms_after_uT", Num(s.rms_after_uT)},
           {"outlier_share", s.outlier_share},
+          {"dropped_windows", s.dropped_windows},
           {"nodes", s.nodes},
           {"windows", s.windows},
           {"samples", s.samples},
@@ -502,8 +508,9 @@ struct SolveArgs {
 void PrintReport(const MapSolveSummary& s, std::int64_t version) {
   fmt::print("map version {}: {} nodes, {} windows ({} samples), {} iterations, {:.2f} s\n",
              version, s.nodes, s.windows, s.samples, s.iterations, s.total_time_s);
-  fmt::print("  residual RMS {:.3f} -> {:.3f} uT per axis; robust-loss outliers {:.1f} %\n",
-             s.rms_before_uT, s.rms_after_uT, 100.0 * s.outlier_share);
+  fmt::print("  residual RMS {:.3f} -> {:.3f} uT per axis; robust-loss outliers {:.1f} %, "
+             "{} windows dropped\n",
+             s.rms_before_uT, s.rms_after_uT, 100.0 * s.outlier_share, s.dropped_windows);
   fmt::print("  solver {}: {}\n", s.linear_solver, s.message);
   for (const TrackSolution& t : s.tracks) {
     fmt::print("  survey {} '{}' ({}): {} windows, RMS {:.3f} -> {:.3f} uT, outliers {:.1f} %",

@@ -22,13 +22,16 @@
 //     fixed. The same scalar A serves the three components (a rotation
 //     does not change the information of an isotropic sample).
 //  2. the resolution error: where the field bends faster than the grid and
-//     the survey can follow, a bilinear map interpolating samples at
-//     distance d errs by about half the curvature times the squared
-//     distance (the Taylor remainder):
-//        sigma_res = c_res * kappa * (d^2 + (s/2)^2),
+//     the survey can follow, interpolating between data at distances d and
+//     2D - d on either side errs by at most the bound of linear
+//     interpolation, |f - L| <= f'' (x - a)(b - x) / 2:
+//        sigma_res = c_res * kappa * (d (2D - d) + (s/2)^2) / 2,
 //     kappa the local curvature of the solved field (second differences, uT/m^2),
-//     s the spacing (the bilinear error inside a cell, s^2/8 kappa, is of
-//     the same form), c_res a calibration constant;
+//     d the coverage distance, D the half gap (the largest coverage
+//     distance within the patch, at least d; beyond the data's edge D = d
+//     and the bound is the one-sided Taylor remainder d^2 kappa / 2), s the
+//     spacing (the bilinear error inside a cell, s^2/8 kappa, is of the
+//     same form), c_res a calibration constant;
 //  3. the position error: |grad F| sigma_pos of the nearby windows.
 // sigma_F^2 = (1) + (2)^2 + (3)^2 per horizontal component, and
 //   sigma_delta^2 = sigma_F^2 / |F_h|^2 + sigma_heading^2

@@ -16,7 +16,10 @@
 // smoothness between neighbouring nodes; a weak per-node prior toward the
 // WMM field (tighter on F_U); a random walk on the gyro bias and a weak
 // prior on its size; the direction of travel, its sigma re-estimated per
-// track from the walk; priors on the iron (and on the isotropic scale of S). Sparse normal Cholesky (SuiteSparse) for the
+// track from the walk; priors on the iron (and on the isotropic scale of
+// S). Windows of body tracks that the robust solution puts far beyond the
+// loss scale (bursts of corrupted samples) are dropped and the solve goes
+// on a few iterations. Sparse normal Cholesky (SuiteSparse) for the
 // normal equations, CGNR with a Jacobi preconditioner for very large grids.
 //
 // The result is a SiteMap with the field layers and every derived layer
@@ -124,6 +127,13 @@ struct MapSolverOptions {
   // Robust loss on the magnetometer windows, scale in sigmas (whitened).
   RobustLoss loss = RobustLoss::kCauchy;
   double loss_scale = 3.0;
+  // At the robust solution, the windows of body tracks beyond this many
+  // loss scales (and their neighbours in time beyond one scale) are taken
+  // out of the problem, the heading sigmas estimated again, and the solve
+  // goes on for drop_outlier_iterations more (map_solver.cc,
+  // DropOutlierWindows); 0 keeps them under the loss.
+  double drop_outlier_scales = 10.0;
+  int drop_outlier_iterations = 3;
 
   // Solver.
   int max_iterations = 12;
@@ -183,6 +193,7 @@ struct MapSolveSummary {
   double rms_before_uT = NAN;  // magnetometer residuals, all tracks, per axis
   double rms_after_uT = NAN;
   double outlier_share = 0.0;  // windows beyond 3 loss scales (weight < 0.1)
+  std::size_t dropped_windows = 0;  // taken out at the robust solution (body tracks)
   std::size_t nodes = 0;
   std::size_t windows = 0;
   std::size_t samples = 0;
