@@ -196,6 +196,7 @@ struct Snapshot {
   Eigen::Vector2d dr_ref_m = Eigen::Vector2d::Zero();  // DR position (map frame) at `epoch`
   std::vector<double> e_m, n_m, theta_rad, scale;
   std::vector<double> w;  // the weights right after this update (and its resampling)
+  double theta_prior_sigma_rad = 0.0;  // the heading offsets' prior sigma here (0: random walk)
 };
 
 void Permute(const std::vector<int>& idx, std::vector<double>* v, std::vector<double>* tmp) {
@@ -209,6 +210,15 @@ inline void Rotate(double theta, double de, double dn, double* re, double* rn) {
   const double c = std::cos(theta), s = std::sin(theta);
   *re = de * c + dn * s;
   *rn = -de * s + dn * c;
+}
+
+// The prior sigma of the heading offset at a DR epoch: the DR's heading
+// sigma clamped to the options' bounds; 0 when the offsets random-walk
+// instead (the option is off, or the DR states no heading sigma).
+double HeadingPriorSigma(const TrajectoryPoint& p, const MapMatcherOptions& o) {
+  if (!o.follow_dr_heading_sigma || !(p.sigma_heading_rad > 0.0)) return 0.0;
+  // A NaN sigma fails the test above; an infinite one is clamped.
+  return std::clamp(p.sigma_heading_rad, o.min_heading_offset_sigma_rad, o.max_heading_offset_sigma_rad);
 }
 
 }  // namespace
@@ -233,6 +243,8 @@ std::string MapMatcherOptions::Validate() const {
   if (!(outlier_probability > 0.0 && outlier_probability < 1.0))
     return "outlier_probability: must be within (0, 1)";
   if (!(outlier_width_uT > 0.0)) return "outlier_width_uT: must be positive";
+  if (!(max_update_nis > 0.0 && max_median_nis > 0.0 && min_updates_for_fallback >= 1))
+    return "max_update_nis, max_median_nis: must be positive (inf: off); min_updates_for_fallback >= 1";
   if (!(resample_ess_fraction >= 0.0 && resample_ess_fraction <= 1.0))
     return "resample_ess_fraction: must be within [0, 1]";
   if (!(nonforward_keep_probability >= 0.0 && nonforward_keep_probability <= 1.0 &&
@@ -240,8 +252,16 @@ std::string MapMatcherOptions::Validate() const {
     return "nonforward_*_probability: must be within [0, 1]";
   if (!(nonforward_length_sigma >= 0.0 && nonforward_length_sigma < 5.0))
     return "nonforward_length_sigma: must be within [0, 5)";
+  if (!(stairs_length_sigma >= 0.0 && stairs_length_sigma < 5.0 && stairs_min_rise_m > 0.0 &&
+        std::isfinite(stairs_min_rise_m)))
+    return "stairs_length_sigma: must be within [0, 5); stairs_min_rise_m: positive";
   if (!(min_fix_sigma_m > 0.0 && std::isfinite(min_fix_sigma_m)))
     return "min_fix_sigma_m: must be positive";
+  if (!(heading_offset_correlation_m > 0.0 && min_heading_offset_sigma_rad > 0.0 &&
+        max_heading_offset_sigma_rad >= min_heading_offset_sigma_rad &&
+        std::isfinite(heading_offset_correlation_m + max_heading_offset_sigma_rad)))
+    return "heading_offset_correlation_m, min/max_heading_offset_sigma_rad: need 0 < min <= max, "
+           "a positive correlation length";
   if (!(min_half_window_s > 0.0 && max_half_window_s >= min_half_window_s))
     return "min_half_window_s, max_half_window_s: need 0 < min <= max";
   return "";
@@ -323,6 +343,7 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
       s.scale[i] = 1.0 + o.init_sigma_step_scale * n01(rng);
     }
     s.w.assign(Nz, 1.0 / N);
+    s.theta_prior_sigma_rad = HeadingPriorSigma(p0, o) > 0.0 ? o.init_sigma_heading_rad : 0.0;
     snaps.push_back(std::move(s));
   }
   std::vector<double> w(Nz, 1.0 / N);
@@ -413,7 +434,8 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
   double since_snap_m = 0.0;  // DR travel since the last snapshot (the random walks' clock)
   std::vector<double> snap_walked{0.0};  // walked_m at each held snapshot
   int update_count = 0;
-  double ess_sum = 0.0, on_map_sum = 0.0;
+  double ess_sum = 0.0, on_map_sum = 0.0, nis_sum = 0.0;
+  std::vector<double> nis_values;
   // The non-forward step hypothesis of each particle: a direction offset
   // (0, +-pi/2, pi) and a length factor, drawn at the start of a stretch of
   // steps the DR classified as non-forward and redrawn within it with
@@ -430,6 +452,13 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
     // Log-normal: the factor stays positive.
     mode_length[i] = std::exp(o.nonforward_length_sigma * n01(rng));
   };
+  // Stair steps (the DR's height changes by at least stairs_min_rise_m over
+  // the step): the walking direction is kept, the length is the weak part
+  // (the model is fitted to level walking; a tread is shorter than a level
+  // step), so each particle draws one log-normal length factor per flight.
+  std::vector<double> stair_length(Nz, 1.0);
+  bool in_stairs = false;
+  double up_last_step_m = dr.points.front().up_m;
   for (std::size_t k = 1; k < K; ++k) {
     const double step_m = (dr_m[k] - dr_m[k - 1]).norm();
     travel += step_m;
@@ -437,8 +466,19 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
     since_snap_m += step_m;
     const TrajectoryPoint& pk = dr.points[k];
     const bool nonforward = pk.step && pk.direction != MotionDirection::kForward && step_m > 0.0;
+    const bool stair = pk.step && !nonforward && step_m > 0.0 && o.stairs_length_sigma > 0.0 &&
+                       std::abs(pk.up_m - up_last_step_m) >= o.stairs_min_rise_m;
+    if (pk.step) up_last_step_m = pk.up_m;
+    const bool special = nonforward || stair;  // the last increment moves under a hypothesis
     const bool measure = travel >= o.update_distance_m;
-    if (!measure && !nonforward) {
+    if (pk.step && !stair) in_stairs = false;
+    if (stair && !in_stairs) {
+      in_stairs = true;
+      // exp(sigma n - sigma^2 / 2): the factor's mean is 1 (the DR's length).
+      const double sig = o.stairs_length_sigma;
+      for (std::size_t i = 0; i < Nz; ++i) stair_length[i] = std::exp(sig * n01(rng) - 0.5 * sig * sig);
+    }
+    if (!measure && !special) {
       if (pk.step) in_nonforward = false;
       continue;
     }
@@ -464,22 +504,38 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
     s.n_m.resize(Nz);
     s.theta_rad.resize(Nz);
     s.scale.resize(Nz);
-    const Eigen::Vector2d d = (nonforward ? dr_m[k - 1] : dr_m[k]) - prev.dr_ref_m;
-    const Eigen::Vector2d d_step = nonforward ? Eigen::Vector2d(dr_m[k] - dr_m[k - 1]) : Eigen::Vector2d::Zero();
+    const Eigen::Vector2d d = (special ? dr_m[k - 1] : dr_m[k]) - prev.dr_ref_m;
+    const Eigen::Vector2d d_step = special ? Eigen::Vector2d(dr_m[k] - dr_m[k - 1]) : Eigen::Vector2d::Zero();
     const double sq = std::sqrt(since_snap_m);
+    // The heading offsets: a first-order Gauss-Markov process whose
+    // stationary sigma follows the DR's heading sigma sigma_k,
+    //   theta_k = a (sigma_k / sigma_k-1) theta_k-1 + sqrt(1 - a^2) sigma_k n,
+    //   a = exp(-L / D)   (L the travel since the last snapshot, D the
+    //                      correlation length),
+    // so that the prior of theta_k is N(0, sigma_k^2) at every epoch (the
+    // ratio carries the DR's own gains and losses of heading certainty), or
+    // the random walk theta_k = theta_k-1 + q_theta sqrt(L) n.
+    const double sig_k = HeadingPriorSigma(pk, o);
+    const bool gauss_markov = sig_k > 0.0 && prev.theta_prior_sigma_rad > 0.0;
+    const double a_theta = gauss_markov ? std::exp(-since_snap_m / o.heading_offset_correlation_m) : 1.0;
+    const double theta_gain = gauss_markov ? a_theta * sig_k / prev.theta_prior_sigma_rad : 1.0;
+    const double theta_noise = gauss_markov ? std::sqrt(1.0 - a_theta * a_theta) * sig_k
+                                            : o.heading_rw_rad_per_sqrt_m * sq;
+    s.theta_prior_sigma_rad = sig_k;
     since_snap_m = 0.0;
     for (std::size_t i = 0; i < Nz; ++i) {
       double re, rn;
       Rotate(prev.theta_rad[i], d.x(), d.y(), &re, &rn);
       double se = 0.0, sn = 0.0;
-      if (nonforward) {
-        Rotate(prev.theta_rad[i] + mode_offset_rad[i], d_step.x(), d_step.y(), &se, &sn);
-        se *= mode_length[i];
-        sn *= mode_length[i];
+      if (special) {
+        Rotate(prev.theta_rad[i] + (nonforward ? mode_offset_rad[i] : 0.0), d_step.x(), d_step.y(), &se, &sn);
+        const double f = nonforward ? mode_length[i] : stair_length[i];
+        se *= f;
+        sn *= f;
       }
       s.e_m[i] = prev.e_m[i] + prev.scale[i] * (re + se) + o.pos_noise_m_per_sqrt_m * sq * n01(rng);
       s.n_m[i] = prev.n_m[i] + prev.scale[i] * (rn + sn) + o.pos_noise_m_per_sqrt_m * sq * n01(rng);
-      s.theta_rad[i] = prev.theta_rad[i] + o.heading_rw_rad_per_sqrt_m * sq * n01(rng);
+      s.theta_rad[i] = theta_gain * prev.theta_rad[i] + theta_noise * n01(rng);
       s.scale[i] = prev.scale[i] + o.step_scale_rw_per_sqrt_m * sq * n01(rng);
     }
     if (!measure) {
@@ -500,11 +556,53 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
     MapMatchUpdate up;
     up.t_s = t;
     ++sum.updates;
+    if (o.use_dr_fixes && pk.gnss_mode) {
+      // The DR anchored by GNSS: its position and covariance weigh the
+      // particles (a Gaussian in the particle's position),
+      //   l_i = exp(-1/2 d_i^T C^-1 d_i),  d_i = p_i - p_DR,
+      // C the DR's position covariance, its diagonal at least
+      // min_fix_sigma_m^2 (a DR that claims centimetres would collapse the
+      // cloud onto one particle), its correlation below 1 (C positive
+      // definite). Weighed at every update, the cloud keeps the particles
+      // whose step scale agrees with the GNSS-calibrated DR's.
+      const double f2 = o.min_fix_sigma_m * o.min_fix_sigma_m;
+      const double cee = std::max(pk.sigma_east_m * pk.sigma_east_m, f2);
+      const double cnn = std::max(pk.sigma_north_m * pk.sigma_north_m, f2);
+      const double lim = 0.99 * std::sqrt(cee * cnn);
+      const double cen = std::isfinite(pk.cov_en_m2) ? std::clamp(pk.cov_en_m2, -lim, lim) : 0.0;
+      const double det = cee * cnn - cen * cen;
+      double max_ll = -std::numeric_limits<double>::infinity();
+      for (std::size_t i = 0; i < Nz; ++i) {
+        const double de = s.e_m[i] - dr_m[k].x(), dn = s.n_m[i] - dr_m[k].y();
+        loglik[i] = -0.5 * (cnn * de * de - 2.0 * cen * de * dn + cee * dn * dn) / det;
+        max_ll = std::max(max_ll, loglik[i]);
+      }
+      reweigh(max_ll);
+      // The heading offsets: the GNSS-calibrated DR's heading is the prior,
+      // N(0, sigma_k^2). A position fix says little about the offsets, so
+      // weighing alone would let them diffuse over the outdoor stretches;
+      // their weighted moments are moved onto the prior by the affine map
+      //   theta_i <- (sigma_k / sd) (theta_i - mean),
+      // which keeps each particle's rank (its ancestry stays meaningful for
+      // the smoother).
+      const double sig_theta = sig_k > 0.0 ? sig_k : o.init_sigma_heading_rad;
+      double th = 0.0, th2 = 0.0;
+      for (std::size_t i = 0; i < Nz; ++i) th += w[i] * s.theta_rad[i];
+      for (std::size_t i = 0; i < Nz; ++i) th2 += w[i] * (s.theta_rad[i] - th) * (s.theta_rad[i] - th);
+      // A collapsed cloud (one particle left) has no spread to rescale:
+      // 1e-6 rad stands in for it.
+      const double g = sig_theta / std::sqrt(th2 + 1e-12);
+      for (std::size_t i = 0; i < Nz; ++i) s.theta_rad[i] = g * (s.theta_rad[i] - th);
+      up.anchored = true;
+      ++sum.updates_anchored;
+    }
     const double half = std::clamp(0.5 * (t - t_last_update), o.min_half_window_s, o.max_half_window_s);
     t_last_update = t;
     double z_mag = NAN, z_up = NAN;
     const FloorTable* ft = floor_table(dr.points[k].floor);
-    const bool have_z = ft != nullptr && mag.Mean(t - half, t + half, &z_mag, &z_up);
+    // On a stair flight the device is between the floors' walking heights,
+    // where the field differs from both maps: no map measurement there.
+    const bool have_z = ft != nullptr && !in_stairs && mag.Mean(t - half, t + half, &z_mag, &z_up);
     if (have_z) {
       up.magnitude_uT = z_mag;
       up.up_uT = z_up;
@@ -526,6 +624,29 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
       if (on_w > 0.0) {
         up.expected_magnitude_uT = exp_mag / on_w;
         up.expected_up_uT = exp_up / on_w;
+        // The predictive variance of z over the cloud on the map (spread of
+        // h + b across the particles plus each particle's own S): the
+        // normalised innovation squared of the measurement, per component.
+        double var_m = 0.0, var_u = 0.0;
+        for (std::size_t i = 0; i < Nz; ++i) {
+          if (!on_map[i]) continue;
+          const double dm = h_mag[i] + b_mag[i] - up.expected_magnitude_uT;
+          const double du = h_up[i] + b_up[i] - up.expected_up_uT;
+          var_m += w[i] * (dm * dm + P_mag[i] + v_mag[i] + R_mag);
+          var_u += w[i] * (du * du + P_up[i] + v_up[i] + R_up);
+        }
+        const double rm = z_mag - up.expected_magnitude_uT, ru = z_up - up.expected_up_uT;
+        up.nis = 0.5 * (rm * rm / (var_m / on_w) + ru * ru / (var_u / on_w));
+        nis_sum += up.nis;
+        nis_values.push_back(up.nis);
+      }
+      // The gate: a measurement the whole cloud cannot explain (a
+      // disturbance the map does not hold, a map that does not fit this
+      // place) weighs nothing; the robust likelihood alone would still let
+      // it reorder the particles by their distance to the outlier.
+      up.gated = on_w > 0.0 && up.nis > o.max_update_nis;
+      if (up.gated) ++sum.updates_gated;
+      if (on_w > 0.0 && !up.gated) {
         double max_ll = -std::numeric_limits<double>::infinity();
         for (std::size_t i = 0; i < Nz; ++i) {
           if (on_map[i]) {
@@ -555,30 +676,6 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
         up.fused = true;
         ++sum.updates_fused;
       }
-    }
-    if (o.use_dr_fixes && pk.gnss_mode) {
-      // The DR anchored by GNSS: its position and covariance weigh the
-      // particles (a Gaussian in the particle's position),
-      //   l_i = exp(-1/2 d_i^T C^-1 d_i),  d_i = p_i - p_DR,
-      // C the DR's position covariance, its diagonal at least
-      // min_fix_sigma_m^2 (a DR that claims centimetres would collapse the
-      // cloud onto one particle).
-      const double f2 = o.min_fix_sigma_m * o.min_fix_sigma_m;
-      const double cee = std::max(pk.sigma_east_m * pk.sigma_east_m, f2);
-      const double cnn = std::max(pk.sigma_north_m * pk.sigma_north_m, f2);
-      // Clamp the correlation below 1: C stays positive definite.
-      const double lim = 0.99 * std::sqrt(cee * cnn);
-      const double cen = std::isfinite(pk.cov_en_m2) ? std::clamp(pk.cov_en_m2, -lim, lim) : 0.0;
-      const double det = cee * cnn - cen * cen;
-      double max_ll = -std::numeric_limits<double>::infinity();
-      for (std::size_t i = 0; i < Nz; ++i) {
-        const double de = s.e_m[i] - dr_m[k].x(), dn = s.n_m[i] - dr_m[k].y();
-        loglik[i] = -0.5 * (cnn * de * de - 2.0 * cen * de * dn + cee * dn * dn) / det;
-        max_ll = std::max(max_ll, loglik[i]);
-      }
-      reweigh(max_ll);
-      up.anchored = true;
-      ++sum.updates_anchored;
     }
     double w2 = 0.0;
     for (double x : w) w2 += x * x;
@@ -624,6 +721,7 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
       Permute(idx, &P_up, &tmp);
       Permute(idx, &mode_offset_rad, &tmp);
       Permute(idx, &mode_length, &tmp);
+      Permute(idx, &stair_length, &tmp);
       std::fill(w.begin(), w.end(), 1.0 / N);
       snaps.back().w = w;
       up.resampled = true;
@@ -661,13 +759,33 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
   sum.final_heading_offset_deg = RadToDeg(th);
   sum.final_step_scale = sc;
   sum.mean_ess_fraction = sum.updates_fused > 0 ? ess_sum / sum.updates_fused : 0.0;
+  const std::size_t n_nis = nis_values.size();
+  sum.mean_nis = n_nis > 0 ? nis_sum / static_cast<double>(n_nis) : NAN;
+  if (n_nis > 0) {
+    std::nth_element(nis_values.begin(), nis_values.begin() + n_nis / 2, nis_values.end());
+    sum.median_nis = nis_values[n_nis / 2];
+  }
   sum.mean_on_map_fraction = update_count > 0 ? on_map_sum / update_count : 0.0;
   sum.mean_correction_m = correction_sum / static_cast<double>(K);
   sum.success = sum.updates_fused > 0;
-  char buf[200];
-  std::snprintf(buf, sizeof buf, "%d of %d updates weighed against the map, %d resamplings",
-                sum.updates_fused, sum.updates, sum.resamples);
+  char buf[240];
+  std::snprintf(buf, sizeof buf, "%d of %d updates weighed against the map (%d gated), %d resamplings",
+                sum.updates_fused, sum.updates, sum.updates_gated, sum.resamples);
   sum.message = sum.success ? buf : "no update could use the map (off the map or no magnetometer data)";
+  if (static_cast<int>(n_nis) >= o.min_updates_for_fallback && sum.median_nis > o.max_median_nis) {
+    // The map does not explain this walk's field (a map solved from a poor
+    // survey, another device's offsets beyond the bias filters): the match
+    // would only add its errors to the DR's. The DR is returned unchanged.
+    result.points = dr.points;
+    sum.fell_back = true;
+    sum.success = false;
+    sum.mean_correction_m = 0.0;
+    std::snprintf(buf, sizeof buf,
+                  "the map does not explain the field along this walk (median normalised "
+                  "innovation %.1f > %.1f): the dead reckoning is kept",
+                  sum.median_nis, o.max_median_nis);
+    sum.message = buf;
+  }
   return result;
 }
 

@@ -8,6 +8,7 @@
 // is anchored by GNSS, calibrates an overstated map sigma, and refuses bad
 // inputs.
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -365,6 +366,83 @@ TEST(MapMatcherTest, MapSigmaScaleCalibratesAnOverstatedMap) {
   EXPECT_NEAR(scaled.mean_m, honest.mean_m, kSameTol_m);
   o.map_sigma_scale = 0.0;
   EXPECT_FALSE(o.Validate().empty());
+}
+
+TEST(MapMatcherTest, HeadingOffsetsFollowTheDrHeadingSigma) {
+  // A good DR (no heading drift) that states a heading sigma of 0.02 rad,
+  // over a flat map (no information): the offsets' prior is the DR's sigma
+  // at every epoch, so the output's heading sigma stays at it over the
+  // 216 m walk; the random walk (a DR without a heading sigma, the old
+  // model) lets it grow to ~q sqrt(216 m) = 0.15 rad.
+  const World w = MakeWorld(true, 0.0, 0.0);
+  NavResult dr = w.dr;
+  constexpr double kDrSigma_rad = 0.02;
+  for (TrajectoryPoint& p : dr.points) p.sigma_heading_rad = kDrSigma_rad;
+  const MapMatchResult follow = MatchToMap(w.log, dr, MakeMap(true), NavOptions());
+  MapMatcherOptions o;
+  o.follow_dr_heading_sigma = false;
+  const MapMatchResult walk = MatchToMap(w.log, dr, MakeMap(true), NavOptions(), o);
+  double max_follow = 0.0, max_walk = 0.0, max_offset = 0.0;
+  // From the first update on (the start has init_sigma_heading_rad).
+  for (std::size_t k = 10; k < dr.points.size(); ++k) {
+    max_follow = std::max(max_follow, follow.points[k].sigma_heading_rad);
+    max_walk = std::max(max_walk, walk.points[k].sigma_heading_rad);
+    max_offset = std::max(max_offset, std::abs(WrapPi(follow.points[k].heading_rad - dr.points[k].heading_rad)));
+  }
+  // The spread: the DR's sigma up to the Monte-Carlo error of 5000 draws
+  // (1 %) and the weights' unevenness after resampling.
+  constexpr double kSpreadTol_rad = 1.2 * kDrSigma_rad;
+  EXPECT_LT(max_follow, kSpreadTol_rad);
+  EXPECT_GT(max_walk, 4.0 * kDrSigma_rad);
+  // The mean offset stays near 0 (the DR is the truth here): a few tenths
+  // of the DR's sigma.
+  constexpr double kMeanOffsetTol_rad = 0.01;
+  EXPECT_LT(max_offset, kMeanOffsetTol_rad);
+  EXPECT_LT(Evaluate(follow.points, w.truth).mean_m, Evaluate(walk.points, w.truth).mean_m);
+}
+
+TEST(MapMatcherTest, AMapThatDoesNotExplainTheWalkFallsBackToTheDr) {
+  // The map's anomalies have the wrong sign (no shift of the cloud can
+  // explain the measurements): the median normalised innovation is far
+  // above 1 and the matcher returns the DR unchanged. The true map passes.
+  const World w = MakeWorld(false, kDriftDps, kScaleErr);
+  SiteMap wrong = MakeMap(false);
+  FloorMap& f = wrong.floors[0];
+  const char* names[3] = {layer::kFieldEast, layer::kFieldNorth, layer::kFieldUp};
+  for (int c = 0; c < 3; ++c)
+    for (double& v : f.FindLayer(names[c])->values) v = 2.0 * kEarth_uT[c] - v;
+  const MapMatchResult r = MatchToMap(w.log, w.dr, wrong, NavOptions());
+  EXPECT_TRUE(r.summary.fell_back) << r.summary.message;
+  EXPECT_FALSE(r.summary.success);
+  EXPECT_GT(r.summary.median_nis, MapMatcherOptions{}.max_median_nis);
+  ASSERT_EQ(r.points.size(), w.dr.points.size());
+  for (std::size_t k = 0; k < r.points.size(); ++k) {
+    ASSERT_EQ(r.points[k].east_m, w.dr.points[k].east_m) << k;
+    ASSERT_EQ(r.points[k].north_m, w.dr.points[k].north_m) << k;
+  }
+  const MapMatchResult good = MatchToMap(w.log, w.dr, MakeMap(false), NavOptions());
+  EXPECT_FALSE(good.summary.fell_back) << good.summary.message;
+  constexpr double kConsistentNis = 2.0;  // 0.69 for a consistent filter; the map's sigma is honest here
+  EXPECT_LT(good.summary.median_nis, kConsistentNis);
+}
+
+TEST(MapMatcherTest, NewOptionsAreValidated) {
+  MapMatcherOptions o;
+  EXPECT_TRUE(o.Validate().empty()) << o.Validate();
+  o.heading_offset_correlation_m = 0.0;
+  EXPECT_FALSE(o.Validate().empty());
+  o = MapMatcherOptions{};
+  o.min_heading_offset_sigma_rad = 0.2;  // above the max
+  EXPECT_FALSE(o.Validate().empty());
+  o = MapMatcherOptions{};
+  o.stairs_min_rise_m = 0.0;
+  EXPECT_FALSE(o.Validate().empty());
+  o = MapMatcherOptions{};
+  o.max_median_nis = 0.0;
+  EXPECT_FALSE(o.Validate().empty());
+  o = MapMatcherOptions{};
+  o.max_update_nis = std::numeric_limits<double>::infinity();  // off
+  EXPECT_TRUE(o.Validate().empty());
 }
 
 TEST(MapMatcherTest, BadInputsAreInputErrors) {

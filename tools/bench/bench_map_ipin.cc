@@ -115,6 +115,7 @@ struct MapRuns {
   AccuracyReport plain, heading, matched;
   double map_served_pct = 0.0;     // compass windows the map corrected
   double updates_weighed_pct = 0.0;  // map-matching updates on the map
+  double median_nis = NAN;           // the matcher's consistency (0.69: consistent)
 };
 
 MapRuns NavigateWithAndWithout(const SensorLog& log, const SiteMap& map,
@@ -151,6 +152,7 @@ MapRuns NavigateWithAndWithout(const SensorLog& log, const SiteMap& map,
     used += p.map_used ? 1 : 0;
   }
   r.map_served_pct = windows > 0 ? 100.0 * used / windows : 0.0;
+  r.median_nis = matched.summary.median_nis;
   r.updates_weighed_pct = matched.summary.updates > 0
                               ? 100.0 * matched.summary.updates_fused / matched.summary.updates
                               : 0.0;
@@ -201,6 +203,7 @@ std::vector<Measurement> OutAndBack(const char* file, double survey_end_s, doubl
           {"POSI scored", static_cast<double>(back.reference.size() - 1), "", "", {}},
           {"compass windows the map served", r.map_served_pct, "%", "", {}},
           {"map-matching updates on the map", r.updates_weighed_pct, "%", "", {}},
+          {"map-matching median normalised innovation squared (0.69: consistent)", r.median_nis, "", "", {}},
           {"map residual RMS before the solve", m.summary.rms_before_uT, "uT", "", {}},
           {"map residual RMS after the solve", m.summary.rms_after_uT, "uT", "", {}}};
 }

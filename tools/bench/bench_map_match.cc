@@ -392,6 +392,8 @@ void MapRows(const MatchWorld& w, const CaseRuns& r, std::vector<Measurement>* m
                     100.0 * r.compass_map_windows / std::max(1, r.compass_windows), "%"));
   m->push_back(Info("updates weighed against the map",
                     100.0 * r.pf.summary.updates_fused / std::max(1, r.pf.summary.updates), "%"));
+  m->push_back(Info("map-matching consistency: median normalised innovation squared (0.69: consistent)",
+                    r.pf.summary.median_nis, ""));
   m->push_back(Info("particles", r.pf.summary.particles, ""));
   m->push_back(Info("matcher run time", r.pf_s, "s"));
   m->push_back({"matcher run time / walk duration", r.pf_s / r.dr.summary.duration_s, "", "<= 0.05 (20x real time)",

@@ -188,6 +188,7 @@ void RunNavigate(const NavigateArgs& a) {
                  "deg, step scale %.3f\n",
                  match->updates_fused, match->updates, match->mean_correction_m,
                  match->final_heading_offset_deg, match->final_step_scale);
+    if (match->fell_back) std::fprintf(stderr, "  map matching: %s\n", match->message.c_str());
   }
   // Where the map served: the share of compass windows it corrected.
   std::size_t map_used = 0, compass_windows = 0;
@@ -234,7 +235,13 @@ void RunNavigate(const NavigateArgs& a) {
                         {"up_bias_uT", match->up_bias_uT},
                         {"final_heading_offset_deg", match->final_heading_offset_deg},
                         {"final_step_scale", match->final_step_scale},
-                        {"mean_correction_m", match->mean_correction_m}};
+                        {"mean_correction_m", match->mean_correction_m},
+                        {"updates_gated", match->updates_gated},
+                        // NaN (no update on the map) is written as null.
+                        {"median_nis", std::isfinite(match->median_nis) ? nlohmann::json(match->median_nis)
+                                                                        : nlohmann::json(nullptr)},
+                        {"fell_back", match->fell_back},
+                        {"message", match->message}};
     } else {
       j["map_match"] = nullptr;
     }

@@ -17,11 +17,23 @@
 // are the DR's weakest guess), where each particle carries a hypothesis
 // (a direction offset delta_i in {0, +-pi/2, pi}, a length factor lambda_i):
 //   p_i <- p_i + s_i lambda_i R(theta_i + delta_i) d_k,
-// a jump-Markov motion model: the map then tells the hypotheses apart.
+// a jump-Markov motion model: the map then tells the hypotheses apart. A
+// stair step (the DR's height changes by `stairs_min_rise_m` or more over
+// the step) keeps its direction; its length is scaled by one log-normal
+// factor per flight and particle, and the map is not weighed on the flight
+// (the device is between the floors' walking heights).
 //   R(theta) d = (d_E cos theta + d_N sin theta, -d_E sin theta + d_N cos theta)
 // (an azimuth offset theta turns the walking direction clockwise), and after
 // each `update_distance_m` of DR travel L the random walks
-//   p_i += N(0, q_p^2 L I),  theta_i += N(0, q_theta^2 L),  s_i += N(0, q_s^2 L).
+//   p_i += N(0, q_p^2 L I),  s_i += N(0, q_s^2 L),
+// and the heading offset follows the DR's own heading uncertainty
+// sigma_k (TrajectoryPoint::sigma_heading_rad, clamped): a first-order
+// Gauss-Markov process along the travel with correlation length D,
+//   theta_i <- a (sigma_k / sigma_k-1) theta_i + sqrt(1 - a^2) sigma_k n,
+//   a = exp(-L / D),
+// whose prior at every epoch is N(0, sigma_k^2): a good DR gets a tight
+// cloud, a DR whose compass was rejected for long a wide one (a DR without
+// a heading sigma: theta_i += N(0, q_theta^2 L)).
 // Measurement (at that epoch): the device-calibrated magnetometer
 //   m = S^-1 (m_raw - h)  (NavigatorOptions' calibration),
 // levelled with the attitude filter's tilt (attitude.h: R_lvl_body, yaw not
@@ -42,7 +54,17 @@
 // standard deviations: neutral information, slightly below a good match.
 // Where the DR is anchored by GNSS (its gnss_mode epochs), the DR's
 // position and covariance weigh the particles as well (a Gaussian), so a
-// walk between mapped buildings keeps the cloud where GNSS puts it.
+// walk between mapped buildings keeps the cloud where GNSS puts it, and the
+// heading offsets' weighted moments are moved onto N(0, sigma_k^2) (an
+// affine map that keeps each particle's rank and so its ancestry): a
+// position fix hardly constrains them, and without it they would diffuse
+// over the outdoor stretches.
+// Consistency: each measurement's normalised innovation squared against
+// the cloud's predictive mean and variance (nis, ~1 when the map, its sigma
+// and the cloud agree) gates it (`max_update_nis`); when the median over the
+// walk exceeds `max_median_nis` the map does not explain this walk (a map
+// from a poor survey, a device with offsets beyond the bias filters) and
+// the DR is returned unchanged (`MapMatchSummary::fell_back`).
 // Weights multiply the likelihoods; when the effective sample size
 // N_eff = 1 / sum w_i^2 drops under `resample_ess_fraction` N, the cloud is
 // resampled systematically (Kitagawa 1996; Doucet & Johansen, "A tutorial
@@ -85,8 +107,21 @@ struct MapMatcherOptions {
   double init_sigma_step_scale = 0.05;
   // Random walks per square root of metre travelled.
   double pos_noise_m_per_sqrt_m = 0.05;
-  double heading_rw_rad_per_sqrt_m = 0.01;
+  double heading_rw_rad_per_sqrt_m = 0.01;  // only for a DR without a heading sigma
   double step_scale_rw_per_sqrt_m = 0.003;
+  // The heading offsets follow the DR's own heading uncertainty where the DR
+  // states it (TrajectoryPoint::sigma_heading_rad > 0, as Navigate does): a
+  // first-order Gauss-Markov process along the travel whose stationary sigma
+  // is the DR's heading sigma at each epoch, clamped to [min, max] (the DR's
+  // covariance holds the map's claimed sigma, which may be overstated), with
+  // this correlation length. A compass-aided DR's heading error is bounded
+  // and slowly varying; a random walk would let the cloud's headings spread
+  // without bound over a good DR. Off (or a DR without a heading sigma):
+  // the random walk above.
+  bool follow_dr_heading_sigma = true;
+  double heading_offset_correlation_m = 30.0;
+  double min_heading_offset_sigma_rad = 0.01;
+  double max_heading_offset_sigma_rad = 0.03;
   // Measurement model: the windowed magnetometer (1 sigma of the window
   // mean: tilt error, body fields, residual calibration) and the map's
   // uncertainty (its sigma_F_* layers, else this default, per component).
@@ -104,6 +139,16 @@ struct MapMatcherOptions {
   double outlier_width_uT = 60.0;
   double off_map_sigmas = 1.0;
   double resample_ess_fraction = 0.5;
+  // Consistency gates on the normalised innovation squared (MapMatchUpdate::
+  // nis, the mean of its two components, ~1 when consistent): an update
+  // above max_update_nis is not weighed (9.21 / 2: the 99 % point of chi^2
+  // with 2 dof); when the median over a walk's (at least
+  // min_updates_for_fallback) updates exceeds max_median_nis (0.69 when
+  // consistent; the median, so that bursts of disturbance do not count) the
+  // map does not explain the walk and the DR is returned (summary.fell_back).
+  double max_update_nis = 4.6;
+  double max_median_nis = 2.0;
+  int min_updates_for_fallback = 20;
   // Magnetometer window around an update epoch: half the time since the
   // previous update, clamped to these half-widths (s).
   double min_half_window_s = 0.1;
@@ -117,9 +162,20 @@ struct MapMatcherOptions {
   double nonforward_keep_probability = 0.5;
   double nonforward_switch_probability = 0.2;  // per step, within a stretch
   double nonforward_length_sigma = 0.4;
+  // Stair steps: a step over which the DR's height changes by at least
+  // stairs_min_rise_m keeps its direction, but each particle scales the
+  // flight's steps by one factor exp(N(0, stairs_length_sigma^2)) (the
+  // step-length model is fitted to level walking; a tread is shorter).
+  // 0: off.
+  double stairs_min_rise_m = 0.15;
+  double stairs_length_sigma = 0.5;
   // Where the DR is anchored by GNSS (TrajectoryPoint::gnss_mode), its
   // position weighs the particles too (outdoors between mapped buildings:
-  // without it the cloud would drift as the DR without GNSS would).
+  // without it the cloud would drift as the DR without GNSS would), and the
+  // heading offsets are moved onto N(0, the DR's heading sigma). Moving the
+  // position moments onto the DR's covariance instead was tried: the
+  // campus's mapped floor got worse (2.2 -> 4.4 m; the weighing keeps the
+  // particles whose step scale agrees with the GNSS-calibrated DR).
   bool use_dr_fixes = true;
   double min_fix_sigma_m = 0.5;        // floor of the DR's position sigma there
 
@@ -130,7 +186,8 @@ struct MapMatcherOptions {
 // One weighting of the cloud (PX4-style aid-source status).
 struct MapMatchUpdate {
   double t_s = 0.0;
-  bool fused = false;                 // a measurement existed and particles were on the map
+  bool fused = false;                 // a measurement existed, particles were on the map, not gated
+  bool gated = false;                 // the measurement's nis exceeded max_update_nis
   bool anchored = false;              // weighed by the DR's GNSS-anchored position
   double magnitude_uT = NAN;          // measured |m| (window mean)
   double up_uT = NAN;                 // measured levelled vertical component
@@ -140,6 +197,10 @@ struct MapMatchUpdate {
   double ess_fraction = 1.0;          // N_eff / N after the weighting
   bool resampled = false;
   double sigma_pos_m = 0.0;           // sqrt(trace of the position covariance), after
+  // Normalised innovation squared of (|m|, m_up) against the cloud's
+  // predictive mean and variance, mean of the two components (about 1 when
+  // the map, its sigma and the cloud are consistent); NaN when not fused.
+  double nis = NAN;
 };
 
 struct MapMatchSummary {
@@ -148,9 +209,13 @@ struct MapMatchSummary {
   int particles = 0;
   int updates = 0;                    // weightings attempted
   int updates_fused = 0;
+  int updates_gated = 0;              // measured on the map, but gated out (nis)
+  bool fell_back = false;             // median nis above max_median_nis: the output is the DR
   int updates_anchored = 0;           // weighed by the DR's GNSS-anchored position
   int resamples = 0;
   double mean_ess_fraction = 0.0;     // over the fused updates
+  double mean_nis = NAN;              // MapMatchUpdate::nis over the updates measured on the map
+  double median_nis = NAN;
   double mean_on_map_fraction = 0.0;  // over all updates
   double magnitude_bias_uT = 0.0;     // final weighted mean of b_|F|
   double up_bias_uT = 0.0;
@@ -172,6 +237,7 @@ struct MapMatchResult {
 // point is the DR's point with position, its covariance, heading (DR +
 // heading offset), its sigma, step length and step scale replaced; the other
 // fields (time, floor, step flag, compass decision, map_used) are the DR's.
+// When the consistency test fails (summary.fell_back) the points are the DR's.
 // Throws InputError when the log has no accelerometer, gyroscope or
 // magnetometer samples, `dr` has no epochs or no steps, the map has no floor
 // with field layers, or an option is invalid.
