@@ -227,6 +227,11 @@ TEST_F(NavigateCliTest, TheProfilesGyroScaleIsApplied) {
 TEST_F(NavigateCliTest, BadInputGivesExitCode2AndOneLine) {
   const std::string cfg = *dir_ + "/bad.yaml";
   std::ofstream(cfg) << "compass:\n  sigma_deg: 3\n  no_such_key: 1\n";
+  // Values out of their key's range: a negative scale, a fraction above 1.
+  const std::string negative = *dir_ + "/negative.yaml";
+  std::ofstream(negative) << "gnss:\n  min_sigma_m: 1.5\n  sigma_scale: -0.66\n";
+  const std::string fraction = *dir_ + "/fraction.yaml";
+  std::ofstream(fraction) << "baro:\n  floor_hysteresis_frac: 1.5\n";
   struct Case {
     std::vector<std::string> args;
     std::string expect;
@@ -236,6 +241,10 @@ TEST_F(NavigateCliTest, BadInputGivesExitCode2AndOneLine) {
       {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--format", "shp"}, "--format"},
       {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--config", cfg},
        cfg + ":3: field 'compass.no_such_key'"},
+      {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--config", negative},
+       negative + ":3: field 'gnss.sigma_scale': must be greater than 0"},
+      {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--config", fraction},
+       fraction + ":2: field 'baro.floor_hysteresis_frac': must lie in 0 to 1"},
       {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--start-lat", "46"},
        "--start-lon"},
       {{"evaluate", *dir_ + "/truth.csv", *dir_ + "/nothing.csv"}, "nothing.csv"},

@@ -3,6 +3,7 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <set>
 
 #include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
@@ -103,6 +104,35 @@ std::map<std::string, std::function<void(double, NavigatorOptions*)>> NumericKey
   return k;
 }
 
+// The range a key's value must lie in, checked before it is applied: a
+// negative sigma, time constant or gate is a typing error, not a setting
+// (the filter would square it, divide by it or never pass a test). Empty:
+// the value is fine. Signed keys: the step model's coefficients (a fitted
+// intercept or slope may be negative) and the mounting offset. Strictly
+// positive: what the filter divides by or needs to be open (time
+// constants, windows, the cutoff, sigmas of measurements, gates, scale
+// factors). Fractions of a variance or of a floor lie in [0, 1]. All the
+// others (noise densities, thresholds, tolerances, initial sigmas) are >= 0.
+std::string RangeProblem(const std::string& key, double v) {
+  static const std::set<std::string> kSigned = {"step_length.a_m", "step_length.b_m_per_hz",
+                                                "step_length.c_m_per_var",
+                                                "device.mounting_offset_deg"};
+  static const std::set<std::string> kPositive = {
+      "attitude.gravity_tau_s",  "steps.cutoff_hz",          "steps.min_interval_s",
+      "steps.max_interval_s",    "step_length.weinberg_k",   "step_length.backward_factor",
+      "step_length.side_factor", "noise.gnss_error_tau_s",   "compass.sigma_deg",
+      "compass.gate_chi2",       "compass.local_field_tau_s", "compass.field_fit_block_s",
+      "compass.field_fit_block_sigma_uT", "gnss.min_sigma_m", "gnss.sigma_scale",
+      "gnss.max_accuracy_m",     "gnss.gate_chi2",           "baro.floor_height_m",
+      "still.window_s"};
+  static const std::set<std::string> kFraction = {"gnss.correlated_var_frac",
+                                                  "baro.floor_hysteresis_frac"};
+  if (kSigned.count(key) != 0) return "";
+  if (kPositive.count(key) != 0) return v > 0.0 ? "" : "must be greater than 0";
+  if (kFraction.count(key) != 0) return v >= 0.0 && v <= 1.0 ? "" : "must lie in 0 to 1";
+  return v >= 0.0 ? "" : "must not be negative";
+}
+
 Eigen::Vector3d Vec3(const nlohmann::json& j, const std::string& path, const char* key) {
   if (!j.is_array() || j.size() != 3)
     throw InputError(path, 0, key, "expected an array of 3 numbers");
@@ -151,7 +181,10 @@ void ApplyNavConfig(const std::string& path, NavigatorOptions* o) {
       }
       auto it = keys.find(key);
       if (it == keys.end()) throw InputError(path, line, key, "unknown key");
-      it->second(As<double>(kv.second, path, key), o);
+      const double v = As<double>(kv.second, path, key);
+      const std::string range = RangeProblem(key, v);
+      if (!range.empty()) throw InputError(path, line, key, range);
+      it->second(v, o);
     }
   }
 }
