@@ -142,6 +142,17 @@ TEST_F(SurveyCliTest, FailedSolveLeavesThePreviousMapIntact) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("knot_interval"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find(":2:"), std::string::npos) << "names the line: " << r.err;
+  // A zero prior sigma and crossed heading sigma factors: each named with
+  // its line and key.
+  std::ofstream(cfg) << "loss: cauchy\nwmm_prior_sigma_uT: 0\n";
+  r = RunMagmap({"map", "solve", db, "--config", cfg});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":2: field 'wmm_prior_sigma_uT': must be > 0"), std::string::npos) << r.err;
+  EXPECT_EQ(CountLines(r.err), 1) << r.err;
+  std::ofstream(cfg) << "heading_sigma_factor_min: 2\nheading_sigma_factor_max: 1\n";
+  r = RunMagmap({"map", "solve", db, "--config", cfg});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":2: field 'heading_sigma_factor_max'"), std::string::npos) << r.err;
 
   r = RunMagmap({"map", "list", db, "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;

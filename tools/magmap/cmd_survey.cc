@@ -19,6 +19,7 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <set>
 #include <sstream>
 #include <string>
 #include <sys/stat.h>
@@ -194,6 +195,13 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
                                       {"drop_outlier_iterations", &s.drop_outlier_iterations},
                                       {"num_threads", &s.num_threads},
                                       {"patch_radius", &s.uncertainty.patch_radius}};
+  // What the solve divides by or needs open must be > 0; the rest >= 0.
+  const std::set<std::string> positive = {
+      "loss_scale",         "knot_interval_s",          "curvature_roughness_uT_per_m",
+      "gradient_roughness_uT", "wmm_prior_sigma_uT",    "wmm_prior_sigma_up_uT",
+      "soft_iron_scale_sigma", "heading_sigma_factor_min", "heading_sigma_factor_max",
+      "gyro_bias_rw_radps_per_sqrt_s", "gyro_bias_sigma_radps"};
+  std::size_t factor_line = 0;  // where the heading sigma factors were last set
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();
     const std::size_t line = static_cast<std::size_t>(kv.first.Mark().line + 1);
@@ -201,7 +209,12 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
     try {
       if (num.count(key) != 0) {
         const double x = v.as<double>();
-        if (!std::isfinite(x) || x < 0.0) throw InputError(path, line, key, "must be >= 0");
+        if (positive.count(key) != 0) {
+          if (!std::isfinite(x) || x <= 0.0) throw InputError(path, line, key, "must be > 0");
+        } else if (!std::isfinite(x) || x < 0.0) {
+          throw InputError(path, line, key, "must be >= 0");
+        }
+        if (key.rfind("heading_sigma_factor_", 0) == 0) factor_line = line;
         *num[key] = x;
       } else if (ints.count(key) != 0) {
         const int x = v.as<int>();
@@ -238,15 +251,9 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
       throw InputError(path, line, key, "bad value");
     }
   }
-  if (s.loss_scale <= 0.0 || s.knot_interval_s <= 0.0 || s.curvature_roughness_uT_per_m <= 0.0 ||
-      s.gradient_roughness_uT <= 0.0 || s.wmm_prior_sigma_uT <= 0.0 ||
-      s.wmm_prior_sigma_up_uT <= 0.0 || s.soft_iron_scale_sigma <= 0.0 ||
-      s.heading_sigma_factor_min <= 0.0 || s.heading_sigma_factor_max < s.heading_sigma_factor_min ||
-      s.gyro_bias_rw_radps_per_sqrt_s <= 0.0 || s.gyro_bias_sigma_radps <= 0.0 ||
-      s.drop_outlier_scales < 0.0 || s.drop_outlier_iterations < 0)
-    throw InputError(path, 0, "",
-                     "loss_scale, knot_interval_s, the roughness, prior and gyro sigmas must be > 0 "
-                     "(heading_sigma_factor_max >= heading_sigma_factor_min, drop_outlier_* >= 0)");
+  if (s.heading_sigma_factor_max < s.heading_sigma_factor_min)
+    throw InputError(path, factor_line, "heading_sigma_factor_max",
+                     "must be >= heading_sigma_factor_min");
 }
 
 nlohmann::json SettingsJson(const SolveConfig& c) {
