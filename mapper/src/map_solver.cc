@@ -218,7 +218,9 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
   // ---- The problem ----------------------------------------------------------
   ceres::Problem::Options popt;
   popt.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  popt.enable_fast_removal = false;
+  // Fast removal: DropOutlierWindows may take thousands of windows out, and
+  // without it each RemoveResidualBlock scans the whole problem.
+  popt.enable_fast_removal = true;
   ceres::Problem problem(popt);
   auto loss = std::make_unique<ceres::LossFunctionWrapper>(nullptr, ceres::TAKE_OWNERSHIP);
 

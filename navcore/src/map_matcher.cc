@@ -780,6 +780,10 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
     sum.fell_back = true;
     sum.success = false;
     sum.mean_correction_m = 0.0;
+    sum.magnitude_bias_uT = 0.0;
+    sum.up_bias_uT = 0.0;
+    sum.final_heading_offset_deg = 0.0;
+    sum.final_step_scale = 1.0;
     std::snprintf(buf, sizeof buf,
                   "the map does not explain the field along this walk (median normalised "
                   "innovation %.1f > %.1f): the dead reckoning is kept",

@@ -310,6 +310,9 @@ TEST(MapSolverTest, BurstsOfCorruptedSamplesAreDroppedBeforeTheIronSettles) {
   EXPECT_LT((d.hard_iron_uT - r.hard_iron_uT).head<2>().norm(), kBurstIronTol_uT);
   EXPECT_LT(soft_diff(d, r), kBurstSoftIronTol);
   EXPECT_LT(std::abs(d.heading_offset_deg - r.heading_offset_deg), kBurstOffsetTol_deg);
+  // Kept under the loss, the same bursts do move the heading offset beyond
+  // the tolerance (0.15 deg): the test sees the dropping, not luck.
+  EXPECT_GT(std::abs(k.heading_offset_deg - r.heading_offset_deg), kBurstOffsetTol_deg);
   EXPECT_LT(dropped.horizontal_median_uT, 1.1 * ref.horizontal_median_uT + 0.02);
 }
 

@@ -415,6 +415,9 @@ TEST(MapMatcherTest, AMapThatDoesNotExplainTheWalkFallsBackToTheDr) {
   EXPECT_TRUE(r.summary.fell_back) << r.summary.message;
   EXPECT_FALSE(r.summary.success);
   EXPECT_GT(r.summary.median_nis, MapMatcherOptions{}.max_median_nis);
+  // The summary describes the output, the DR: no corrections.
+  EXPECT_EQ(r.summary.final_step_scale, 1.0);
+  EXPECT_EQ(r.summary.final_heading_offset_deg, 0.0);
   ASSERT_EQ(r.points.size(), w.dr.points.size());
   for (std::size_t k = 0; k < r.points.size(); ++k) {
     ASSERT_EQ(r.points[k].east_m, w.dr.points[k].east_m) << k;

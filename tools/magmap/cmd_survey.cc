@@ -200,8 +200,11 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
       "loss_scale",         "knot_interval_s",          "curvature_roughness_uT_per_m",
       "gradient_roughness_uT", "wmm_prior_sigma_uT",    "wmm_prior_sigma_up_uT",
       "soft_iron_scale_sigma", "heading_sigma_factor_min", "heading_sigma_factor_max",
-      "gyro_bias_rw_radps_per_sqrt_s", "gyro_bias_sigma_radps"};
-  std::size_t factor_line = 0;  // where the heading sigma factors were last set
+      "gyro_bias_rw_radps_per_sqrt_s", "gyro_bias_sigma_radps", "hard_iron_sigma_uT",
+      "known_hard_iron_sigma_uT", "soft_iron_sigma", "mounting_offset_sigma_rad",
+      "mag_noise_uT"};
+  std::size_t factor_line = 0;  // where a heading sigma factor was last set, and which
+  std::string factor_key = "heading_sigma_factor_max";
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();
     const std::size_t line = static_cast<std::size_t>(kv.first.Mark().line + 1);
@@ -214,7 +217,14 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
         } else if (!std::isfinite(x) || x < 0.0) {
           throw InputError(path, line, key, "must be >= 0");
         }
-        if (key.rfind("heading_sigma_factor_", 0) == 0) factor_line = line;
+        // 0 switches the dropping off; below one loss scale it would drop
+        // good windows (beyond one a window's neighbours already go with it).
+        if (key == "drop_outlier_scales" && x > 0.0 && x < 1.0)
+          throw InputError(path, line, key, "must be 0 (off) or >= 1 (loss scales)");
+        if (key.rfind("heading_sigma_factor_", 0) == 0) {
+          factor_line = line;
+          factor_key = key;
+        }
         *num[key] = x;
       } else if (ints.count(key) != 0) {
         const int x = v.as<int>();
@@ -252,8 +262,8 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
     }
   }
   if (s.heading_sigma_factor_max < s.heading_sigma_factor_min)
-    throw InputError(path, factor_line, "heading_sigma_factor_max",
-                     "must be >= heading_sigma_factor_min");
+    throw InputError(path, factor_line, factor_key,
+                     "heading_sigma_factor_max must be >= heading_sigma_factor_min");
 }
 
 nlohmann::json SettingsJson(const SolveConfig& c) {

@@ -1,5 +1,6 @@
 #include "nav_config.h"
 
+#include <cmath>
 #include <fstream>
 #include <functional>
 #include <map>
@@ -127,6 +128,7 @@ std::string RangeProblem(const std::string& key, double v) {
       "still.window_s"};
   static const std::set<std::string> kFraction = {"gnss.correlated_var_frac",
                                                   "baro.floor_hysteresis_frac"};
+  if (!std::isfinite(v)) return "must be a finite number";
   if (kSigned.count(key) != 0) return "";
   if (kPositive.count(key) != 0) return v > 0.0 ? "" : "must be greater than 0";
   if (kFraction.count(key) != 0) return v >= 0.0 && v <= 1.0 ? "" : "must lie in 0 to 1";

@@ -217,6 +217,9 @@ struct MapMatchSummary {
   double mean_nis = NAN;              // MapMatchUpdate::nis over the updates measured on the map
   double median_nis = NAN;
   double mean_on_map_fraction = 0.0;  // over all updates
+  // The corrections the output carries; after a fall-back (fell_back) the
+  // DR's own: no bias, offset 0, scale 1, correction 0 (the per-update
+  // diagnostics in MapMatchResult::updates stay, to show why).
   double magnitude_bias_uT = 0.0;     // final weighted mean of b_|F|
   double up_bias_uT = 0.0;
   double final_heading_offset_deg = 0.0;
