@@ -145,6 +145,27 @@ TEST(PdrFilterTest, CompassGateRejectsAnInjectedDisturbance) {
   EXPECT_GT(rg.summary.compass_fused, 50);
 }
 
+// The square walk of the field-fit tests, pure DR from a known start, with
+// the fit and without it. ~1000 m of pure DR: without the fit the loop
+// drifts by about |h| / 2H of the distance (~1.7 %); with it the closure is
+// a few times smaller, and the heading too.
+void ExpectFieldFitRemovesTheError(const SensorLog& log, const test::WalkTruth& truth,
+                                   const test::WalkConfig& c) {
+  NavigatorOptions o = BaseOptions();
+  o.start_lat_deg = 46.5191;
+  o.start_lon_deg = 6.5668;
+  o.start_azimuth_deg = 0.0;
+  const NavResult with_fit = Navigate(log, o);
+  o.field_fit = false;
+  const NavResult without = Navigate(log, o);
+  const Errors ef = Evaluate(with_fit, truth, c.rate_hz);
+  const Errors en = Evaluate(without, truth, c.rate_hz);
+  EXPECT_GT(en.final_m, 0.008 * truth.distance_m) << en.final_m;  // the error is there
+  EXPECT_LT(ef.final_m, 0.3 * en.final_m) << ef.final_m << " vs " << en.final_m;
+  EXPECT_LT(ef.final_m, 0.005 * truth.distance_m) << ef.final_m;
+  EXPECT_LT(ef.heading_rms_deg, en.heading_rms_deg);
+}
+
 // A residual hard iron (what the calibration left, or a drift since) is a
 // horizontal field error fixed to the device: a heading-dependent compass
 // error (|h| / H ~ 2 degrees here) that no constant compass bias absorbs
@@ -157,22 +178,7 @@ TEST(PdrFilterTest, FieldFitRemovesTheCompassErrorOfAResidualHardIron) {
   SensorLog log = test::SimulateWalk(Square(60, 6), c, &truth);
   const Eigen::Vector3d hard_iron_body_uT(0.6, -0.45, 0.3);
   for (auto& m : log.mag_uT) m.v += hard_iron_body_uT;
-  NavigatorOptions o = BaseOptions();
-  o.start_lat_deg = 46.5191;
-  o.start_lon_deg = 6.5668;
-  o.start_azimuth_deg = 0.0;
-  const NavResult with_fit = Navigate(log, o);
-  o.field_fit = false;
-  const NavResult without = Navigate(log, o);
-  const Errors ef = Evaluate(with_fit, truth, c.rate_hz);
-  const Errors en = Evaluate(without, truth, c.rate_hz);
-  // ~1000 m of pure DR: without the fit the loop drifts by about
-  // |h| / 2H of the distance (~1.7 %); with it the closure is a few times
-  // smaller, and the heading too.
-  EXPECT_GT(en.final_m, 0.008 * truth.distance_m) << en.final_m;  // the error is there
-  EXPECT_LT(ef.final_m, 0.3 * en.final_m) << ef.final_m << " vs " << en.final_m;
-  EXPECT_LT(ef.final_m, 0.005 * truth.distance_m) << ef.final_m;
-  EXPECT_LT(ef.heading_rms_deg, en.heading_rms_deg);
+  ExpectFieldFitRemovesTheError(log, truth, c);
 }
 
 // The same error drifting (a magnetometer offset changing with temperature
@@ -187,19 +193,7 @@ TEST(PdrFilterTest, FieldFitFollowsADriftingHardIron) {
   // 0.5 uT in 17 minutes, ~3 times the drift the fit is set for.
   const Eigen::Vector3d start_uT(0.6, -0.45, 0.3), end_uT(0.3, -0.05, 0.3);
   for (auto& m : log.mag_uT) m.v += start_uT + (end_uT - start_uT) * (m.t_s / t_end);
-  NavigatorOptions o = BaseOptions();
-  o.start_lat_deg = 46.5191;
-  o.start_lon_deg = 6.5668;
-  o.start_azimuth_deg = 0.0;
-  const NavResult with_fit = Navigate(log, o);
-  o.field_fit = false;
-  const NavResult without = Navigate(log, o);
-  const Errors ef = Evaluate(with_fit, truth, c.rate_hz);
-  const Errors en = Evaluate(without, truth, c.rate_hz);
-  EXPECT_GT(en.final_m, 0.008 * truth.distance_m) << en.final_m;  // the error is there
-  EXPECT_LT(ef.final_m, 0.3 * en.final_m) << ef.final_m << " vs " << en.final_m;
-  EXPECT_LT(ef.final_m, 0.005 * truth.distance_m) << ef.final_m;
-  EXPECT_LT(ef.heading_rms_deg, en.heading_rms_deg);
+  ExpectFieldFitRemovesTheError(log, truth, c);
 }
 
 TEST(PdrFilterTest, SmootherIsNeverWorseThanTheFilter) {

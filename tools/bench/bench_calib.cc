@@ -204,9 +204,10 @@ std::vector<Measurement> BenchNexus5(const BenchContext&) {
   std::vector<double> r;
   for (const auto& m : mag) r.push_back(s.calibration.Correct(m).norm());
   const double r_mean = std::accumulate(r.begin(), r.end(), 0.0) / static_cast<double>(r.size());
+  double c0 = 0.0;
+  for (double x : r) c0 += (x - r_mean) * (x - r_mean);
   auto autocorr = [&](std::size_t lag) {
-    double c0 = 0.0, ck = 0.0;
-    for (std::size_t i = 0; i < r.size(); ++i) c0 += (r[i] - r_mean) * (r[i] - r_mean);
+    double ck = 0.0;
     for (std::size_t i = 0; i + lag < r.size(); ++i) ck += (r[i] - r_mean) * (r[i + lag] - r_mean);
     return ck / c0;
   };

@@ -277,6 +277,14 @@ std::vector<Measurement> DemoMeasurements(const BenchContext& ctx, bool with_pro
   const double dur = ctx.quick ? 200.0 : 0.0;
   const DemoResult a = RunDemo(dur, 0.0, with_profile, opt);
   std::vector<Measurement> m;
+  // Share of points with |F_a error| <= 2 sigma_F per component a: the
+  // field sigma is calibrated when these lie in 90-99 %.
+  const auto two_sigma_rows = [&m](const std::string& where, const double* shares) {
+    int c = 0;
+    for (const char* axis : {"E", "N", "U"})
+      m.push_back(Between(where + ": |F_" + axis + " error| <= 2 sigma", 100.0 * shares[c++], "%",
+                          90.0, 99.0));
+  };
   if (!ctx.quick) {
     m.push_back(AtMost("navigation route: deviation error, median", a.nav_median_deg, "deg", 1.0));
     m.push_back(AtMost("navigation route: deviation error, 90th percentile", a.nav_p90_deg,
@@ -285,10 +293,7 @@ std::vector<Measurement> DemoMeasurements(const BenchContext& ctx, bool with_pro
     m.push_back(Info("navigation route: field vector error, median", a.nav_field_median_uT, "uT"));
     m.push_back(Info("navigation route: median sigma_F (per component)",
                      a.nav_field_sigma_median_uT, "uT"));
-    int c = 0;
-    for (const char* axis : {"E", "N", "U"})
-      m.push_back(Between(std::string("navigation route: |F_") + axis + " error| <= 2 sigma",
-                          100.0 * a.nav_field_2sigma[c++], "%", 90.0, 99.0));
+    two_sigma_rows("navigation route", a.nav_field_2sigma);
   }
   m.push_back(AtMost("nodes within 1 m of the path: deviation error, median", a.node_median_deg,
                      "deg", 1.0));
@@ -301,12 +306,7 @@ std::vector<Measurement> DemoMeasurements(const BenchContext& ctx, bool with_pro
   m.push_back(Info("nodes within 1 m: median sigma of delta", a.median_sigma_deg, "deg"));
   m.push_back(Info("nodes within 1 m: median sigma_F (per component)",
                    a.node_field_sigma_median_uT, "uT"));
-  {
-    int c = 0;
-    for (const char* axis : {"E", "N", "U"})
-      m.push_back(Between(std::string("nodes within 1 m: |F_") + axis + " error| <= 2 sigma",
-                          100.0 * a.node_field_2sigma[c++], "%", 90.0, 99.0));
-  }
+  two_sigma_rows("nodes within 1 m", a.node_field_2sigma);
   m.push_back(Info("nodes within 1 m", static_cast<double>(a.nodes_near), ""));
   m.push_back(AtMost("gyro bias (vertical), mean over the survey: error", a.bias_error_deg_s,
                      "deg/s", 0.05));
