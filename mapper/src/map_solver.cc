@@ -642,7 +642,8 @@ void SolveTiled(std::vector<FloorState>& floors, std::vector<TrackState>& states
   sum.final_cost = cost;
   sum.iterations += max_iter;
   sum.linear_solver = "tiled: " + std::to_string(tiles) + " tiles of up to " +
-                      std::to_string(max_nodes) + " nodes, simplicial LDL^T" +
+                      std::to_string(max_nodes) + " nodes, " +
+                      mapper_internal::DirectFactorisationName(max_nodes) +
                       (coarse_text.empty() ? "" : "; headings and iron from a global solve at " +
                                                       coarse_text);
   sum.message = "tiles solved by reweighted least squares";
@@ -873,11 +874,18 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
   std::size_t floor_nodes = 0;
   for (const FloorState& fl : floors) floor_nodes = std::max(floor_nodes, fl.spec.grid.NodeCount());
   std::vector<char> dropped(windows.size(), 0);  // by the robust stage (DropOutlierWindows)
+  // World-frame windows only (no heading knots, no iron): the problem is
+  // linear in the field apart from the robust loss, so auto takes the
+  // direct reweighted solve (field_tiles.h; one tile up to
+  // tile_core_nodes^2 nodes, the same minimum as Ceres' loss) instead of
+  // Ceres' trust-region iterations, each of which refactorises.
+  bool world_only = true;
+  for (const TrackState& st : states) world_only = world_only && (!st.body || st.windows.empty());
   LinearSolver ls = options.linear_solver;
   if (ls == LinearSolver::kAuto)
-    ls = floor_nodes > options.tile_above_nodes  ? LinearSolver::kTiled
-         : sum.nodes > options.cgnr_above_nodes ? LinearSolver::kCgnr
-                                                : LinearSolver::kSparseCholesky;
+    ls = world_only || floor_nodes > options.tile_above_nodes ? LinearSolver::kTiled
+         : sum.nodes > options.cgnr_above_nodes              ? LinearSolver::kCgnr
+                                                               : LinearSolver::kSparseCholesky;
   if (ls == LinearSolver::kTiled)
     SolveTiled(floors, states, windows, tracks, floor_specs, wmm_field_enu_uT, options, t_start,
                wsq_before, mount_delta, sum);

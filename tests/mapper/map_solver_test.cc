@@ -218,7 +218,7 @@ TEST(MapSolverTest, TiledSolveMatchesTheJointSolveOnWorldFrameSamples) {
   // hundredths of a uT short of the optimum the tiles reach.
   opt.function_tolerance = 1e-6;
   const MapSolution joint = SolveSurveyMap({t}, {{0, 0.0, grid}}, so.earth_enu_uT, opt);
-  // Automatic choice above tile_above_nodes.
+  // Automatic choice (world-frame samples only), tiles of 30 x 30 nodes.
   opt.linear_solver = LinearSolver::kAuto;
   opt.tile_above_nodes = 1000;
   opt.tile_core_nodes = 30;
@@ -234,6 +234,33 @@ TEST(MapSolverTest, TiledSolveMatchesTheJointSolveOnWorldFrameSamples) {
   EXPECT_NEAR(tiled.summary.outlier_share, 0.02, 0.005);
   // Every layer is there, as from the joint solve.
   EXPECT_EQ(tiled.map.floors.front().layers.size(), joint.map.floors.front().layers.size());
+}
+
+// World-frame samples only: the problem is linear in the field apart from
+// the robust loss, so the automatic choice is the direct reweighted solve
+// (one tile on a grid this size, simplicial LDL^T), and it reaches the
+// joint Ceres solve's minimum (same bounds as the tiles above). Body
+// tracks keep the joint solve (their heading knots and iron are unknowns).
+TEST(MapSolverTest, WorldFrameSamplesTakeTheDirectSolveWithTheSameMinimum) {
+  const SynthOptions so;
+  const SurveyTrack t = WorldLanes(so);
+  const GridSpec grid = GridSpec::FromExtent(0.0, 0.0, 40.0, 30.0, 0.5);
+  MapSolverOptions opt;
+  opt.linear_solver = LinearSolver::kSparseCholesky;
+  opt.function_tolerance = 1e-6;
+  const MapSolution joint = SolveSurveyMap({t}, {{0, 0.0, grid}}, so.earth_enu_uT, opt);
+  opt.linear_solver = LinearSolver::kAuto;
+  const MapSolution direct = SolveSurveyMap({t}, {{0, 0.0, grid}}, so.earth_enu_uT, opt);
+  ASSERT_TRUE(direct.summary.success);
+  EXPECT_EQ(direct.summary.linear_solver.rfind("tiled: 1 tiles", 0), 0u)
+      << direct.summary.linear_solver;
+  EXPECT_NE(direct.summary.linear_solver.find("simplicial"), std::string::npos)
+      << direct.summary.linear_solver;
+  const FieldDifference d = Difference(joint.map.floors.front(), direct.map.floors.front());
+  std::printf("direct vs joint: RMS %.5f uT, max %.5f uT\n", d.rms_uT, d.max_uT);
+  EXPECT_LT(d.rms_uT, kTiledRms_uT);
+  EXPECT_LT(d.max_uT, kTiledMax_uT);
+  EXPECT_NEAR(direct.summary.outlier_share, joint.summary.outlier_share, 0.002);
 }
 
 // Soft iron estimated in the survey (IronEstimation::kAuto without a

@@ -144,7 +144,9 @@ struct MapSolverOptions {
   double function_tolerance = 1e-3;
   LinearSolver linear_solver = LinearSolver::kAuto;
   std::size_t cgnr_above_nodes = 400000;  // auto: CGNR above this many nodes
-  // auto: the tiled solve when a floor has more nodes than this (before
+  // auto: the tiled solve when every window is world-frame (the field is
+  // then the only unknown: one direct solve per tile, the robust loss by
+  // reweighting), or when a floor has more nodes than this (before
   // CGNR is considered). Tiles: a core of tile_core_nodes^2 nodes solved
   // with tile_overlap_nodes more on every side; the global solve that fixes
   // the headings and iron of body tracks uses about tile_coarse_nodes per
