@@ -109,54 +109,6 @@ void AddPriorTerms(const GridSpec& g, const FieldTerms& t, Triplets* K, Eigen::V
     }
 }
 
-// Supernodal Cholesky (SuiteSparse, METIS/AMD ordering) puts dense blocks
-// along the separators of the grid and hands them to the BLAS: many times
-// faster than a simplicial factorisation on a tile of 10^4..10^5 nodes. On
-// small grids the separators are too short for the BLAS to pay (and a
-// threaded BLAS spins on a shared machine): there the simplicial LDL^T is
-// faster (below kSupernodalAboveNodes; docs/ARCHITECTURE.md, "Large grids").
-constexpr std::size_t kSupernodalAboveNodes = 10000;
-bool UseSupernodal(std::size_t nodes) {
-#ifdef MAGMAP_HAVE_CHOLMOD
-  return nodes > kSupernodalAboveNodes;
-#else
-  (void)nodes;
-  return false;
-#endif
-}
-
-// The factorisation of one grid's normal matrix, chosen by its size; the
-// symbolic analysis is done once and reused across the reweighted solves.
-class NormalFactorisation {
- public:
-  explicit NormalFactorisation(std::size_t nodes) : supernodal_(UseSupernodal(nodes)) {}
-  bool Factorise(const Eigen::SparseMatrix<double>& K, bool analyse) {
-#ifdef MAGMAP_HAVE_CHOLMOD
-    if (supernodal_) {
-      if (analyse) llt_.analyzePattern(K);
-      llt_.factorize(K);
-      return llt_.info() == Eigen::Success;
-    }
-#endif
-    if (analyse) ldlt_.analyzePattern(K);
-    ldlt_.factorize(K);
-    return ldlt_.info() == Eigen::Success;
-  }
-  Eigen::VectorXd Solve(const Eigen::VectorXd& b) {
-#ifdef MAGMAP_HAVE_CHOLMOD
-    if (supernodal_) return llt_.solve(b);
-#endif
-    return ldlt_.solve(b);
-  }
-
- private:
-  bool supernodal_;
-#ifdef MAGMAP_HAVE_CHOLMOD
-  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> llt_;
-#endif
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt_;
-};
-
 struct Bound {
   BilinearWeights bw;
   const LinearWindow* w;
@@ -164,8 +116,12 @@ struct Bound {
 
 }  // namespace
 
-const char* DirectFactorisationName(std::size_t nodes) {
-  return UseSupernodal(nodes) ? "supernodal Cholesky (CHOLMOD)" : "simplicial LDL^T";
+const char* DirectFactorisationName() {
+#ifdef MAGMAP_HAVE_CHOLMOD
+  return "supernodal Cholesky (CHOLMOD)";
+#else
+  return "simplicial LDL^T";
+#endif
 }
 
 std::vector<double> SolveFieldDirect(const GridSpec& g, const std::vector<LinearWindow>& windows,
@@ -188,7 +144,14 @@ std::vector<double> SolveFieldDirect(const GridSpec& g, const std::vector<Linear
   std::vector<double> weight(bound.size(), 1.0);
   Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
   for (Eigen::Index k = 0; k < n; ++k) x(k) = t.prior_enu_uT[static_cast<int>(k % 3)];
-  NormalFactorisation factor(g.NodeCount());
+#ifdef MAGMAP_HAVE_CHOLMOD
+  // Supernodal Cholesky (SuiteSparse, METIS/AMD ordering): dense blocks
+  // along the separators of the grid, many times faster than a simplicial
+  // factorisation of this 2-D stencil.
+  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt;
+#else
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt;
+#endif
   const int solves = 1 + (t.loss == RobustLoss::kNone ? 0 : std::max(0, t.robust_iterations));
   int done = 0;
   Triplets data;
@@ -222,9 +185,11 @@ std::vector<double> SolveFieldDirect(const GridSpec& g, const std::vector<Linear
     Eigen::SparseMatrix<double> K(n, n);
     K.setFromTriplets(data.begin(), data.end());
     K += K0;
-    if (!factor.Factorise(K, it == 0))
+    if (it == 0) ldlt.analyzePattern(K);
+    ldlt.factorize(K);
+    if (ldlt.info() != Eigen::Success)
       throw RuntimeError("the tiled map solve failed: a tile's normal matrix is not positive definite");
-    const Eigen::VectorXd xn = factor.Solve(rhs);
+    const Eigen::VectorXd xn = ldlt.solve(rhs);
     const double change = (xn - x).lpNorm<Eigen::Infinity>();
     x = xn;
     ++done;

@@ -70,9 +70,8 @@ std::vector<double> SolveFieldTiled(const GridSpec& grid, const std::vector<Line
                                     const std::function<void(int, int, double)>& progress,
                                     TiledSolveStats* stats);
 
-// The factorisation SolveFieldDirect uses on a grid of `nodes` nodes (for
-// the solve report).
-const char* DirectFactorisationName(std::size_t nodes);
+// The factorisation SolveFieldDirect uses (for the solve report).
+const char* DirectFactorisationName();
 
 // One grid solved whole (a single tile without margins); the tiles use it.
 // `iterations` (may be null) gets the number of factorisations.

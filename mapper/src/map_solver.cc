@@ -643,7 +643,7 @@ void SolveTiled(std::vector<FloorState>& floors, std::vector<TrackState>& states
   sum.iterations += max_iter;
   sum.linear_solver = "tiled: " + std::to_string(tiles) + " tiles of up to " +
                       std::to_string(max_nodes) + " nodes, " +
-                      mapper_internal::DirectFactorisationName(max_nodes) +
+                      mapper_internal::DirectFactorisationName() +
                       (coarse_text.empty() ? "" : "; headings and iron from a global solve at " +
                                                       coarse_text);
   sum.message = "tiles solved by reweighted least squares";

@@ -238,7 +238,7 @@ TEST(MapSolverTest, TiledSolveMatchesTheJointSolveOnWorldFrameSamples) {
 
 // World-frame samples only: the problem is linear in the field apart from
 // the robust loss, so the automatic choice is the direct reweighted solve
-// (one tile on a grid this size, simplicial LDL^T), and it reaches the
+// (one tile on a grid this size), and it reaches the
 // joint Ceres solve's minimum (same bounds as the tiles above). Body
 // tracks keep the joint solve (their heading knots and iron are unknowns).
 TEST(MapSolverTest, WorldFrameSamplesTakeTheDirectSolveWithTheSameMinimum) {
@@ -253,8 +253,6 @@ TEST(MapSolverTest, WorldFrameSamplesTakeTheDirectSolveWithTheSameMinimum) {
   const MapSolution direct = SolveSurveyMap({t}, {{0, 0.0, grid}}, so.earth_enu_uT, opt);
   ASSERT_TRUE(direct.summary.success);
   EXPECT_EQ(direct.summary.linear_solver.rfind("tiled: 1 tiles", 0), 0u)
-      << direct.summary.linear_solver;
-  EXPECT_NE(direct.summary.linear_solver.find("simplicial"), std::string::npos)
       << direct.summary.linear_solver;
   const FieldDifference d = Difference(joint.map.floors.front(), direct.map.floors.front());
   std::printf("direct vs joint: RMS %.5f uT, max %.5f uT\n", d.rms_uT, d.max_uT);
