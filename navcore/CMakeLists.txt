@@ -8,6 +8,7 @@ magmap_add_library(navcore
     src/compass_gate.cc
     src/data_paths.cc
     src/errors.cc
+    src/field_fit.cc
     src/geodesy.cc
     src/geomag.cc
     src/log_io.cc

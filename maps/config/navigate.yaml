@@ -26,7 +26,7 @@ step_length:
   side_factor: 1.0            # side steps (left/right; 0.5 typical)
 noise:
   gyro_arw_deg_sqrt_s: 0.2
-  gyro_bias_rw_deg_s_sqrt_s: 0.00115
+  gyro_bias_rw_deg_s_sqrt_s: 0.00573   # 1e-4 rad/s/sqrt(s): a phone MEMS gyro warming (0.34 deg/s per sqrt(hour))
   step_scale_rw_per_sqrt_s: 0.0002
   compass_bias_rw_deg_sqrt_s: 0.029
   step_length_sigma_frac: 0.05
@@ -49,7 +49,7 @@ compass:
   local_inclination_tol_deg: 3.4  # | inclination - local inclination |
   field_fit: true             # learn the device's residual horizontal field error (hard iron, tilt) online
   field_fit_block_s: 10.0     # one measurement of the fit per this much of accepted compass windows
-  field_fit_drift_uT_sqrt_s: 0.01        # random walk of the device's field error (0.6 uT per hour)
+  field_fit_drift_uT_sqrt_s: 0.015       # random walk of the device's field error (0.9 uT per sqrt(hour))
   field_fit_offset_drift_uT_sqrt_s: 0.003  # random walk of the local |h| offset from the expectation
   field_fit_block_sigma_uT: 0.2          # noise of one block's mean |h| (street disturbance, gait)
   field_fit_max_rel: 0.05     # bound of the error, fraction of the horizontal field

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "magmap/navcore/errors.h"
+#include "magmap/navcore/field_fit.h"
 #include "magmap/navcore/frames.h"
 #include "magmap/navcore/time.h"
 
@@ -16,6 +17,9 @@ using Slot = PdrEkf::Slot;
 
 constexpr double kFastTurn_radps = 0.5;  // ~29 deg/s
 constexpr double kMaxSwing_rad = 0.1;    // ~6 deg: more than any hip yaw swing
+// Longer without a step than this the walker is standing (the step
+// detector's own default for "the walker stopped", steps.max_interval_s).
+constexpr double kWalkingGap_s = 1.5;
 
 // Gyro-integrated azimuth history, for the swing correction (mean over the
 // last stride) and the straightness test of GNSS azimuths.
@@ -200,10 +204,11 @@ class BaroFloor {
 // window is removed sample by sample, not smeared into the spread.
 struct CompassAccumulator {
   double sum_cos = 0, sum_sin = 0, sum_mag = 0, sum_incl = 0;
-  double sum_exp_mag = 0, sum_exp_incl = 0, sum_exp_mag_sigma = 0, sum_dev_var = 0;
+  double sum_exp_mag = 0, sum_exp_incl = 0, sum_exp_mag_sigma = 0, sum_dev_var = 0, sum_fit_var = 0;
   Eigen::Vector2d sum_grad = Eigen::Vector2d::Zero();
   int n = 0, n_map = 0;
-  void Add(double c, double mag, double incl, const FieldExpectation& fe) {
+  void Add(double c, double mag, double incl, const FieldExpectation& fe, double fit_var) {
+    sum_fit_var += fit_var;
     sum_cos += std::cos(c);
     sum_sin += std::sin(c);
     sum_mag += mag;
@@ -231,130 +236,10 @@ struct CompassAccumulator {
     return s;
   }
   double MeanDeviationVar() const { return n > 0 ? sum_dev_var / n : 0.0; }
+  double MeanFitVar() const { return n > 0 ? sum_fit_var / n : 0.0; }
   Eigen::Vector2d MeanGradient() const { return n > 0 ? Eigen::Vector2d(sum_grad / n) : Eigen::Vector2d::Zero(); }
   bool MostlyMap() const { return 2 * n_map > n; }
   void Reset() { *this = CompassAccumulator{}; }
-};
-
-// The device's residual horizontal field error, learnt online from the
-// magnetometer itself. A horizontal error vector e fixed to the device -
-// the hard iron the calibration left or that drifted since, and the tilt
-// error of an accelerometer bias or misalignment (tilt delta puts Z delta of
-// the vertical field Z into the levelled horizontal field, ~0.4 uT per
-// 0.5 degree at mid latitudes) - adds to the horizontal field H in the
-// device's level frame. With theta the field's azimuth from the device's
-// forward axis (clockwise) and u(theta) = (sin theta, cos theta) in
-// (right, forward) coordinates, to first order in |e| / H:
-//   |h|     = H + e . u(theta)                       (magnitude)
-//   theta_m = theta + e . u'(theta) / H,  u' = (cos theta, -sin theta)
-// so the compass azimuth (beta - theta_m) errs by -e . u'(theta) / H: a
-// heading-dependent error that no constant compass bias absorbs and that,
-// over a closed loop, accumulates into a drift along one direction
-// (about |e| / 2H of the distance walked). The magnitude sees the same e:
-// as the walker turns through the headings,
-//   |h| - H_expected = c + e_y cos theta + e_x sin theta
-// gives e without any heading reference (the classic "swing" calibration
-// of a compass, done while walking; e.g. Caruso, "Applications of magnetic
-// sensors for low cost compass systems", IEEE PLANS 2000, Sec. on
-// hard-iron compensation). c is the offset of the local horizontal
-// magnitude from the expectation (the model's error, the regional anomaly).
-//
-// Both drift: the magnetometer's offset with temperature and time, c along
-// the route. A small Kalman filter tracks x = [c, e_y, e_x] (uT) as random
-// walks (q_c, q_e per sqrt(s); Groves, 2nd ed., Sec. 3.4, a random-walk
-// state model) from one scalar measurement per block of `block_s` seconds
-// of the windows the compass gate accepted:
-//   z = mean(|h| - H_expected) = H x + v,   H = mean(1, cos theta, sin theta),
-//   var(v) = sigma_b^2,
-// the block long enough that the gait's own step-periodic tilt and yaw
-// swing average out of it (per step they are correlated with each other
-// and would be learnt as e). An exponentially forgotten least-squares fit
-// (one memory for c and e) followed a 0.4-uT offset drift of the simulated
-// dr-loop a few hundred seconds late: loop closure 0.47 % against 0.25 %
-// over seeds 1-6, worst seed.
-class HorizontalFieldFit {
- public:
-  struct Options {
-    double block_s = 10.0;
-    double offset_drift_uT_sqrt_s = 0.003;  // q_c
-    double error_drift_uT_sqrt_s = 0.01;    // q_e
-    double block_sigma_uT = 0.2;            // sigma_b
-    double prior_offset_sigma_uT = 2.0;     // c at the start
-    double prior_error_sigma_uT = 1.0;      // e at the start (~5 % of H)
-    double max_rel = 0.05;
-  };
-  explicit HorizontalFieldFit(const Options& o) : o_(o) {
-    P_ = Eigen::Vector3d(o.prior_offset_sigma_uT * o.prior_offset_sigma_uT,
-                         o.prior_error_sigma_uT * o.prior_error_sigma_uT,
-                         o.prior_error_sigma_uT * o.prior_error_sigma_uT)
-             .asDiagonal();
-  }
-  // One sample of the current window: residual magnitude and theta.
-  void AddSample(double residual_uT, double theta_rad) {
-    win_h_ += Eigen::Vector3d(1.0, std::cos(theta_rad), std::sin(theta_rad));
-    win_r_ += residual_uT;
-  }
-  // Ends the window at t_s: adds it to the block when accepted; a rejected
-  // window ends the block unused (a disturbance must not be learnt).
-  void EndWindow(double t_s, bool accepted) {
-    if (accepted && win_h_(0) > 0.0) {
-      if (block_t0_ < 0.0) block_t0_ = t_s;
-      block_h_ += win_h_;
-      block_r_ += win_r_;
-      if (t_s - block_t0_ >= o_.block_s) Update(t_s);
-    } else if (!accepted) {
-      ResetBlock();
-    }
-    win_h_.setZero();
-    win_r_ = 0.0;
-  }
-  // Compass correction (rad) to add at field azimuth theta (rad from the
-  // forward axis) with horizontal field H (uT); 0 before the first block.
-  double Correction(double theta_rad, double H_uT) const {
-    if (!usable_ || H_uT <= 0.0) return 0.0;
-    const double e_y = x_(1), e_x = x_(2);
-    // A fit beyond max_rel H is no residual error (a disturbance the gate
-    // let through, a wrong expectation): bounded to it.
-    const double k = std::min(1.0, o_.max_rel * H_uT / std::max(1e-9, std::hypot(e_x, e_y)));
-    return k * (e_x * std::cos(theta_rad) - e_y * std::sin(theta_rad)) / H_uT;
-  }
-  bool usable() const { return usable_; }
-
- private:
-  void ResetBlock() {
-    block_h_.setZero();
-    block_r_ = 0.0;
-    block_t0_ = -1.0;
-  }
-  void Update(double t_s) {
-    if (last_t_ >= 0.0) {
-      const double dt = std::max(0.0, t_s - last_t_);
-      const double qc = o_.offset_drift_uT_sqrt_s, qe = o_.error_drift_uT_sqrt_s;
-      P_ += Eigen::Vector3d(qc * qc * dt, qe * qe * dt, qe * qe * dt).asDiagonal();
-    }
-    last_t_ = t_s;
-    const double n = block_h_(0);
-    const Eigen::Vector3d H = block_h_ / n;
-    const double z = block_r_ / n;
-    const double R = o_.block_sigma_uT * o_.block_sigma_uT;
-    ResetBlock();
-    const double S = H.dot(P_ * H) + R;
-    const Eigen::Vector3d K = P_ * H / S;
-    x_ += K * (z - H.dot(x_));
-    // Joseph form: stays symmetric positive definite.
-    const Eigen::Matrix3d IKH = Eigen::Matrix3d::Identity() - K * H.transpose();
-    P_ = IKH * P_ * IKH.transpose() + R * K * K.transpose();
-    usable_ = x_.allFinite();
-    if (!usable_) x_.setZero();
-  }
-
-  Options o_;
-  Eigen::Vector3d x_ = Eigen::Vector3d::Zero();  // c, e_y (forward), e_x (right), uT
-  Eigen::Matrix3d P_;
-  Eigen::Vector3d win_h_ = Eigen::Vector3d::Zero(), block_h_ = Eigen::Vector3d::Zero();
-  double win_r_ = 0.0, block_r_ = 0.0;
-  double block_t0_ = -1.0, last_t_ = -1.0;
-  bool usable_ = false;
 };
 
 void DefaultAxes(AxisConvention axes, Eigen::Vector3d* fwd, Eigen::Vector3d* fallback) {
@@ -603,8 +488,13 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
     const CompassWindowStats w = compass_acc.Stats();
     *map_used = compass_acc.MostlyMap();
     const Eigen::Vector2d g = compass_acc.MeanGradient();
+    // The window's noise, the map's deviation sigma, the field fit's own
+    // uncertainty of the correction it applied (large until the walker has
+    // turned through enough headings) and the position's across the
+    // deviation gradient.
     const double var = opt.compass_sigma_rad * opt.compass_sigma_rad +
-                       compass_acc.MeanDeviationVar() + g.dot(filter.P().block<2, 2>(0, 0) * g);
+                       compass_acc.MeanDeviationVar() + compass_acc.MeanFitVar() +
+                       g.dot(filter.P().block<2, 2>(0, 0) * g);
     compass_acc.Reset();
     // The samples' offsets already hold the map's deviation.
     const double z = WrapPi(psi_gyro + w.offset_rad);
@@ -804,7 +694,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
           FieldExpectation fe;
           if (filter.initialized()) field_expectation(t, &fe);
           else model_ref.Lookup(start_en, opt.start_floor, &fe);
-          double fit_correction = 0.0;
+          double fit_correction = 0.0, fit_var = 0.0;
           if (opt.field_fit) {
             const double theta = std::atan2(m_lvl.x(), m_lvl.y()) - beta;
             const double h_exp = fe.magnitude_uT * std::cos(fe.inclination_rad);
@@ -818,13 +708,23 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
             const bool turning =
                 std::abs(psi_gyro - yaw_hist.ValueAt(t - attitude_settle_s, psi_gyro)) >
                 opt.field_fit_max_turn_rad;
+            // Nor while standing: the fit is the device's error as it is
+            // while walking, and a standing walker's levelled field differs
+            // by more than that (the attitude's gait-induced tilt bias is
+            // gone, the device sits differently; Z times a few tenths of a
+            // degree is a few tenths of a uT), all at one heading. The
+            // simulated dr-loop's 10-s stop before the loop taught the fit
+            // 0.2 uT along the forward axis that took the loop's first
+            // 500 s to unlearn (0.5 degrees of heading, 3 m north).
+            const bool walking = t - last_step_t < kWalkingGap_s;
             if (h_exp > 0.0) {
-              if (!turning) field_fit.AddSample(h - h_exp, theta);
+              field_fit.AddSample(h - h_exp, theta, !turning && walking);
               fit_correction = field_fit.Correction(theta, h_exp);
+              fit_var = field_fit.CorrectionVar(theta, h_exp);
             }
           }
           compass_acc.Add(WrapPi(compass + fit_correction + fe.deviation_rad - psi_gyro), m.norm(),
-                          std::atan2(-m_lvl.z(), h), fe);
+                          std::atan2(-m_lvl.z(), h), fe, fit_var);
         }
       }
       // Standing: a compass epoch once a second without steps.

@@ -1,7 +1,10 @@
-// The PDR filter end to end on synthetic walks: gyro bias with GNSS, pure
-// dead reckoning, compass gating on an injected disturbance, the smoother
-// against the filter, and a Monte-Carlo check of the covariance.
+// The PDR filter end to end on synthetic walks: gyro bias with GNSS, a
+// drifting gyro bias in dead reckoning, pure dead reckoning, compass
+// gating on an injected disturbance, the field fit (a residual hard iron,
+// its drift, stops that must not teach it), the smoother against the
+// filter, and a Monte-Carlo check of the covariance.
 #include <cmath>
+#include <functional>
 #include <numeric>
 
 #include <gtest/gtest.h>
@@ -109,6 +112,46 @@ TEST(PdrFilterTest, DeadReckoningAfterGnssCalibration) {
   EXPECT_GT(r.summary.time_dr_s, 600.0);
 }
 
+// A phone's gyro bias drifts as the phone warms: here 0.2 -> 0.5 deg/s over
+// ~17 minutes of compass-aided dead reckoning (1.7 sigma of the filter's
+// default bias random walk, 1e-4 rad/s/sqrt(s), over that time). The
+// default follows it; a walk a fifth as large (2e-5, the former default)
+// makes the estimate lag the drift by several times as much.
+double MeanBiasLagDegS(const NavResult& r, const std::function<double(double)>& bias_dps,
+                       double from_t) {
+  double sum = 0.0;
+  int n = 0;
+  for (const auto& p : r.points) {
+    if (p.t_s < from_t) continue;
+    sum += std::abs(RadToDeg(p.gyro_bias_radps) - bias_dps(p.t_s));
+    ++n;
+  }
+  return sum / std::max(1, n);
+}
+
+TEST(PdrFilterTest, GyroBiasFollowsADriftingBiasInDeadReckoning) {
+  test::WalkConfig c = BaseConfig();
+  test::WalkTruth truth;
+  SensorLog log = test::SimulateWalk(Square(60, 6), c, &truth);
+  const double t_end = log.gyro_radps.back().t_s;
+  const auto bias_dps = [&](double t) { return 0.2 + 0.3 * t / t_end; };
+  // The synthetic unit's z axis is up and the azimuth clockwise, so a
+  // bias b of the azimuth rate is -b on gyro z.
+  for (auto& g : log.gyro_radps) g.v.z() -= DegToRad(bias_dps(g.t_s));
+  NavigatorOptions o = BaseOptions();
+  o.start_lat_deg = 46.5191;
+  o.start_lon_deg = 6.5668;
+  o.start_azimuth_deg = 0.0;
+  o.init_sigma_gyro_bias_radps = DegToRad(0.5);
+  const double from_t = 0.25 * t_end;  // after the initial convergence
+  const double lag_default = MeanBiasLagDegS(Navigate(log, o), bias_dps, from_t);
+  o.noise.gyro_bias_rw_rad_s_sqrt_s = 2e-5;
+  const double lag_slow = MeanBiasLagDegS(Navigate(log, o), bias_dps, from_t);
+  constexpr double kMaxLag_dps = 0.03;  // well under the 0.1 deg/s of the classic design's figure
+  EXPECT_LT(lag_default, kMaxLag_dps) << lag_default;
+  EXPECT_GT(lag_slow, 2.0 * lag_default) << lag_slow << " vs " << lag_default;
+}
+
 TEST(PdrFilterTest, CompassGateRejectsAnInjectedDisturbance) {
   test::WalkConfig c = BaseConfig();
   c.disturb_deg = 35.0;  // a steel structure bends the horizontal field
@@ -194,6 +237,55 @@ TEST(PdrFilterTest, FieldFitFollowsADriftingHardIron) {
   const Eigen::Vector3d start_uT(0.6, -0.45, 0.3), end_uT(0.3, -0.05, 0.3);
   for (auto& m : log.mag_uT) m.v += start_uT + (end_uT - start_uT) * (m.t_s / t_end);
   ExpectFieldFitRemovesTheError(log, truth, c);
+}
+
+// The field fit learns the device's error as it is while walking. A
+// standing walker's horizontal field differs from a walking one's by more
+// than the device (the attitude's gait-induced tilt bias is gone, the
+// device sits differently: a pitch change of 0.7 degrees moves the
+// levelled field by Z * 0.7 deg ~ 0.5 uT along the forward axis), and a
+// pause holds one heading for many blocks. Here each corner of the
+// square is a 20-s stop with 0.5 uT more along the device's forward axis
+// (x): the walk's compass must not learn it. The bound is the same walk
+// without that offset plus a margin for the stops' own compass windows.
+TEST(PdrFilterTest, FieldFitDoesNotLearnFromStandingWindows) {
+  test::WalkConfig c = BaseConfig();
+  c.gyro_bias_dps = 0.2;
+  std::vector<test::WalkSegment> segs = Square(60, 4);
+  for (auto& s : segs) s.pause_s = 20.0;
+  test::WalkTruth truth;
+  const SensorLog clean = test::SimulateWalk(segs, c, &truth);
+  // Standing: more than a stride from any step of the truth.
+  std::vector<bool> standing(clean.mag_uT.size(), false);
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < clean.mag_uT.size(); ++i) {
+    const double t = clean.mag_uT[i].t_s;
+    while (k + 1 < truth.step_t_s.size() && truth.step_t_s[k + 1] <= t) ++k;
+    const double prev = truth.step_t_s.empty() ? -1e9 : truth.step_t_s[k];
+    const double next = k + 1 < truth.step_t_s.size() ? truth.step_t_s[k + 1] : 1e9;
+    standing[i] = t - prev > 1.5 && next - t > 1.5;
+  }
+  SensorLog stops = clean;
+  const Eigen::Vector3d standing_offset_body_uT(0.5, 0.0, 0.0);
+  int n_standing = 0;
+  for (std::size_t i = 0; i < stops.mag_uT.size(); ++i)
+    if (standing[i]) {
+      stops.mag_uT[i].v += standing_offset_body_uT;
+      ++n_standing;
+    }
+  ASSERT_GT(n_standing, 10 * 20 * 100);  // 16 stops of ~17 s at 100 Hz
+  NavigatorOptions o = BaseOptions();
+  o.start_lat_deg = 46.5191;
+  o.start_lon_deg = 6.5668;
+  o.start_azimuth_deg = 0.0;
+  const Errors e_clean = Evaluate(Navigate(clean, o), truth, c.rate_hz);
+  const Errors e_stops = Evaluate(Navigate(stops, o), truth, c.rate_hz);
+  // The stops' own compass windows (1.3 degrees off while standing) move
+  // the loop by ~0.9 m on seeds 1-3; with the stops teaching the fit it
+  // moved by ~2.5 m.
+  constexpr double kMarginFinal_m = 1.5;
+  EXPECT_LT(e_stops.final_m, e_clean.final_m + kMarginFinal_m)
+      << e_stops.final_m << " vs " << e_clean.final_m;
 }
 
 TEST(PdrFilterTest, SmootherIsNeverWorseThanTheFilter) {

@@ -282,6 +282,12 @@ std::vector<Measurement> BenchDrLoop(const BenchContext& ctx) {
     for (std::size_t k = 0; k < per_seed.size(); ++k)
       m.push_back({"final error (loop closure) / distance, seed " + std::to_string(k + 2), per_seed[k], "%",
                    "", {}});
+    // Seeds 4-6 are held out: the defaults are chosen on seeds 1-3, and
+    // these rows show whether the choice carries over (no target of their
+    // own, so a lucky seed cannot meet it).
+    for (std::uint64_t seed = 4; seed <= 6; ++seed)
+      m.push_back({"final error (loop closure) / distance, held-out seed " + std::to_string(seed),
+                   RunScenario("dr-loop", "", seed, 0.0, true).acc.final_error_pct_of_distance, "%", "", {}});
   }
   return m;
 }

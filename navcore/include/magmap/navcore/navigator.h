@@ -89,7 +89,7 @@ struct NavigatorOptions {
   // Online fit of the device's residual horizontal field error (hard iron
   // left by the calibration or drifted since, accelerometer tilt error)
   // from the field magnitude against the field's azimuth in the device
-  // frame (navigator.cc, HorizontalFieldFit, a Kalman filter of the error
+  // frame (field_fit.h, HorizontalFieldFit, a Kalman filter of the error
   // and the local magnitude offset as random walks): one measurement per
   // block of accepted compass windows (s), the drift of the error and of
   // the offset (uT/sqrt(s)), a block's noise (uT), the bound of the error
@@ -97,10 +97,19 @@ struct NavigatorOptions {
   // attitude filter's settling time (attitude.gravity_tau_s + 1 /
   // tilt_gain_per_s) above which a magnetometer sample does not teach the
   // fit (a turn's centripetal acceleration tilts the level frame until it
-  // settles).
+  // settles); nor does one taken standing (1.5 s or more after a step).
   bool field_fit = true;
   double field_fit_block_s = 10.0;
-  double field_fit_drift_uT_sqrt_s = 0.01;         // ~0.6 uT per hour
+  // The error's random walk: 0.015 uT/sqrt(s) is 0.9 uT in an hour, a
+  // magnetometer offset drifting with the phone's temperature plus the
+  // tilt error's drift (field_fit.h). What the compass needs of e at a
+  // heading (e . u'(theta)) is what the magnitude on that leg cannot see
+  // (e . u(theta)): it is learnt on the legs across it, and a fit that
+  // forgets too slowly carries a drift of it from one such leg to the
+  // next. dr-loop closure, worst of seeds 1-3 (held-out 4-6 worst):
+  // 0.01: 0.139 % (0.080 %); 0.015: 0.111 % (0.086 %); 0.02: 0.114 %
+  // (0.094 %).
+  double field_fit_drift_uT_sqrt_s = 0.015;
   double field_fit_offset_drift_uT_sqrt_s = 0.003;
   double field_fit_block_sigma_uT = 0.2;
   double field_fit_max_rel = 0.05;

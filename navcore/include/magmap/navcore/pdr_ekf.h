@@ -68,7 +68,14 @@ struct PdrEkf {
 
 struct PdrNoise {
   double gyro_arw_rad_sqrt_s = 0.0035;    // angle random walk of the vertical rate
-  double gyro_bias_rw_rad_s_sqrt_s = 2e-5;  // bias random walk
+  // Bias random walk of the vertical rate: 1e-4 rad/s/sqrt(s) is 0.34
+  // deg/s in an hour, the drift of a phone's MEMS gyro as the phone warms
+  // in a hand or a pocket (zero-rate offsets of consumer parts move by of
+  // order 0.01-0.05 deg/s per kelvin) and the simulated phone's (tools/sim,
+  // DefaultDevice). A fifth of it (2e-5) made the filter's bias lag the
+  // drift by 0.05-0.2 deg/s in dead reckoning (dr-loop closure, worst of
+  // seeds 1-3, with today's field fit: 0.225 % at 2e-5, 0.111 % at 1e-4).
+  double gyro_bias_rw_rad_s_sqrt_s = 1e-4;
   double step_scale_rw_per_sqrt_s = 2e-4;
   double compass_bias_rw_rad_sqrt_s = 5e-4;
   double step_length_sigma_frac = 0.05;   // along-track, fraction of L
