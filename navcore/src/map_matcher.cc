@@ -262,6 +262,8 @@ std::string MapMatcherOptions::Validate() const {
         std::isfinite(heading_offset_correlation_m + max_heading_offset_sigma_rad)))
     return "heading_offset_correlation_m, min/max_heading_offset_sigma_rad: need 0 < min <= max, "
            "a positive correlation length";
+  if (!(min_map_variance_scale > 0.0 && min_map_variance_scale <= 1.0 && adapt_map_sigma_min_updates >= 1))
+    return "min_map_variance_scale: must be within (0, 1]; adapt_map_sigma_min_updates >= 1";
   if (!(min_half_window_s > 0.0 && max_half_window_s >= min_half_window_s))
     return "min_half_window_s, max_half_window_s: need 0 < min <= max";
   return "";
@@ -432,10 +434,28 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
   double travel = 0.0, t_last_update = dr.points.front().t_s;
   double walked_m = 0.0;  // DR travel since the start (the smoothing lag's clock)
   double since_snap_m = 0.0;  // DR travel since the last snapshot (the random walks' clock)
+  // The navigator's per-step position noise summed over the steps since the
+  // last snapshot (MapMatcherOptions::pos_noise_from_dr_steps), map ENU:
+  //   Q += sigma_L^2 u u^T + sigma_c^2 v v^T,
+  //   sigma_L = f L, sigma_c = L sigma_a   (PdrFilter::PropagateStep),
+  // u the step's unit direction, v its normal, L its length.
+  Eigen::Matrix2d step_noise_cov = Eigen::Matrix2d::Zero();
+  const double step_frac = nav.noise.step_length_sigma_frac, step_az = nav.noise.step_azimuth_sigma_rad;
+  std::size_t last_step_epoch = 0;
   std::vector<double> snap_walked{0.0};  // walked_m at each held snapshot
   int update_count = 0;
   double ess_sum = 0.0, on_map_sum = 0.0, nis_sum = 0.0;
   std::vector<double> nis_values;
+  // The map's variance scale c (MapMatcherOptions::adapt_map_sigma): its
+  // robust log-likelihood, summed over the measurements on the map, on a
+  // log-spaced grid over [min_map_variance_scale, 1].
+  constexpr int kScaleGridSize = 25;  // steps of (1/min)^(1/24): 7 % for min 0.2
+  double var_scale = 1.0;
+  std::vector<double> scale_grid(kScaleGridSize), scale_ll(kScaleGridSize, 0.0);
+  for (int j = 0; j < kScaleGridSize; ++j)
+    scale_grid[static_cast<std::size_t>(j)] =
+        std::exp(std::log(o.min_map_variance_scale) * (1.0 - j / (kScaleGridSize - 1.0)));
+  int scale_n = 0;
   // The non-forward step hypothesis of each particle: a direction offset
   // (0, +-pi/2, pi) and a length factor, drawn at the start of a stretch of
   // steps the DR classified as non-forward and redrawn within it with
@@ -464,6 +484,18 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
     travel += step_m;
     walked_m += step_m;
     since_snap_m += step_m;
+    if (o.pos_noise_from_dr_steps && dr.points[k].step) {
+      // The step: the DR's travel since the previous step (a navigator
+      // moves only at steps; a DR that moves between them is summed).
+      const Eigen::Vector2d d = dr_m[k] - dr_m[last_step_epoch];
+      const double L = d.norm();
+      last_step_epoch = k;
+      if (L > 0.0) {
+        const Eigen::Vector2d u = d / L, v(u.y(), -u.x());
+        const double var_l = step_frac * L * step_frac * L, var_c = L * step_az * L * step_az;
+        step_noise_cov += var_l * u * u.transpose() + var_c * v * v.transpose();
+      }
+    }
     const TrajectoryPoint& pk = dr.points[k];
     const bool nonforward = pk.step && pk.direction != MotionDirection::kForward && step_m > 0.0;
     const bool stair = pk.step && !nonforward && step_m > 0.0 && o.stairs_length_sigma > 0.0 &&
@@ -507,6 +539,17 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
     const Eigen::Vector2d d = (special ? dr_m[k - 1] : dr_m[k]) - prev.dr_ref_m;
     const Eigen::Vector2d d_step = special ? Eigen::Vector2d(dr_m[k] - dr_m[k - 1]) : Eigen::Vector2d::Zero();
     const double sq = std::sqrt(since_snap_m);
+    // The position noise of this stretch as L n (L L^T = Q, Cholesky of the
+    // 2 x 2): the DR's step noise, or the fixed random walk q_p^2 L I.
+    double l11 = o.pos_noise_m_per_sqrt_m * sq, l21 = 0.0, l22 = l11;
+    if (o.pos_noise_from_dr_steps) {
+      const Eigen::Matrix2d& Q = step_noise_cov;
+      // No step since the last snapshot (a stand, a GNSS shift): no noise.
+      l11 = Q(0, 0) > 0.0 ? std::sqrt(Q(0, 0)) : 0.0;
+      l21 = l11 > 0.0 ? Q(1, 0) / l11 : 0.0;
+      l22 = std::sqrt(std::max(0.0, Q(1, 1) - l21 * l21));  // rounding of a rank-1 Q
+      step_noise_cov.setZero();
+    }
     // The heading offsets: a first-order Gauss-Markov process whose
     // stationary sigma follows the DR's heading sigma sigma_k,
     //   theta_k = a (sigma_k / sigma_k-1) theta_k-1 + sqrt(1 - a^2) sigma_k n,
@@ -533,8 +576,9 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
         se *= f;
         sn *= f;
       }
-      s.e_m[i] = prev.e_m[i] + prev.scale[i] * (re + se) + o.pos_noise_m_per_sqrt_m * sq * n01(rng);
-      s.n_m[i] = prev.n_m[i] + prev.scale[i] * (rn + sn) + o.pos_noise_m_per_sqrt_m * sq * n01(rng);
+      const double n1 = n01(rng), n2 = n01(rng);
+      s.e_m[i] = prev.e_m[i] + prev.scale[i] * (re + se) + l11 * n1;
+      s.n_m[i] = prev.n_m[i] + prev.scale[i] * (rn + sn) + l21 * n1 + l22 * n2;
       s.theta_rad[i] = theta_gain * prev.theta_rad[i] + theta_noise * n01(rng);
       s.scale[i] = prev.scale[i] + o.step_scale_rw_per_sqrt_m * sq * n01(rng);
     }
@@ -627,18 +671,35 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
         // The predictive variance of z over the cloud on the map (spread of
         // h + b across the particles plus each particle's own S): the
         // normalised innovation squared of the measurement, per component.
-        double var_m = 0.0, var_u = 0.0;
+        // The variance is split into the part that does not scale with the
+        // map's sigma (a: the spread of h + b over the cloud, the bias
+        // variance, the measurement noise) and the map's own (b).
+        double a_m = 0.0, a_u = 0.0, b_m = 0.0, b_u = 0.0;
         for (std::size_t i = 0; i < Nz; ++i) {
           if (!on_map[i]) continue;
           const double dm = h_mag[i] + b_mag[i] - up.expected_magnitude_uT;
           const double du = h_up[i] + b_up[i] - up.expected_up_uT;
-          var_m += w[i] * (dm * dm + P_mag[i] + v_mag[i] + R_mag);
-          var_u += w[i] * (du * du + P_up[i] + v_up[i] + R_up);
+          a_m += w[i] * (dm * dm + P_mag[i] + R_mag);
+          a_u += w[i] * (du * du + P_up[i] + R_up);
+          b_m += w[i] * v_mag[i];
+          b_u += w[i] * v_up[i];
         }
+        a_m /= on_w;
+        a_u /= on_w;
+        b_m /= on_w;
+        b_u /= on_w;
         const double rm = z_mag - up.expected_magnitude_uT, ru = z_up - up.expected_up_uT;
-        up.nis = 0.5 * (rm * rm / (var_m / on_w) + ru * ru / (var_u / on_w));
-        nis_sum += up.nis;
-        nis_values.push_back(up.nis);
+        // The fall-back judges the map as it states its sigma (scale 1).
+        const double nis1 = 0.5 * (rm * rm / (a_m + b_m) + ru * ru / (a_u + b_u));
+        nis_sum += nis1;
+        nis_values.push_back(nis1);
+        up.nis = 0.5 * (rm * rm / (a_m + var_scale * b_m) + ru * ru / (a_u + var_scale * b_u));
+        if (o.adapt_map_sigma) {
+          for (std::size_t j = 0; j < scale_grid.size(); ++j)
+            scale_ll[j] += RobustLogLikelihood(rm, a_m + scale_grid[j] * b_m, eps, W) +
+                           RobustLogLikelihood(ru, a_u + scale_grid[j] * b_u, eps, W);
+          ++scale_n;
+        }
       }
       // The gate: a measurement the whole cloud cannot explain (a
       // disturbance the map does not hold, a map that does not fit this
@@ -650,7 +711,8 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
         double max_ll = -std::numeric_limits<double>::infinity();
         for (std::size_t i = 0; i < Nz; ++i) {
           if (on_map[i]) {
-            const double S_m = P_mag[i] + v_mag[i] + R_mag, S_u = P_up[i] + v_up[i] + R_up;
+            const double S_m = P_mag[i] + var_scale * v_mag[i] + R_mag;
+            const double S_u = P_up[i] + var_scale * v_up[i] + R_up;
             const double r_m = z_mag - h_mag[i] - b_mag[i], r_u = z_up - h_up[i] - b_up[i];
             loglik[i] = RobustLogLikelihood(r_m, S_m, eps, W) + RobustLogLikelihood(r_u, S_u, eps, W);
             // The bias filters learn only from inliers (3 sigma): a
@@ -666,7 +728,8 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
               P_up[i] *= 1.0 - K_u;
             }
           } else {
-            const double S_m = P_mag[i] + def_var + R_mag, S_u = P_up[i] + def_var + R_up;
+            const double S_m = P_mag[i] + var_scale * def_var + R_mag;
+            const double S_u = P_up[i] + var_scale * def_var + R_up;
             loglik[i] = RobustLogLikelihood(o.off_map_sigmas * std::sqrt(S_m), S_m, eps, W) +
                         RobustLogLikelihood(o.off_map_sigmas * std::sqrt(S_u), S_u, eps, W);
           }
@@ -675,6 +738,14 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
         reweigh(max_ll);
         up.fused = true;
         ++sum.updates_fused;
+      }
+      // The next updates weigh with the scale of highest likelihood so far
+      // (causal: the smoother's output does not change it afterwards).
+      if (o.adapt_map_sigma && scale_n >= o.adapt_map_sigma_min_updates) {
+        std::size_t best = 0;
+        for (std::size_t j = 1; j < scale_grid.size(); ++j)
+          if (scale_ll[j] > scale_ll[best]) best = j;
+        var_scale = scale_grid[best];
       }
     }
     double w2 = 0.0;
@@ -754,6 +825,7 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
     th += w[i] * snaps.back().theta_rad[i];
     sc += w[i] * snaps.back().scale[i];
   }
+  sum.map_variance_scale = var_scale;
   sum.magnitude_bias_uT = bm;
   sum.up_bias_uT = bu;
   sum.final_heading_offset_deg = RadToDeg(th);

@@ -5,8 +5,8 @@
 // matcher bounds the error and beats the DR; on a flat map (no information)
 // it stays with the DR; it is deterministic for a seed, recovers from a poor
 // start, shrugs off magnetometer disturbances, holds the cloud where the DR
-// is anchored by GNSS, calibrates an overstated map sigma, and refuses bad
-// inputs.
+// is anchored by GNSS, calibrates an overstated map sigma (by option and
+// from the walk's innovations), and refuses bad inputs.
 #include <cmath>
 #include <limits>
 #include <random>
@@ -368,6 +368,102 @@ TEST(MapMatcherTest, MapSigmaScaleCalibratesAnOverstatedMap) {
   EXPECT_FALSE(o.Validate().empty());
 }
 
+TEST(MapMatcherTest, AdaptiveMapSigmaTightensAnOverstatedMap) {
+  // The map is good to 0.3 uT but its sigma layers claim 3 uT, as the
+  // solver's posterior can (campus bench: 2.87 claimed, 0.95 real). The
+  // innovations say so: the estimated variance scale goes to its floor
+  // (the maximum likelihood scale is ~0.01, below min_map_variance_scale),
+  // and the match is better than with the stated sigma.
+  const World w = MakeWorld(false, kDriftDps, kScaleErr);
+  SiteMap map = MakeMap(false);
+  for (const char* name : {layer::kSigmaFieldEast, layer::kSigmaFieldNorth, layer::kSigmaFieldUp})
+    map.floors[0].FindLayer(name)->values.assign(map.floors[0].grid.NodeCount(), 3.0);
+  MapMatcherOptions o;
+  const MapMatchResult adapted = MatchToMap(w.log, w.dr, map, NavOptions(), o);
+  constexpr double kScaleTol = 1e-9;  // the grid's end point
+  EXPECT_NEAR(adapted.summary.map_variance_scale, o.min_map_variance_scale, kScaleTol);
+  o.adapt_map_sigma = false;
+  const MapMatchResult stated = MatchToMap(w.log, w.dr, map, NavOptions(), o);
+  EXPECT_EQ(stated.summary.map_variance_scale, 1.0);
+  const Errors e_adapted = Evaluate(adapted.points, w.truth), e_stated = Evaluate(stated.points, w.truth);
+  constexpr double kMinGain = 1.2;  // mean error, stated sigma over adapted
+  EXPECT_GT(e_stated.mean_m, kMinGain * e_adapted.mean_m)
+      << "adapted " << e_adapted.mean_m << " m, stated " << e_stated.mean_m << " m";
+  // The fall-back judges the map at its stated sigma: the same statistic
+  // with and without the adaptation up to the cloud's different history.
+  EXPECT_FALSE(adapted.summary.fell_back);
+}
+
+TEST(MapMatcherTest, AdaptiveMapSigmaNeverLoosensTheMap) {
+  // The map's noise is 3 uT but its layers claim 0.3 uT: the scale is
+  // capped at 1 (only the stated sigma's overstatement is corrected; an
+  // understated map is the fall-back's business, judged at scale 1).
+  const World w = MakeWorld(false, kDriftDps, kScaleErr);
+  SiteMap map = MakeMap(false);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 3.0);
+  for (const char* name : {layer::kFieldEast, layer::kFieldNorth, layer::kFieldUp})
+    for (double& v : map.floors[0].FindLayer(name)->values) v += noise(rng);
+  const MapMatchResult r = MatchToMap(w.log, w.dr, map, NavOptions());
+  EXPECT_EQ(r.summary.map_variance_scale, 1.0);
+  EXPECT_GT(r.summary.median_nis, 1.0);  // the understated map shows as inconsistent
+}
+
+TEST(MapMatcherTest, PositionNoiseFollowsTheNavigatorStepNoise) {
+  // Without information from the map (equal weights, no resampling) and with
+  // the heading offsets, step scales and start spread held at zero, the
+  // cloud's spread is the position noise alone: its variance must be the
+  // navigator's step noise summed over the DR's steps (PropagateStep:
+  // (f L)^2 along each step, (L sigma_a)^2 across), a Monte Carlo check of
+  // the motion model; a DR with 3x the step noise gets a 3x wider cloud.
+  const World w = MakeWorld(true, 0.0, 0.0);
+  MapMatcherOptions o;
+  o.init_sigma_pos_m = 0.0;
+  o.init_sigma_heading_rad = 0.0;
+  o.init_sigma_step_scale = 0.0;
+  o.heading_rw_rad_per_sqrt_m = 0.0;  // the test's DR states no heading sigma: the random walk
+  o.step_scale_rw_per_sqrt_m = 0.0;
+  o.smoothing_lag_m = 0.0;
+  // The map's node noise would still reorder the particles a little: a
+  // measurement sigma of 1 mT makes the weights equal to 1e-7.
+  o.meas_sigma_magnitude_uT = o.meas_sigma_up_uT = 1000.0;
+  NavigatorOptions nav = NavOptions();
+  nav.noise.step_length_sigma_frac = 0.15;
+  nav.noise.step_azimuth_sigma_rad = 0.05;
+  const MapMatchResult r = MatchToMap(w.log, w.dr, MakeMap(true), nav, o);
+  ASSERT_FALSE(r.updates.empty());
+  // The expected trace up to the last update: sum over the steps before it.
+  const double t_last = r.updates.back().t_s;
+  double trace_m2 = 0.0;
+  std::size_t last = 0;
+  for (std::size_t k = 1; k < w.dr.points.size() && w.dr.points[k].t_s <= t_last; ++k) {
+    if (!w.dr.points[k].step) continue;
+    const double L = std::hypot(w.dr.points[k].east_m - w.dr.points[last].east_m,
+                                w.dr.points[k].north_m - w.dr.points[last].north_m);
+    last = k;
+    trace_m2 += L * L * (0.15 * 0.15 + 0.05 * 0.05);
+  }
+  EXPECT_EQ(r.summary.resamples, 0);
+  // 5000 particles: the sample variance is good to ~2 % (sqrt(2 / N) per
+  // axis); 5 % on the sigma.
+  constexpr double kSigmaRelTol = 0.05;
+  const double expected_m = std::sqrt(trace_m2);
+  EXPECT_NEAR(r.updates.back().sigma_pos_m, expected_m, kSigmaRelTol * expected_m);
+  nav.noise.step_length_sigma_frac = 0.05;
+  nav.noise.step_azimuth_sigma_rad = 0.05 / 3.0;
+  const MapMatchResult quiet = MatchToMap(w.log, w.dr, MakeMap(true), nav, o);
+  EXPECT_NEAR(quiet.updates.back().sigma_pos_m, expected_m / 3.0, kSigmaRelTol * expected_m / 3.0);
+  // Off: the fixed random walk, whatever the navigator's noise.
+  o.pos_noise_from_dr_steps = false;
+  const MapMatchResult fixed = MatchToMap(w.log, w.dr, MakeMap(true), nav, o);
+  double travel_m = 0.0;
+  for (std::size_t k = 1; k < w.dr.points.size() && w.dr.points[k].t_s <= t_last; ++k)
+    travel_m += std::hypot(w.dr.points[k].east_m - w.dr.points[k - 1].east_m,
+                           w.dr.points[k].north_m - w.dr.points[k - 1].north_m);
+  const double fixed_m = o.pos_noise_m_per_sqrt_m * std::sqrt(2.0 * travel_m);
+  EXPECT_NEAR(fixed.updates.back().sigma_pos_m, fixed_m, kSigmaRelTol * fixed_m);
+}
+
 TEST(MapMatcherTest, HeadingOffsetsFollowTheDrHeadingSigma) {
   // A good DR (no heading drift) that states a heading sigma of 0.02 rad,
   // over a flat map (no information): the offsets' prior is the DR's sigma
@@ -398,7 +494,13 @@ TEST(MapMatcherTest, HeadingOffsetsFollowTheDrHeadingSigma) {
   // of the DR's sigma.
   constexpr double kMeanOffsetTol_rad = 0.01;
   EXPECT_LT(max_offset, kMeanOffsetTol_rad);
-  EXPECT_LT(Evaluate(follow.points, w.truth).mean_m, Evaluate(walk.points, w.truth).mean_m);
+  // The position error (the DR is the truth) comes from the position noise
+  // and the map's node noise reordering the particles, the same in both
+  // runs: following the DR's heading sigma must not cost more than the
+  // run-to-run scatter of that (0.27 m seen; a few centimetres between
+  // seeds).
+  constexpr double kSameErrorTol_m = 0.05;
+  EXPECT_LT(Evaluate(follow.points, w.truth).mean_m, Evaluate(walk.points, w.truth).mean_m + kSameErrorTol_m);
 }
 
 TEST(MapMatcherTest, AMapThatDoesNotExplainTheWalkFallsBackToTheDr) {
@@ -436,6 +538,14 @@ TEST(MapMatcherTest, NewOptionsAreValidated) {
   EXPECT_FALSE(o.Validate().empty());
   o = MapMatcherOptions{};
   o.min_heading_offset_sigma_rad = 0.2;  // above the max
+  EXPECT_FALSE(o.Validate().empty());
+  o = MapMatcherOptions{};
+  o.min_map_variance_scale = 0.0;
+  EXPECT_FALSE(o.Validate().empty());
+  o.min_map_variance_scale = 1.5;  // the scale only tightens the map
+  EXPECT_FALSE(o.Validate().empty());
+  o = MapMatcherOptions{};
+  o.adapt_map_sigma_min_updates = 0;
   EXPECT_FALSE(o.Validate().empty());
   o = MapMatcherOptions{};
   o.stairs_min_rise_m = 0.0;

@@ -268,10 +268,13 @@ struct CaseRuns {
   MapMatchResult pf, pf_causal, pf_plain, pf_truth, pf_no_jumps;
   double pf_s = 0.0;
   double worst_seed_mean_m = 0.0;
+  // Against `scope_truth` (the mapped floor; the whole walk when none):
+  // the worst and the average over the seeds of the mean error.
+  double scope_worst_seed_mean_m = 0.0, scope_avg_seed_mean_m = 0.0;
   int compass_windows = 0, compass_map_windows = 0;
 };
 
-CaseRuns RunCase(const MatchWorld& w, const Track& truth) {
+CaseRuns RunCase(const MatchWorld& w, const Track& truth, const Track* scope_truth = nullptr) {
   CaseRuns r;
   const NavigatorOptions plain = NavOptions(w);
   r.dr = Navigate(w.nav.log, plain);
@@ -301,11 +304,16 @@ CaseRuns RunCase(const MatchWorld& w, const Track& truth) {
   r.pf_no_jumps = MatchToMap(w.nav.log, r.dr_map, w.map, aided, no_jumps);
   // The seed's influence: the same run with seeds 2-5.
   r.worst_seed_mean_m = Judge(r.pf.points, truth).mean_m;
+  const Track& scope = scope_truth != nullptr ? *scope_truth : truth;
+  r.scope_worst_seed_mean_m = r.scope_avg_seed_mean_m = Judge(r.pf.points, scope).mean_m;
   for (std::uint64_t seed = 2; seed <= 5; ++seed) {
     MapMatcherOptions o = defaults;
     o.seed = seed;
-    r.worst_seed_mean_m =
-        std::max(r.worst_seed_mean_m, Judge(MatchToMap(w.nav.log, r.dr_map, w.map, aided, o).points, truth).mean_m);
+    const MapMatchResult run = MatchToMap(w.nav.log, r.dr_map, w.map, aided, o);
+    r.worst_seed_mean_m = std::max(r.worst_seed_mean_m, Judge(run.points, truth).mean_m);
+    const double scope_mean_m = Judge(run.points, scope).mean_m;
+    r.scope_worst_seed_mean_m = std::max(r.scope_worst_seed_mean_m, scope_mean_m);
+    r.scope_avg_seed_mean_m += scope_mean_m;
   }
   return r;
 }
@@ -394,6 +402,8 @@ void MapRows(const MatchWorld& w, const CaseRuns& r, std::vector<Measurement>* m
                     100.0 * r.pf.summary.updates_fused / std::max(1, r.pf.summary.updates), "%"));
   m->push_back(Info("map-matching consistency: median normalised innovation squared (0.69: consistent)",
                     r.pf.summary.median_nis, ""));
+  m->push_back(Info("map variance scale the matcher estimated (1: the map's sigma as stated)",
+                    r.pf.summary.map_variance_scale, ""));
   m->push_back(Info("particles", r.pf.summary.particles, ""));
   m->push_back(Info("matcher run time", r.pf_s, "s"));
   m->push_back({"matcher run time / walk duration", r.pf_s / r.dr.summary.duration_s, "", "<= 0.05 (20x real time)",
@@ -408,6 +418,7 @@ std::vector<Measurement> BenchDemoRoute(const BenchContext& ctx) {
   std::vector<Measurement> m;
   ErrorRows(r, truth, "", {true, true, true}, &m);
   m.push_back(Info("particle filter, seeds 1-5: worst mean error", r.worst_seed_mean_m, "m"));
+  m.push_back(Info("particle filter, seeds 1-5: average mean error", r.scope_avg_seed_mean_m / 5.0, "m"));
   MapRows(w, r, &m);
   return m;
 }
@@ -415,14 +426,16 @@ std::vector<Measurement> BenchDemoRoute(const BenchContext& ctx) {
 std::vector<Measurement> BenchCampusTour(const BenchContext& ctx) {
   const MatchWorld& w = World(kCampusSpec, ctx.quick);
   const Track truth = SimTruthTrack(w.nav);
-  const CaseRuns r = RunCase(w, truth);
+  const Track part = MappedFloorTruth(w);
+  const CaseRuns r = RunCase(w, truth, part.points.size() >= 2 ? &part : nullptr);
   std::vector<Measurement> m;
   // The distance and heading targets over the tour, the map's cut where
   // the map is (elsewhere both runs are the same DR).
   ErrorRows(r, truth, "whole tour: ", {true, true, false}, &m);
-  const Track part = MappedFloorTruth(w);
   if (part.points.size() >= 2) ErrorRows(r, part, "mapped floor: ", {false, true, true}, &m);
   m.push_back(Info("particle filter, seeds 1-5: worst mean error (whole tour)", r.worst_seed_mean_m, "m"));
+  m.push_back(Info("particle filter, seeds 1-5: worst mean error (mapped floor)", r.scope_worst_seed_mean_m, "m"));
+  m.push_back(Info("particle filter, seeds 1-5: average mean error (mapped floor)", r.scope_avg_seed_mean_m / 5.0, "m"));
   MapRows(w, r, &m);
   return m;
 }

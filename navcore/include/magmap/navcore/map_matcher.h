@@ -25,7 +25,12 @@
 //   R(theta) d = (d_E cos theta + d_N sin theta, -d_E sin theta + d_N cos theta)
 // (an azimuth offset theta turns the walking direction clockwise), and after
 // each `update_distance_m` of DR travel L the random walks
-//   p_i += N(0, q_p^2 L I),  s_i += N(0, q_s^2 L),
+//   p_i += N(0, Q),  s_i += N(0, q_s^2 L),
+// Q the navigator's step noise summed over the DR's steps j since the last
+// update (PdrFilter::PropagateStep: along the step f L_j, across
+// L_j sigma_a; u_j the step's direction, v_j its normal),
+//   Q = sum_j (f L_j)^2 u_j u_j^T + (L_j sigma_a)^2 v_j v_j^T
+// (or q_p^2 L I with pos_noise_from_dr_steps off),
 // and the heading offset follows the DR's own heading uncertainty
 // sigma_k (TrajectoryPoint::sigma_heading_rad, clamped): a first-order
 // Gauss-Markov process along the travel with correlation length D,
@@ -59,6 +64,17 @@
 // affine map that keeps each particle's rank and so its ancestry): a
 // position fix hardly constrains them, and without it they would diffuse
 // over the outdoor stretches.
+// The map's sigma, calibrated per walk (MapMatcherOptions::adapt_map_sigma):
+// the map's variances sigma_map^2 are multiplied by one scale c, the maximum
+// likelihood estimate from the innovations of the cloud's predictive mean
+// (Mehra, "On the identification of variances and adaptive Kalman
+// filtering", IEEE TAC 15(2), 1970: noise variances identified from the
+// innovation sequence), per component and measurement k
+//   c = argmax_c sum_k log l(r_k; a_k + c m_k),
+//   r_k = z_k - E[h(p_i) + b_i],  a_k = Var[h + b] + E[P_b] + sigma_meas^2,
+//   m_k = E[sigma_map^2(p_i)]    (E, Var over the cloud on the map),
+// with l the robust mixture above, searched on a log grid over [c_min, 1];
+// the next measurements weigh with it.
 // Consistency: each measurement's normalised innovation squared against
 // the cloud's predictive mean and variance (nis, ~1 when the map, its sigma
 // and the cloud agree) gates it (`max_update_nis`); when the median over the
@@ -105,6 +121,13 @@ struct MapMatcherOptions {
   double min_init_sigma_pos_m = 1.0;
   double init_sigma_heading_rad = 0.05;
   double init_sigma_step_scale = 0.05;
+  // The particles' position noise per step: the navigator's own step noise
+  // (NavigatorOptions::noise: step_length_sigma_frac along the step,
+  // step_azimuth_sigma_rad across; 0.035 and 0.021 m for a 0.7 m step at
+  // the defaults), the white part of the DR's error that the particles'
+  // heading offset and step scale do not carry. Off: a fixed isotropic
+  // random walk, pos_noise_m_per_sqrt_m.
+  bool pos_noise_from_dr_steps = true;
   // Random walks per square root of metre travelled.
   double pos_noise_m_per_sqrt_m = 0.05;
   double heading_rw_rad_per_sqrt_m = 0.01;  // only for a DR without a heading sigma
@@ -129,6 +152,22 @@ struct MapMatcherOptions {
   double meas_sigma_up_uT = 1.0;
   double default_map_sigma_uT = 1.0;
   double map_sigma_scale = 1.0;        // multiplies the map's sigma layers (calibration)
+  // The map's sigma layers are the solver's posterior, which can overstate
+  // the map's error several times (the campus bench's B floor: 2.87 uT
+  // claimed, 0.95 uT RMS against the truth; the likelihood then carries a
+  // ninth of the map's information). With adapt_map_sigma the map's
+  // variances are multiplied by one scale c per walk, estimated by maximum
+  // likelihood from the innovations (see map_matcher.h's header comment),
+  // within [min_map_variance_scale, 1]: the data can only tighten the map's
+  // stated sigma, and by at most 1 / sqrt(min) (0.2: 2.2x). The estimate is
+  // biased low (the cloud was selected by the same map, whose errors
+  // correlate along the route): 0.42 on the demo walk where the map's real
+  // error gives 0.72, 0.05 on the campus floor for 0.11; the floor 0.2
+  // keeps the campus map's sigma above its real error (1.28 vs 0.95 uT).
+  // Before adapt_map_sigma_min_updates measurements on the map, c = 1.
+  bool adapt_map_sigma = true;
+  double min_map_variance_scale = 0.2;
+  int adapt_map_sigma_min_updates = 20;
   double max_coverage_m = 3.0;         // farther from the survey: off the map
   bool single_floor_for_all = true;    // a one-floor map serves every floor
   // Device-minus-map offset of each component: prior and random walk.
@@ -199,7 +238,9 @@ struct MapMatchUpdate {
   double sigma_pos_m = 0.0;           // sqrt(trace of the position covariance), after
   // Normalised innovation squared of (|m|, m_up) against the cloud's
   // predictive mean and variance, mean of the two components (about 1 when
-  // the map, its sigma and the cloud are consistent); NaN when not fused.
+  // the map, its sigma and the cloud are consistent), with the map's
+  // variance scale of the moment (MapMatchSummary::map_variance_scale); NaN
+  // when not fused.
   double nis = NAN;
 };
 
@@ -214,7 +255,9 @@ struct MapMatchSummary {
   int updates_anchored = 0;           // weighed by the DR's GNSS-anchored position
   int resamples = 0;
   double mean_ess_fraction = 0.0;     // over the fused updates
-  double mean_nis = NAN;              // MapMatchUpdate::nis over the updates measured on the map
+  // MapMatchUpdate::nis over the updates measured on the map, but with the
+  // map's sigma as stated (scale 1): what the fall-back judges.
+  double mean_nis = NAN;
   double median_nis = NAN;
   double mean_on_map_fraction = 0.0;  // over all updates
   // The corrections the output carries; after a fall-back (fell_back) the
@@ -225,6 +268,9 @@ struct MapMatchSummary {
   double final_heading_offset_deg = 0.0;
   double final_step_scale = 1.0;      // multiplies the DR's step scale
   double mean_correction_m = 0.0;     // mean |output - DR| over the epochs
+  // The map's variance scale c at the end of the walk (adapt_map_sigma; 1
+  // when off or before enough measurements).
+  double map_variance_scale = 1.0;
 };
 
 struct MapMatchResult {
