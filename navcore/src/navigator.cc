@@ -708,7 +708,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
             const bool turning =
                 std::abs(psi_gyro - yaw_hist.ValueAt(t - attitude_settle_s, psi_gyro)) >
                 opt.field_fit_max_turn_rad;
-            // Nor while standing: the fit is the device's error as it is
+            // Nor, with field_fit_skip_standing, while standing: the fit is the device's error as it is
             // while walking, and a standing walker's levelled field differs
             // by more than that (the attitude's gait-induced tilt bias is
             // gone, the device sits differently; Z times a few tenths of a
@@ -717,8 +717,9 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
             // 0.2 uT along the forward axis that took the loop's first
             // 500 s to unlearn (0.5 degrees of heading, 3 m north).
             const bool walking = t - last_step_t < kWalkingGap_s;
+            const bool teaches = !turning && (walking || !opt.field_fit_skip_standing);
             if (h_exp > 0.0) {
-              field_fit.AddSample(h - h_exp, theta, !turning && walking);
+              field_fit.AddSample(h - h_exp, theta, teaches);
               fit_correction = field_fit.Correction(theta, h_exp);
               fit_var = field_fit.CorrectionVar(theta, h_exp);
             }

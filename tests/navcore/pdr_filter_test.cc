@@ -248,7 +248,7 @@ TEST(PdrFilterTest, FieldFitFollowsADriftingHardIron) {
 // square is a 20-s stop with 0.5 uT more along the device's forward axis
 // (x): the walk's compass must not learn it. The bound is the same walk
 // without that offset plus a margin for the stops' own compass windows.
-TEST(PdrFilterTest, FieldFitDoesNotLearnFromStandingWindows) {
+TEST(PdrFilterTest, FieldFitSkippingStandingDoesNotLearnFromStandingWindows) {
   test::WalkConfig c = BaseConfig();
   c.gyro_bias_dps = 0.2;
   std::vector<test::WalkSegment> segs = Square(60, 4);
@@ -278,6 +278,7 @@ TEST(PdrFilterTest, FieldFitDoesNotLearnFromStandingWindows) {
   o.start_lat_deg = 46.5191;
   o.start_lon_deg = 6.5668;
   o.start_azimuth_deg = 0.0;
+  o.field_fit_skip_standing = true;
   const Errors e_clean = Evaluate(Navigate(clean, o), truth, c.rate_hz);
   const Errors e_stops = Evaluate(Navigate(stops, o), truth, c.rate_hz);
   // The stops' own compass windows (1.3 degrees off while standing) move

@@ -172,8 +172,9 @@ void ApplyNavConfig(const std::string& path, NavigatorOptions* o) {
         (key == "gnss.use_velocity" ? o->use_gnss_velocity : o->compass_gate.adaptive_field) = b;
         continue;
       }
-      if (key == "compass.field_fit") {
-        o->field_fit = As<bool>(kv.second, path, key);
+      if (key == "compass.field_fit" || key == "compass.field_fit_skip_standing") {
+        (key == "compass.field_fit" ? o->field_fit : o->field_fit_skip_standing) =
+            As<bool>(kv.second, path, key);
         continue;
       }
       if (key == "step_length.model") {

@@ -97,8 +97,14 @@ struct NavigatorOptions {
   // attitude filter's settling time (attitude.gravity_tau_s + 1 /
   // tilt_gain_per_s) above which a magnetometer sample does not teach the
   // fit (a turn's centripetal acceleration tilts the level frame until it
-  // settles); nor does one taken standing (1.5 s or more after a step).
+  // settles); with field_fit_skip_standing, nor does one taken standing
+  // (1.5 s or more after a step). Off by default: it takes 0.03 % off the
+  // dr-loop closure (worst of seeds 1-3: 0.141 -> 0.111 %) but costs the
+  // campus tour's mapped floor its heading (DR alone 1.47 -> 2.90 deg RMS;
+  // with the map and matching 1.15 -> 2.22 deg, over the 2-deg target):
+  // docs/navigation.md.
   bool field_fit = true;
+  bool field_fit_skip_standing = false;
   double field_fit_block_s = 10.0;
   // The error's random walk: 0.015 uT/sqrt(s) is 0.9 uT in an hour, a
   // magnetometer offset drifting with the phone's temperature plus the
