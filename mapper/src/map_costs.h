@@ -165,6 +165,47 @@ class SoftIronScaleCost : public ceres::SizedCostFunction<1, 6> {
   double k_;
 };
 
+// The scale of the soft iron along the device's mean vertical axis v (body
+// frame, unit), against that of the prior S0:
+//   r = (v^T S v - v^T S0 v) / sigma,   sigma relative,
+//   v^T S v = s00 v0^2 + s11 v1^2 + s22 v2^2 + 2 (s01 v0 v1 + s02 v0 v2 + s12 v1 v2).
+// A level walk cannot tell how a scale of S splits between the vertical
+// axis and the horizontal plane: m = S M^T F + h with M^T e_U nearly
+// constant, so (v^T S v) scales the vertical anomaly of the map and the
+// horizontal scale of S that of its horizontal field (and tr S, held by
+// SoftIronScaleCost, only their sum). Left free, the smoothness prior
+// shrinks the horizontal map and grows S's horizontal scale (demo
+// building: +4.5 %, F_N 0.4 uT low on the lanes); this prior holds the
+// split where the device's calibration put it.
+class SoftIronAxisScaleCost : public ceres::SizedCostFunction<1, 6> {
+ public:
+  SoftIronAxisScaleCost(const Eigen::Vector3d& v_body, const Eigen::Matrix3d& S0, double sigma)
+      : k_(1.0 / sigma) {
+    const Eigen::Vector3d v = v_body.normalized();
+    c_[0] = v[0] * v[0];
+    c_[1] = 2.0 * v[0] * v[1];
+    c_[2] = 2.0 * v[0] * v[2];
+    c_[3] = v[1] * v[1];
+    c_[4] = 2.0 * v[1] * v[2];
+    c_[5] = v[2] * v[2];
+    scale0_ = v.dot(S0 * v);
+  }
+
+  bool Evaluate(double const* const* p, double* residuals, double** jacobians) const override {
+    double vsv = 0.0;
+    for (int c = 0; c < 6; ++c) vsv += c_[c] * p[0][c];
+    residuals[0] = (vsv - scale0_) * k_;
+    if (jacobians != nullptr && jacobians[0] != nullptr)
+      for (int c = 0; c < 6; ++c) jacobians[0][c] = c_[c] * k_;
+    return true;
+  }
+
+ private:
+  double c_[6];
+  double scale0_;
+  double k_;
+};
+
 // Absolute heading from the direction of travel (survey_track.h):
 //   r = wrap(psi_travel - psi_lvl + theta(t) - mu) / sigma,
 //   theta(t) = (1 - u) theta_a + u theta_b,

@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <memory>
 #include <numeric>
 #include <string>
@@ -29,6 +30,7 @@ using mapper_internal::BodyFieldSampleCost;
 using mapper_internal::CurlFreeCost;
 using mapper_internal::LinearCombinationCost;
 using mapper_internal::NodePriorCost;
+using mapper_internal::SoftIronAxisScaleCost;
 using mapper_internal::SoftIronScaleCost;
 using mapper_internal::TravelHeadingCost;
 using Clock = std::chrono::steady_clock;
@@ -210,6 +212,170 @@ void DropOutlierWindows(const std::vector<Window>& windows, const std::vector<Tr
   *dropped = std::move(grown);
 }
 
+// rho(s) of the robust loss (Ceres' definitions), for the hold-out score.
+double RobustCost(RobustLoss loss, double scale, double s) {
+  switch (loss) {
+    case RobustLoss::kNone: return s;
+    case RobustLoss::kHuber:
+      return s <= scale * scale ? s : 2.0 * scale * std::sqrt(s) - scale * scale;
+    case RobustLoss::kCauchy: return scale * scale * std::log1p(s / (scale * scale));
+  }
+  return s;
+}
+
+// A window as a linear observation of the field, the headings and the iron
+// held at their current values (field_tiles.h): A = S M^T Rz(theta)^T,
+// y = m - h (map_costs.h, BodyFieldSampleCost); A = I, y = m for
+// world-frame tracks.
+mapper_internal::LinearWindow ToLinearWindow(const Window& w,
+                                             const std::vector<TrackState>& states) {
+  const TrackState& st = states[static_cast<std::size_t>(w.track)];
+  const TrackSample& s = st.track->samples[w.sample];
+  mapper_internal::LinearWindow l;
+  l.p_en_m = s.p_en_m;
+  l.sigma_uT = w.sigma_uT;
+  if (st.body) {
+    const double th = (1.0 - w.u) * st.theta[static_cast<std::size_t>(w.knot)] +
+                      w.u * st.theta[static_cast<std::size_t>(w.knot) + 1];
+    Eigen::Matrix3d RzT;
+    RzT << std::cos(th), std::sin(th), 0.0, -std::sin(th), std::cos(th), 0.0, 0.0, 0.0, 1.0;
+    l.A = SymFromSix(st.s) * s.R_lvl_body.transpose() * RzT;
+    l.y_uT = s.mag_uT - Eigen::Vector3d(st.h[0], st.h[1], st.h[2]);
+  } else {
+    l.A.setIdentity();
+    l.y_uT = s.mag_uT;
+  }
+  return l;
+}
+
+// The field terms of the linear solves (field_tiles.h) from the options.
+mapper_internal::FieldTerms FieldTermsOf(const MapSolverOptions& options,
+                                         const std::vector<TrackState>& states,
+                                         const Eigen::Vector3d& wmm_field_enu_uT) {
+  mapper_internal::FieldTerms terms;
+  terms.curvature_roughness_uT_per_m = options.curvature_roughness_uT_per_m;
+  terms.gradient_roughness_uT = options.gradient_roughness_uT;
+  terms.wmm_prior_sigma_uT = options.wmm_prior_sigma_uT;
+  terms.wmm_prior_sigma_up_uT = PriorSigmaUp_uT(states, options);
+  terms.curl_sigma_uT = options.curl_sigma_uT;
+  terms.prior_enu_uT = wmm_field_enu_uT;
+  terms.loss = options.loss;
+  terms.loss_scale = options.loss_scale;
+  terms.robust_iterations = std::max(0, options.max_iterations - options.start_iterations);
+  return terms;
+}
+
+// Fewer left-out windows than this in a fold: no selection (the score of a
+// few windows would choose by their noise).
+constexpr std::size_t kMinHoldoutWindows = 50;
+
+// The curvature roughness by hold-out (MapSolverOptions::select_roughness);
+// returns it and reports the candidates and scores in `sum`.
+//
+// With the headings and the iron held at the robust solution the field is
+// linear (ToLinearWindow), and each window keeps the robust weight rho'(s)
+// it has there (sigma / sqrt(rho'): one factorisation per fit instead of a
+// reweighted series; dropped windows stay out). Fold f of a track is its
+// blocks b = floor((t - t_begin) / roughness_holdout_block_s) with
+// b mod 2 = f; the fit without fold f predicts the windows of fold f, and
+// the score of a roughness is, over both folds,
+//   V(rho) = sum rho_loss(|r|^2),   r = (A F_rho(p) - y) / sigma_w,
+// rho_loss the solve's robust loss: a stretch near steel that no roughness
+// predicts weighs as an outlier, not as most of the score. Blocks rather
+// than single windows (leave-one-out, GCV): neighbouring windows of a lane
+// are a few cm apart and predict each other at any roughness, so
+// leave-one-out prefers the roughest map; a left-out block is predicted
+// from the lanes beside it, which is what the map must do between lanes
+// (Arlot and Celisse 2010, "A survey of cross-validation procedures for
+// model selection", Statistics Surveys 4, sect. 8.1: dependent data, block
+// hold-out). Candidates rho0 2^e, e = -1, 0, 1, extended while the minimum
+// is at an end (|2^e| <= roughness_factor_max); the minimum refined by the
+// parabola through it and its neighbours in e.
+double SelectRoughness(const std::vector<FloorState>& floors,
+                       const std::vector<TrackState>& states, const std::vector<Window>& windows,
+                       const std::vector<char>& dropped, const Eigen::Vector3d& wmm_field_enu_uT,
+                       const MapSolverOptions& options, MapSolveSummary* sum) {
+  const double rho0 = options.curvature_roughness_uT_per_m;
+  const int e_max = static_cast<int>(
+      std::floor(std::log2(std::max(1.0, options.roughness_factor_max)) + 1e-9));
+  if (e_max < 1 || !(options.roughness_holdout_block_s > 0.0)) return rho0;
+  // Per floor and fold: the fit windows (the other fold) and the left-out ones.
+  const std::size_t nf = floors.size();
+  std::vector<std::vector<mapper_internal::LinearWindow>> fit(2 * nf);
+  std::vector<std::vector<std::size_t>> left_out(2 * nf);
+  std::vector<mapper_internal::LinearWindow> lw(windows.size());
+  std::size_t fold_count[2] = {0, 0};
+  for (std::size_t wi = 0; wi < windows.size(); ++wi) {
+    if (dropped[wi]) continue;
+    const Window& w = windows[wi];
+    const TrackState& st = states[static_cast<std::size_t>(w.track)];
+    const double t = st.track->samples[w.sample].t_s - st.track->t_begin_s;
+    const int block = static_cast<int>(std::floor(t / options.roughness_holdout_block_s));
+    const int fold = block % 2 == 0 ? 0 : 1;
+    lw[wi] = ToLinearWindow(w, states);
+    mapper_internal::LinearWindow weighted = lw[wi];
+    const double s2 = WindowResidual(w, states, floors).squaredNorm();
+    // The weight of a far outlier is tiny but not zero (Cauchy): floored so
+    // that its sigma stays finite.
+    weighted.sigma_uT /=
+        std::sqrt(std::max(RobustWeight(options.loss, options.loss_scale, s2), 1e-12));
+    const std::size_t slot = static_cast<std::size_t>(w.floor);
+    fit[2 * slot + static_cast<std::size_t>(1 - fold)].push_back(weighted);
+    left_out[2 * slot + static_cast<std::size_t>(fold)].push_back(wi);
+    ++fold_count[fold];
+  }
+  if (fold_count[0] < kMinHoldoutWindows || fold_count[1] < kMinHoldoutWindows) return rho0;
+
+  mapper_internal::FieldTerms terms = FieldTermsOf(options, states, wmm_field_enu_uT);
+  terms.loss = RobustLoss::kNone;  // the weights are in the sigmas
+  terms.robust_iterations = 0;
+  std::map<int, double> score;
+  const auto evaluate = [&](int e) {
+    terms.curvature_roughness_uT_per_m = rho0 * std::ldexp(1.0, e);
+    double v = 0.0;
+    for (std::size_t k = 0; k < 2 * nf; ++k) {
+      if (left_out[k].empty()) continue;
+      const GridSpec& g = floors[k / 2].spec.grid;
+      const std::vector<double> F =
+          mapper_internal::SolveFieldDirect(g, fit[k], terms, nullptr, nullptr);
+      for (std::size_t wi : left_out[k]) {
+        const Window& w = windows[wi];
+        Eigen::Vector3d f = Eigen::Vector3d::Zero();
+        for (std::size_t c = 0; c < 4; ++c)
+          for (int a = 0; a < 3; ++a)
+            f[a] += w.w.w[c] * F[3 * w.w.node[c] + static_cast<std::size_t>(a)];
+        const double s2 = ((lw[wi].A * f - lw[wi].y_uT) / w.sigma_uT).squaredNorm();
+        v += RobustCost(options.loss, options.loss_scale, s2);
+      }
+    }
+    score[e] = v;
+    sum->roughness_candidates_uT_per_m.push_back(terms.curvature_roughness_uT_per_m);
+    sum->roughness_holdout_scores.push_back(v);
+  };
+  const auto by_score = [](const auto& a, const auto& b) { return a.second < b.second; };
+  for (int e : {-1, 0, 1}) evaluate(e);
+  for (;;) {
+    const auto best = std::min_element(score.begin(), score.end(), by_score);
+    if (best == score.begin() && best->first > -e_max) {
+      evaluate(best->first - 1);
+    } else if (std::next(best) == score.end() && best->first < e_max) {
+      evaluate(best->first + 1);
+    } else {
+      break;
+    }
+  }
+  const auto best = std::min_element(score.begin(), score.end(), by_score);
+  double e_best = best->first;
+  if (best != score.begin() && std::next(best) != score.end()) {
+    // The vertex of the parabola through the minimum and its neighbours
+    // (unit steps in e); the minimum is in between, so |shift| <= 1/2.
+    const double a = std::prev(best)->second, b = best->second, c = std::next(best)->second;
+    const double curv = a - 2.0 * b + c;
+    if (curv > 0.0) e_best += std::clamp(0.5 * (a - c) / curv, -0.5, 0.5);
+  }
+  return rho0 * std::exp2(e_best);
+}
+
 // The joint nonlinear problem in Ceres (every unknown at once).
 void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& states,
                     const std::vector<Window>& windows, const Eigen::Vector3d& wmm_field_enu_uT,
@@ -247,7 +413,11 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
     }
   }
 
-  // Smoothness and the prior, per floor.
+  // Smoothness and the prior, per floor. The thin-plate terms share one
+  // loss wrapper: a roughness chosen by hold-out rescales them (ScaledLoss
+  // by (rho / rho_new)^2, the same as building them with rho_new).
+  auto curvature_scale =
+      std::make_unique<ceres::LossFunctionWrapper>(nullptr, ceres::TAKE_OWNERSHIP);
   const double sqrt2 = std::sqrt(2.0);
   for (FloorState& fl : floors) {
     const GridSpec& g = fl.spec.grid;
@@ -268,15 +438,16 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
                                    {c, fl.Node(g.Index(i, j + 1))});
         if (i > 0 && i + 1 < g.nx)
           problem.AddResidualBlock(new LinearCombinationCost({1.0, -2.0, 1.0}, 3, {}, s * rho),
-                                   nullptr,
+                                   curvature_scale.get(),
                                    {fl.Node(g.Index(i - 1, j)), c, fl.Node(g.Index(i + 1, j))});
         if (j > 0 && j + 1 < g.ny)
           problem.AddResidualBlock(new LinearCombinationCost({1.0, -2.0, 1.0}, 3, {}, s * rho),
-                                   nullptr,
+                                   curvature_scale.get(),
                                    {fl.Node(g.Index(i, j - 1)), c, fl.Node(g.Index(i, j + 1))});
         if (i + 1 < g.nx && j + 1 < g.ny) {
           problem.AddResidualBlock(
-              new LinearCombinationCost({1.0, -1.0, -1.0, 1.0}, 3, {}, s * rho / sqrt2), nullptr,
+              new LinearCombinationCost({1.0, -1.0, -1.0, 1.0}, 3, {}, s * rho / sqrt2),
+              curvature_scale.get(),
               {c, fl.Node(g.Index(i + 1, j)), fl.Node(g.Index(i, j + 1)),
                fl.Node(g.Index(i + 1, j + 1))});
           if (options.curl_sigma_uT > 0.0)
@@ -342,6 +513,14 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
           nullptr, {st.s});
       problem.AddResidualBlock(new SoftIronScaleCost(S.trace(), options.soft_iron_scale_sigma),
                                nullptr, {st.s});
+      // The device's mean vertical (body frame) over its windows.
+      Eigen::Vector3d up_body = Eigen::Vector3d::Zero();
+      for (std::size_t wi : st.windows)
+        up_body += t.samples[windows[wi].sample].R_lvl_body.transpose() * Eigen::Vector3d::UnitZ();
+      if (options.soft_iron_axis_scale_sigma > 0.0 && up_body.squaredNorm() > 0.0)
+        problem.AddResidualBlock(
+            new SoftIronAxisScaleCost(up_body, S, options.soft_iron_axis_scale_sigma), nullptr,
+            {st.s});
     } else {
       problem.SetParameterBlockConstant(st.s);
     }
@@ -500,24 +679,37 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
     // iterations (DropOutlierWindows says why; only at the robust
     // solution do the outliers stand out: after stage 1 the bursts have bent
     // the whole solution and a third of the windows are beyond 3 scales).
+    std::size_t n_drop = 0;
     if (s2.IsSolutionUsable() && options.drop_outlier_iterations > 0) {
       DropOutlierWindows(windows, states, floors, options, &dropped);
-      std::size_t n_drop = 0;
       for (std::size_t wi = 0; wi < windows.size(); ++wi)
         if (dropped[wi]) {
           problem.RemoveResidualBlock(window_blocks[wi]);
           ++n_drop;
         }
       sum.dropped_windows = n_drop;
-      if (n_drop > 0) {
-        // The travel sigmas again: the first estimate saw the headings the
-        // bursts had bent.
-        if (options.estimate_heading_sigma) estimate_heading_sigma();
-        sopt.max_num_iterations = options.drop_outlier_iterations;
-        ceres::Solve(sopt, &problem, &s3);
-        sum.iterations += static_cast<int>(s3.iterations.size()) - 1;
-        last = &s3;
+    }
+    // The roughness by hold-out, on the windows that stay (SelectRoughness).
+    bool rho_changed = false;
+    if (s2.IsSolutionUsable() && options.select_roughness) {
+      const double rho =
+          SelectRoughness(floors, states, windows, dropped, wmm_field_enu_uT, options, &sum);
+      if (rho != options.curvature_roughness_uT_per_m) {
+        const double a = options.curvature_roughness_uT_per_m / rho;
+        curvature_scale->Reset(new ceres::ScaledLoss(nullptr, a * a, ceres::TAKE_OWNERSHIP),
+                               ceres::TAKE_OWNERSHIP);
+        sum.curvature_roughness_uT_per_m = rho;
+        rho_changed = true;
       }
+    }
+    if (n_drop > 0 || rho_changed) {
+      // The travel sigmas again: the first estimate saw the headings the
+      // bursts had bent.
+      if (n_drop > 0 && options.estimate_heading_sigma) estimate_heading_sigma();
+      sopt.max_num_iterations = std::max(1, options.drop_outlier_iterations);
+      ceres::Solve(sopt, &problem, &s3);
+      sum.iterations += static_cast<int>(s3.iterations.size()) - 1;
+      last = &s3;
     }
   }
   sum.final_cost = last->final_cost;
@@ -573,22 +765,18 @@ void SolveTiled(std::vector<FloorState>& floors, std::vector<TrackState>& states
       st.s[3] = S(1, 1); st.s[4] = S(1, 2); st.s[5] = S(2, 2);
     }
     mount_delta = DegToRad(cs.summary.mounting_offset_deg);
+    sum.curvature_roughness_uT_per_m = cs.summary.curvature_roughness_uT_per_m;
+    sum.roughness_candidates_uT_per_m = cs.summary.roughness_candidates_uT_per_m;
+    sum.roughness_holdout_scores = cs.summary.roughness_holdout_scores;
     sum.iterations += cs.summary.iterations;
     char text[32];
     std::snprintf(text, sizeof text, "%.3g m", coarse_spacing);
     coarse_text = text;
   }
 
-  mapper_internal::FieldTerms terms;
-  terms.curvature_roughness_uT_per_m = options.curvature_roughness_uT_per_m;
-  terms.gradient_roughness_uT = options.gradient_roughness_uT;
-  terms.wmm_prior_sigma_uT = options.wmm_prior_sigma_uT;
-  terms.wmm_prior_sigma_up_uT = PriorSigmaUp_uT(states, options);
-  terms.curl_sigma_uT = options.curl_sigma_uT;
-  terms.prior_enu_uT = wmm_field_enu_uT;
-  terms.loss = options.loss;
-  terms.loss_scale = options.loss_scale;
-  terms.robust_iterations = std::max(0, options.max_iterations - options.start_iterations);
+  mapper_internal::FieldTerms terms = FieldTermsOf(options, states, wmm_field_enu_uT);
+  // The coarse solve's roughness (selected there when select_roughness).
+  terms.curvature_roughness_uT_per_m = sum.curvature_roughness_uT_per_m;
   mapper_internal::TileOptions topt;
   topt.core_nodes = options.tile_core_nodes;
   topt.overlap_nodes = options.tile_overlap_nodes;
@@ -596,45 +784,48 @@ void SolveTiled(std::vector<FloorState>& floors, std::vector<TrackState>& states
   int tiles = 0, max_iter = 0;
   std::size_t max_nodes = 0;
   double cost = 0.0;
-  for (std::size_t fi = 0; fi < floors.size(); ++fi) {
-    std::vector<mapper_internal::LinearWindow> lw;
-    for (const Window& w : windows) {
-      if (w.floor != static_cast<int>(fi)) continue;
-      const TrackState& st = states[static_cast<std::size_t>(w.track)];
-      const TrackSample& s = st.track->samples[w.sample];
-      mapper_internal::LinearWindow l;
-      l.p_en_m = s.p_en_m;
-      l.sigma_uT = w.sigma_uT;
-      if (st.body) {
-        // A = S M^T Rz(theta)^T, y = m - h (map_costs.h, BodyFieldSampleCost).
-        const double th = (1.0 - w.u) * st.theta[static_cast<std::size_t>(w.knot)] +
-                          w.u * st.theta[static_cast<std::size_t>(w.knot) + 1];
-        Eigen::Matrix3d RzT;
-        RzT << std::cos(th), std::sin(th), 0.0, -std::sin(th), std::cos(th), 0.0, 0.0, 0.0, 1.0;
-        l.A = SymFromSix(st.s) * s.R_lvl_body.transpose() * RzT;
-        l.y_uT = s.mag_uT - Eigen::Vector3d(st.h[0], st.h[1], st.h[2]);
-      } else {
-        l.A.setIdentity();
-        l.y_uT = s.mag_uT;
+  const auto solve_tiles = [&]() {
+    tiles = 0;
+    max_iter = 0;
+    max_nodes = 0;
+    cost = 0.0;
+    for (std::size_t fi = 0; fi < floors.size(); ++fi) {
+      std::vector<mapper_internal::LinearWindow> lw;
+      for (const Window& w : windows) {
+        if (w.floor != static_cast<int>(fi)) continue;
+        lw.push_back(ToLinearWindow(w, states));
       }
-      lw.push_back(l);
+      mapper_internal::TiledSolveStats ts;
+      const auto progress = [&](int done, int count, double tile_cost) {
+        if (!options.progress) return;
+        SolveIteration it;
+        it.stage = 3;
+        it.iteration = done;
+        it.cost = tile_cost;
+        it.elapsed_s = Seconds(t_solve, Clock::now());
+        (void)count;
+        options.progress(it);
+      };
+      floors[fi].F = mapper_internal::SolveFieldTiled(floors[fi].spec.grid, lw, terms, topt,
+                                                      progress, &ts);
+      tiles += ts.tiles;
+      max_iter = std::max(max_iter, ts.max_iterations);
+      max_nodes = std::max(max_nodes, ts.max_tile_nodes);
+      cost += ts.cost;
     }
-    mapper_internal::TiledSolveStats ts;
-    const auto progress = [&](int done, int count, double tile_cost) {
-      if (!options.progress) return;
-      SolveIteration it;
-      it.stage = 3;
-      it.iteration = done;
-      it.cost = tile_cost;
-      it.elapsed_s = Seconds(t_solve, Clock::now());
-      (void)count;
-      options.progress(it);
-    };
-    floors[fi].F = mapper_internal::SolveFieldTiled(floors[fi].spec.grid, lw, terms, topt, progress, &ts);
-    tiles += ts.tiles;
-    max_iter = std::max(max_iter, ts.max_iterations);
-    max_nodes = std::max(max_nodes, ts.max_tile_nodes);
-    cost += ts.cost;
+  };
+  solve_tiles();
+  // World-frame tracks only: the roughness by hold-out at this solution
+  // (with body tracks the coarse solve has chosen it), then the tiles again.
+  if (!any_body && options.select_roughness) {
+    const std::vector<char> none(windows.size(), 0);
+    const double rho =
+        SelectRoughness(floors, states, windows, none, wmm_field_enu_uT, options, &sum);
+    if (rho != terms.curvature_roughness_uT_per_m) {
+      terms.curvature_roughness_uT_per_m = rho;
+      sum.curvature_roughness_uT_per_m = rho;
+      solve_tiles();
+    }
   }
   double c0 = 0.0;
   for (double s2 : wsq_before) c0 += 0.5 * s2;
@@ -712,6 +903,7 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
   const Clock::time_point t_start = Clock::now();
   MapSolution out;
   MapSolveSummary& sum = out.summary;
+  sum.curvature_roughness_uT_per_m = options.curvature_roughness_uT_per_m;
 
   // ---- Floors and windows ---------------------------------------------------
   std::vector<FloorState> floors;
@@ -1022,7 +1214,7 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
       }
     }
     const double s = g.spacing_m;
-    const double rho2 = std::pow(s * options.curvature_roughness_uT_per_m, 2);
+    const double rho2 = std::pow(s * sum.curvature_roughness_uT_per_m, 2);
     const double gamma2 = std::pow(options.gradient_roughness_uT, 2);
     for (int j = 0; j < g.ny; ++j)
       for (int i = 0; i < g.nx; ++i) {

@@ -21,6 +21,7 @@ using mapper_internal::BodyFieldSampleCost;
 using mapper_internal::CurlFreeCost;
 using mapper_internal::LinearCombinationCost;
 using mapper_internal::NodePriorCost;
+using mapper_internal::SoftIronAxisScaleCost;
 using mapper_internal::SoftIronScaleCost;
 using mapper_internal::TravelHeadingCost;
 
@@ -229,6 +230,39 @@ TEST(MapCostsTest, SoftIronScaleSeesOnlyTheTrace) {
   p[0] = scaled.data();
   ASSERT_TRUE(cost.Evaluate(p, &r, nullptr));
   EXPECT_NEAR(r, 0.01 / sigma, 1e-9);
+}
+
+TEST(MapCostsTest, SoftIronAxisScaleSeesOnlyTheScaleAlongTheAxis) {
+  const double sigma = 0.002;
+  const Eigen::Matrix3d S0 = Eigen::Matrix3d::Identity();
+  // Device level: the vertical is body z (given unnormalised: the cost
+  // normalises it).
+  const SoftIronAxisScaleCost level(Eigen::Vector3d(0.0, 0.0, -2.0), S0, sigma);
+  // S = diag(1.03, 0.97, 1.00) plus xy coupling: the horizontal anisotropy
+  // the survey observes, nothing along z.
+  std::vector<std::vector<double>> params = {{1.03, 0.02, 0.0, 0.97, 0.0, 1.0}};
+  std::string log;
+  EXPECT_TRUE(CheckGradients(level, &params, &log)) << log;
+  const double* p[1] = {params[0].data()};
+  double r = 1.0;
+  ASSERT_TRUE(level.Evaluate(p, &r, nullptr));
+  EXPECT_NEAR(r, 0.0, 1e-12);
+  // The vertical scale 1 % up with the trace held (horizontal 0.5 % down
+  // each): invisible to SoftIronScaleCost, 5 sigma here.
+  std::vector<double> split = {0.995, 0.0, 0.0, 0.995, 0.0, 1.01};
+  p[0] = split.data();
+  ASSERT_TRUE(level.Evaluate(p, &r, nullptr));
+  EXPECT_NEAR(r, 0.01 / sigma, 1e-9);
+  // A tilted device: v^T S v with the off-diagonal terms counted twice.
+  const Eigen::Vector3d v = Eigen::Vector3d(0.3, -0.2, 1.0).normalized();
+  Eigen::Matrix3d S;
+  S << 1.02, 0.01, -0.03, 0.01, 0.98, 0.02, -0.03, 0.02, 1.01;
+  const SoftIronAxisScaleCost tilted(v, S0, sigma);
+  std::vector<std::vector<double>> tp = {{S(0, 0), S(0, 1), S(0, 2), S(1, 1), S(1, 2), S(2, 2)}};
+  EXPECT_TRUE(CheckGradients(tilted, &tp, &log)) << log;
+  p[0] = tp[0].data();
+  ASSERT_TRUE(tilted.Evaluate(p, &r, nullptr));
+  EXPECT_NEAR(r, (v.dot(S * v) - 1.0) / sigma, 1e-9);
 }
 
 }  // namespace

@@ -269,6 +269,11 @@ TEST(MapSolverTest, WorldFrameSamplesTakeTheDirectSolveWithTheSameMinimum) {
 // through the turns and the smoothness between lanes walked both ways.
 constexpr double kSoftIronGain = 0.6;  // |S_est - S| below 60 % of |I - S| (horizontal block)
 
+// The vertical scale of S (truth 1): held by its prior at 0.002; without
+// it the smoothness shrinks the horizontal map and S_zz drifts to make up
+// the trace (1.011 on this survey).
+constexpr double kSoftIronAxisScaleTol = 0.005;
+
 TEST(MapSolverTest, EstimatesTheSoftIronWhenNoProfileIsGiven) {
   SynthOptions so;
   so.soft_iron << 1.04, 0.02, 0.0, 0.02, 0.96, 0.0, 0.0, 0.0, 1.0;  // trace 3
@@ -290,6 +295,14 @@ TEST(MapSolverTest, EstimatesTheSoftIronWhenNoProfileIsGiven) {
   EXPECT_LT(e.deviation_median_deg, kDeviationTol_deg);
   // The isotropic scale is the map's and stays where the prior put it.
   EXPECT_NEAR(t.soft_iron.trace(), 3.0, 10.0 * 3.0 * MapSolverOptions{}.soft_iron_scale_sigma);
+  // With the axis prior, so does the split between the vertical and the
+  // horizontal plane (SoftIronAxisScaleCost), which a level walk cannot
+  // observe either (without it S_zz = 1.011 here).
+  MapSolverOptions axis;
+  axis.soft_iron_axis_scale_sigma = 0.002;
+  const SynthErrors x = SolveSynth(so, axis);
+  ASSERT_TRUE(x.solution.summary.success) << x.solution.summary.message;
+  EXPECT_NEAR(x.solution.summary.tracks.front().soft_iron(2, 2), 1.0, kSoftIronAxisScaleTol);
 }
 
 // Bursts of corrupted samples against the device iron: under the Cauchy
@@ -464,6 +477,104 @@ TEST(MapLayersTest, PatchVarianceOfAPriorAloneIsThePriorVariance) {
   std::vector<char> has(g.NodeCount(), 0);
   has[g.Index(5, 5)] = 1;
   EXPECT_NEAR(PatchVariance(info, has, 3)[g.Index(5, 5)], 0.8, 1e-12);
+}
+
+// ---- The roughness by hold-out (MapSolverOptions::select_roughness) -------
+
+// World-frame windows on lanes 1 m apart over 20 x 10 m of the field
+//   F = F0 + a (sin(2 pi x / lx) cos(2 pi y / ly), cos(2 pi x / lx), 0.5 sin(2 pi y / ly)),
+// one sample per window with `noise_uT` of white noise.
+struct WaveField {
+  double a_uT = 5.0, lx_m = 10.0, ly_m = 16.0, noise_uT = 0.5;
+  Eigen::Vector3d At(const Eigen::Vector2d& p) const {
+    const double cx = 2.0 * kPi * p.x() / lx_m, cy = 2.0 * kPi * p.y() / ly_m;
+    return Eigen::Vector3d(2.0, 22.0, -42.0) +
+           a_uT * Eigen::Vector3d(std::sin(cx) * std::cos(cy), std::cos(cx), 0.5 * std::sin(cy));
+  }
+};
+
+SurveyTrack WaveLanes(const WaveField& f) {
+  SurveyTrack t;
+  t.frame = MagFrame::kWorld;
+  t.mag_noise_uT = f.noise_uT;
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g(0.0, f.noise_uT);
+  for (int k = 0; k <= 10; ++k)
+    for (double x = 0.0; x <= 20.0; x += 0.1) {
+      TrackSample s;
+      s.p_en_m = Eigen::Vector2d(k % 2 == 0 ? x : 20.0 - x, k);
+      s.t_s = 0.1 * static_cast<double>(t.samples.size());
+      s.count = 1;
+      s.sigma_pos_m = 0.02;
+      s.mag_uT = f.At(s.p_en_m) + Eigen::Vector3d(g(rng), g(rng), g(rng));
+      t.samples.push_back(s);
+    }
+  t.t_end_s = t.samples.back().t_s;
+  return t;
+}
+
+// RMS field error of the map between the lanes (y = k + 1/2), the map's job.
+double BetweenLaneRms_uT(const FloorMap& m, const WaveField& f) {
+  double sq = 0.0;
+  std::size_t n = 0;
+  for (int k = 0; k < 10; ++k)
+    for (double x = 0.5; x <= 19.5; x += 0.25) {
+      const Eigen::Vector2d p(x, k + 0.5);
+      sq += (m.LookupField(p).field_enu_uT - f.At(p)).squaredNorm();
+      ++n;
+    }
+  return std::sqrt(sq / static_cast<double>(n));
+}
+
+// Started a factor of 16 away from a good roughness, the hold-out moves it
+// by at least a factor of 2 the right way (not more than roughness_factor_max)
+// and the map between the lanes is better than with the roughness it was
+// given. Fixed seed; the errors are printed.
+constexpr double kMinRoughnessStep = 2.0;
+
+void ExpectRoughnessMovesToward(const WaveField& f, double rho0, bool up) {
+  const SurveyTrack t = WaveLanes(f);
+  const GridSpec g = GridSpec::FromExtent(-1.0, -1.0, 21.0, 11.0, 0.5);
+  MapSolverOptions fixed;
+  fixed.curvature_roughness_uT_per_m = rho0;
+  MapSolverOptions sel = fixed;
+  sel.select_roughness = true;
+  const Eigen::Vector3d f0(2.0, 22.0, -42.0);
+  const MapSolution a = SolveSurveyMap({t}, {{0, 0.0, g}}, f0, fixed);
+  const MapSolution b = SolveSurveyMap({t}, {{0, 0.0, g}}, f0, sel);
+  ASSERT_TRUE(b.summary.success) << b.summary.message;
+  const double rho = b.summary.curvature_roughness_uT_per_m;
+  const double ea = BetweenLaneRms_uT(a.map.floors.front(), f);
+  const double eb = BetweenLaneRms_uT(b.map.floors.front(), f);
+  std::printf("rho %.3g -> %.3g uT/m (%zu candidates); between lanes %.3f -> %.3f uT\n", rho0,
+              rho, b.summary.roughness_candidates_uT_per_m.size(), ea, eb);
+  EXPECT_EQ(a.summary.curvature_roughness_uT_per_m, rho0);
+  EXPECT_TRUE(a.summary.roughness_candidates_uT_per_m.empty());
+  ASSERT_EQ(b.summary.roughness_candidates_uT_per_m.size(),
+            b.summary.roughness_holdout_scores.size());
+  EXPECT_GE(b.summary.roughness_candidates_uT_per_m.size(), 3u);
+  if (up) {
+    EXPECT_GE(rho, kMinRoughnessStep * rho0);
+  } else {
+    EXPECT_LE(rho, rho0 / kMinRoughnessStep);
+  }
+  EXPECT_LE(std::max(rho / rho0, rho0 / rho), sel.roughness_factor_max * (1.0 + 1e-9));
+  EXPECT_LT(eb, ea);
+}
+
+TEST(MapSolverTest, RoughnessByHoldOutSmoothsANoisySmoothField) {
+  WaveField f;
+  f.lx_m = 16.0;
+  f.noise_uT = 1.5;
+  ExpectRoughnessMovesToward(f, 48.0, false);
+}
+
+TEST(MapSolverTest, RoughnessByHoldOutFollowsARoughField) {
+  WaveField f;
+  f.lx_m = 2.5;
+  f.ly_m = 8.0;
+  f.noise_uT = 0.2;
+  ExpectRoughnessMovesToward(f, 0.75, true);
 }
 
 // The uncertainty calibration of the issue: on the simulator's truth,

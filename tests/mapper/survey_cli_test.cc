@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <sstream>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -160,6 +161,32 @@ TEST_F(SurveyCliTest, FailedSolveLeavesThePreviousMapIntact) {
   ASSERT_EQ(RunMagmap({"map", "export", db, "--out", after}).exit_code, 0);
   EXPECT_EQ(ReadFile(before), ReadFile(after));
   EXPECT_EQ(RunMagmap({"site", "check", db}).exit_code, 0);
+}
+
+// `select_roughness: true` in the config: the report names the roughness
+// the hold-out chose and every candidate with its score; a factor bound
+// below 1 is refused at its line.
+TEST_F(SurveyCliTest, SolveChoosesTheRoughnessByHoldOutOnRequest) {
+  const std::string db = CreateSite("roughness.db");
+  RunResult r = RunMagmap({"survey", "import", db, Survey("log.csv"), "--reference",
+                           Survey("truth_trajectory.csv"), "--floor", "0"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string cfg = dir_->File("select.yaml");
+  std::ofstream(cfg) << "select_roughness: true\ncurvature_roughness_uT_per_m: 3\n";
+  r = RunMagmap({"map", "solve", db, "--floor", "0", "--config", cfg, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json rep = nlohmann::json::parse(r.out);
+  const std::vector<double> cand = rep["roughness_candidates_uT_per_m"];
+  const std::vector<double> score = rep["roughness_holdout_scores"];
+  EXPECT_GE(cand.size(), 3u);
+  EXPECT_EQ(cand.size(), score.size());
+  const double rho = rep["curvature_roughness_uT_per_m"].get<double>();
+  EXPECT_GE(rho, 3.0 / 4.0);  // roughness_factor_max 4
+  EXPECT_LE(rho, 3.0 * 4.0);
+  std::ofstream(cfg) << "select_roughness: true\nroughness_factor_max: 0.5\n";
+  r = RunMagmap({"map", "solve", db, "--config", cfg});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":2: field 'roughness_factor_max'"), std::string::npos) << r.err;
 }
 
 TEST_F(SurveyCliTest, ImportRefusesBadInputWithOneLine) {

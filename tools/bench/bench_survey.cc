@@ -139,6 +139,8 @@ struct DemoResult {
   double nav_field_median_uT = NAN;
   double bias_error_deg_s = NAN, bias_rms_error_deg_s = NAN;
   double solve_s = NAN, rms_after_uT = NAN, outlier_share = NAN;
+  double roughness_uT_per_m = NAN;
+  std::size_t roughness_candidates = 0;
   std::size_t nodes_near = 0;
 };
 
@@ -165,6 +167,8 @@ DemoResult RunDemo(double duration_s, double corrupt_fraction, bool with_profile
   const FloorMap& fm = sol.map.floors.front();
   DemoResult r;
   r.solve_s = sol.summary.total_time_s;
+  r.roughness_uT_per_m = sol.summary.curvature_roughness_uT_per_m;
+  r.roughness_candidates = sol.summary.roughness_candidates_uT_per_m.size();
   r.rms_after_uT = sol.summary.rms_after_uT;
   r.outlier_share = sol.summary.outlier_share;
   const double decl0 = std::atan2(w.wmm_enu_uT.x(), w.wmm_enu_uT.y());
@@ -336,6 +340,40 @@ MAGMAP_BENCH_CASE({"Survey map solve", "demo building, iron estimated",
 MAGMAP_BENCH_CASE({"Survey map solve", "demo building, device profile",
                    "as above with the device's hard and soft iron known (a calibrated device)",
                    [](const BenchContext& c) { return DemoMeasurements(c, true); }});
+
+// The curvature roughness chosen by hold-out (MapSolverOptions::
+// select_roughness, off by default) on the demo survey, beside the fixed
+// default: section "Survey roughness by hold-out" (about a minute).
+std::vector<Measurement> BenchRoughnessSelection(const BenchContext& ctx, bool with_profile) {
+  MapSolverOptions opt;
+  opt.select_roughness = true;
+  const DemoResult a = RunDemo(ctx.quick ? 200.0 : 0.0, 0.0, with_profile, opt);
+  std::vector<Measurement> m = {
+      Info("chosen curvature roughness (default 3)", a.roughness_uT_per_m, "uT/m"),
+      Info("candidates tried", static_cast<double>(a.roughness_candidates), "")};
+  if (!ctx.quick) {
+    m.push_back(AtMost("navigation route: deviation error, median", a.nav_median_deg, "deg", 1.0));
+    m.push_back(AtMost("navigation route: deviation error, 90th percentile", a.nav_p90_deg,
+                       "deg", 4.0));
+    m.push_back(Info("navigation route: field vector error, median", a.nav_field_median_uT, "uT"));
+  }
+  m.push_back(AtMost("nodes within 1 m of the path: deviation error, median", a.node_median_deg,
+                     "deg", 1.0));
+  m.push_back(AtMost("nodes within 1 m: field vector error, median", a.field_median_uT, "uT", 1.0));
+  m.push_back(AtLeast("nodes within 1 m: |delta error| <= 2 sigma", 100.0 * a.calibrated_share,
+                      "%", 90.0));
+  m.push_back(Info("solve time (selection and layers included)", a.solve_s, "s"));
+  return m;
+}
+
+MAGMAP_BENCH_CASE({"Survey roughness by hold-out", "demo building, iron estimated",
+                   "as the survey case, select_roughness on: two folds of alternate 30-s blocks, "
+                   "candidates a factor of 2 apart around 3 uT/m (at most 4x away), score the "
+                   "Cauchy loss of the left-out windows",
+                   [](const BenchContext& c) { return BenchRoughnessSelection(c, false); }});
+MAGMAP_BENCH_CASE({"Survey roughness by hold-out", "demo building, device profile",
+                   "as above with the device's hard and soft iron known",
+                   [](const BenchContext& c) { return BenchRoughnessSelection(c, true); }});
 
 // ---- Speed: 60 x 40 m at 0.5 m from a 20-minute 50 Hz survey -----------------
 

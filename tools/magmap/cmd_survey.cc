@@ -162,11 +162,14 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
   std::map<std::string, double*> num = {
       {"curvature_roughness_uT_per_m", &s.curvature_roughness_uT_per_m},
       {"gradient_roughness_uT", &s.gradient_roughness_uT},
+      {"roughness_holdout_block_s", &s.roughness_holdout_block_s},
+      {"roughness_factor_max", &s.roughness_factor_max},
       {"wmm_prior_sigma_uT", &s.wmm_prior_sigma_uT},
       {"wmm_prior_sigma_up_uT", &s.wmm_prior_sigma_up_uT},
       {"heading_sigma_factor_min", &s.heading_sigma_factor_min},
       {"heading_sigma_factor_max", &s.heading_sigma_factor_max},
       {"soft_iron_scale_sigma", &s.soft_iron_scale_sigma},
+      {"soft_iron_axis_scale_sigma", &s.soft_iron_axis_scale_sigma},
       {"model_sigma_uT", &s.model_sigma_uT},
       {"position_gradient_uT_per_m", &s.position_gradient_uT_per_m},
       {"knot_interval_s", &s.knot_interval_s},
@@ -202,7 +205,7 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
       "soft_iron_scale_sigma", "heading_sigma_factor_min", "heading_sigma_factor_max",
       "gyro_bias_rw_radps_per_sqrt_s", "gyro_bias_sigma_radps", "hard_iron_sigma_uT",
       "known_hard_iron_sigma_uT", "soft_iron_sigma", "mounting_offset_sigma_rad",
-      "mag_noise_uT"};
+      "mag_noise_uT", "roughness_holdout_block_s"};
   std::size_t factor_line = 0;  // where a heading sigma factor was last set, and which
   std::string factor_key = "heading_sigma_factor_max";
   for (const auto& kv : root) {
@@ -221,6 +224,9 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
         // good windows (beyond one a window's neighbours already go with it).
         if (key == "drop_outlier_scales" && x > 0.0 && x < 1.0)
           throw InputError(path, line, key, "must be 0 (off) or >= 1 (loss scales)");
+        // A factor: the candidates lie within [rho / f, rho f].
+        if (key == "roughness_factor_max" && x < 1.0)
+          throw InputError(path, line, key, "must be >= 1 (2 or more to select)");
         if (key.rfind("heading_sigma_factor_", 0) == 0) {
           factor_line = line;
           factor_key = key;
@@ -236,6 +242,8 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
         s.estimate_heading_sigma = v.as<bool>();
       } else if (key == "field_first") {
         s.field_first = v.as<bool>();
+      } else if (key == "select_roughness") {
+        s.select_roughness = v.as<bool>();
       } else if (key == "loss") {
         if (!ParseRobustLoss(v.as<std::string>(), &s.loss))
           throw InputError(path, line, key, "expected none, huber or cauchy");
@@ -271,6 +279,9 @@ nlohmann::json SettingsJson(const SolveConfig& c) {
   const TrackOptions& t = c.track;
   return {{"curvature_roughness_uT_per_m", s.curvature_roughness_uT_per_m},
           {"gradient_roughness_uT", s.gradient_roughness_uT},
+          {"select_roughness", s.select_roughness},
+          {"roughness_holdout_block_s", s.roughness_holdout_block_s},
+          {"roughness_factor_max", s.roughness_factor_max},
           {"wmm_prior_sigma_uT", s.wmm_prior_sigma_uT},
           {"wmm_prior_sigma_up_uT", s.wmm_prior_sigma_up_uT},
           {"model_sigma_uT", s.model_sigma_uT},
@@ -283,6 +294,7 @@ nlohmann::json SettingsJson(const SolveConfig& c) {
           {"heading_sigma_factor_min", s.heading_sigma_factor_min},
           {"heading_sigma_factor_max", s.heading_sigma_factor_max},
           {"soft_iron_scale_sigma", s.soft_iron_scale_sigma},
+          {"soft_iron_axis_scale_sigma", s.soft_iron_axis_scale_sigma},
           {"field_first", s.field_first},
           {"iron", IronEstimationName(s.iron)},
           {"loss", RobustLossName(s.loss)},
@@ -337,6 +349,9 @@ nlohmann::json ReportJson(const MapSolveSummary& s) {
           {"rms_after_uT", Num(s.rms_after_uT)},
           {"outlier_share", s.outlier_share},
           {"dropped_windows", s.dropped_windows},
+          {"curvature_roughness_uT_per_m", Num(s.curvature_roughness_uT_per_m)},
+          {"roughness_candidates_uT_per_m", s.roughness_candidates_uT_per_m},
+          {"roughness_holdout_scores", s.roughness_holdout_scores},
           {"nodes", s.nodes},
           {"windows", s.windows},
           {"samples", s.samples},
@@ -529,6 +544,14 @@ void PrintReport(const MapSolveSummary& s, std::int64_t version) {
              "{} windows dropped\n",
              s.rms_before_uT, s.rms_after_uT, 100.0 * s.outlier_share, s.dropped_windows);
   fmt::print("  solver {}: {}\n", s.linear_solver, s.message);
+  if (!s.roughness_candidates_uT_per_m.empty())
+    fmt::print("  curvature roughness {:.3g} uT/m by hold-out ({} candidates from {:.3g} to "
+               "{:.3g})\n",
+               s.curvature_roughness_uT_per_m, s.roughness_candidates_uT_per_m.size(),
+               *std::min_element(s.roughness_candidates_uT_per_m.begin(),
+                                 s.roughness_candidates_uT_per_m.end()),
+               *std::max_element(s.roughness_candidates_uT_per_m.begin(),
+                                 s.roughness_candidates_uT_per_m.end()));
   for (const TrackSolution& t : s.tracks) {
     fmt::print("  survey {} '{}' ({}): {} windows, RMS {:.3f} -> {:.3f} uT, outliers {:.1f} %",
                t.id, t.name, MagFrameName(t.frame), t.windows, t.rms_before_uT, t.rms_after_uT,

@@ -84,6 +84,22 @@ struct MapSolverOptions {
   // on the grid, so their weight does not depend on the spacing.
   double curvature_roughness_uT_per_m = 3.0;
   double gradient_roughness_uT = 30.0;
+  // The curvature roughness from the data (map_solver.cc, SelectRoughness):
+  // at the robust solution, with the headings and iron held (the field is
+  // then linear), the field is fitted again with every other
+  // roughness_holdout_block_s of each track left out (two folds: a left-out
+  // block is predicted from the lanes beside it, the situation between
+  // lanes), for roughnesses a factor of 2 apart around
+  // curvature_roughness_uT_per_m, at most roughness_factor_max away; the
+  // hold-out score is the robust loss of the left-out windows' prediction
+  // residuals, its minimum is refined by a parabola in log rho, and the
+  // solve goes on with that roughness (summary: the candidates and scores).
+  // Off by default: on the demo building it picks the roughest candidate,
+  // better for the route's 90th percentile, worse for the field at the
+  // nodes, and costs 8 more factorisations (docs/ARCHITECTURE.md).
+  bool select_roughness = false;
+  double roughness_holdout_block_s = 30.0;
+  double roughness_factor_max = 4.0;
   double wmm_prior_sigma_uT = 25.0;  // per node, E and N: only where data are thin does it matter
   // Per node, U, when a body track's hard iron is estimated (else U takes
   // wmm_prior_sigma_uT too). Smaller: with the hard iron estimated from a
@@ -123,6 +139,12 @@ struct MapSolverOptions {
   // Prior on the isotropic scale tr(S)/3 of an estimated S, relative: the
   // survey cannot observe it (a scale of S is a scale of the map).
   double soft_iron_scale_sigma = 0.002;
+  // Prior on the scale of an estimated S along the device's mean vertical
+  // (map_costs.h, SoftIronAxisScaleCost), relative; 0 leaves it out (the
+  // default: on the full demo survey 0.002 took the node field median from
+  // 1.10 to 1.05 uT, iron estimated, but on its first four minutes it took
+  // the F_N calibration from 94 % to 86 %; docs/ARCHITECTURE.md).
+  double soft_iron_axis_scale_sigma = 0.0;
 
   // Robust loss on the magnetometer windows, scale in sigmas (whitened).
   RobustLoss loss = RobustLoss::kCauchy;
@@ -196,6 +218,12 @@ struct MapSolveSummary {
   double rms_after_uT = NAN;
   double outlier_share = 0.0;  // windows beyond 3 loss scales (weight < 0.1)
   std::size_t dropped_windows = 0;  // taken out at the robust solution (body tracks)
+  // The curvature roughness of the map (the option's, or the selected one),
+  // and with select_roughness the candidates tried and their hold-out
+  // scores (sum of the robust loss of the left-out windows, whitened).
+  double curvature_roughness_uT_per_m = NAN;
+  std::vector<double> roughness_candidates_uT_per_m;
+  std::vector<double> roughness_holdout_scores;
   std::size_t nodes = 0;
   std::size_t windows = 0;
   std::size_t samples = 0;
