@@ -241,6 +241,7 @@ void RunNavigate(const NavigateArgs& a) {
                         {"median_nis", std::isfinite(match->median_nis) ? nlohmann::json(match->median_nis)
                                                                         : nlohmann::json(nullptr)},
                         {"fell_back", match->fell_back},
+                        {"map_variance_scale", match->map_variance_scale},
                         {"message", match->message}};
     } else {
       j["map_match"] = nullptr;
