@@ -298,7 +298,18 @@ double SelectRoughness(const std::vector<FloorState>& floors,
   const double rho0 = options.curvature_roughness_uT_per_m;
   const int e_max = static_cast<int>(
       std::floor(std::log2(std::max(1.0, options.roughness_factor_max)) + 1e-9));
-  if (e_max < 1 || !(options.roughness_holdout_block_s > 0.0)) return rho0;
+  if (e_max < 1 || !(options.roughness_holdout_block_s > 0.0)) {
+    sum->roughness_note = "roughness_factor_max below 2 or no hold-out block length: no candidates";
+    return rho0;
+  }
+  // The hold-out fits solve each floor's grid whole: beyond one tile that
+  // would undo the memory bound the tiles keep.
+  for (const FloorState& fl : floors)
+    if (fl.spec.grid.NodeCount() > static_cast<std::size_t>(options.tile_core_nodes) *
+                                       static_cast<std::size_t>(options.tile_core_nodes)) {
+      sum->roughness_note = "a floor's grid is larger than one tile: the roughness is the option's";
+      return rho0;
+    }
   // Per floor and fold: the fit windows (the other fold) and the left-out ones.
   const std::size_t nf = floors.size();
   std::vector<std::vector<mapper_internal::LinearWindow>> fit(2 * nf);
@@ -310,8 +321,9 @@ double SelectRoughness(const std::vector<FloorState>& floors,
     const Window& w = windows[wi];
     const TrackState& st = states[static_cast<std::size_t>(w.track)];
     const double t = st.track->samples[w.sample].t_s - st.track->t_begin_s;
-    const int block = static_cast<int>(std::floor(t / options.roughness_holdout_block_s));
-    const int fold = block % 2 == 0 ? 0 : 1;
+    // fmod, not an int cast: t / block may exceed any int.
+    const int fold =
+        std::fmod(std::floor(t / options.roughness_holdout_block_s), 2.0) == 0.0 ? 0 : 1;
     lw[wi] = ToLinearWindow(w, states);
     mapper_internal::LinearWindow weighted = lw[wi];
     const double s2 = WindowResidual(w, states, floors).squaredNorm();
@@ -324,7 +336,11 @@ double SelectRoughness(const std::vector<FloorState>& floors,
     left_out[2 * slot + static_cast<std::size_t>(fold)].push_back(wi);
     ++fold_count[fold];
   }
-  if (fold_count[0] < kMinHoldoutWindows || fold_count[1] < kMinHoldoutWindows) return rho0;
+  if (fold_count[0] < kMinHoldoutWindows || fold_count[1] < kMinHoldoutWindows) {
+    sum->roughness_note = "too few windows in a hold-out fold (" + std::to_string(fold_count[0]) +
+                          ", " + std::to_string(fold_count[1]) + "): the roughness is the option's";
+    return rho0;
+  }
 
   mapper_internal::FieldTerms terms = FieldTermsOf(options, states, wmm_field_enu_uT);
   terms.loss = RobustLoss::kNone;  // the weights are in the sigmas
@@ -517,7 +533,10 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
       Eigen::Vector3d up_body = Eigen::Vector3d::Zero();
       for (std::size_t wi : st.windows)
         up_body += t.samples[windows[wi].sample].R_lvl_body.transpose() * Eigen::Vector3d::UnitZ();
-      if (options.soft_iron_axis_scale_sigma > 0.0 && up_body.squaredNorm() > 0.0)
+      // Only for a device with a mean vertical: held face up and face down
+      // in equal shares, the mean is near zero and its axis noise.
+      if (options.soft_iron_axis_scale_sigma > 0.0 &&
+          up_body.norm() > 0.5 * static_cast<double>(st.windows.size()))
         problem.AddResidualBlock(
             new SoftIronAxisScaleCost(up_body, S, options.soft_iron_axis_scale_sigma), nullptr,
             {st.s});
@@ -706,12 +725,18 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
       // The travel sigmas again: the first estimate saw the headings the
       // bursts had bent.
       if (n_drop > 0 && options.estimate_heading_sigma) estimate_heading_sigma();
-      sopt.max_num_iterations = std::max(1, options.drop_outlier_iterations);
+      // A changed roughness moves the whole field: at least three more
+      // iterations toward its minimum, whatever drop_outlier_iterations is.
+      sopt.max_num_iterations =
+          std::max(rho_changed ? 3 : 1, options.drop_outlier_iterations);
       ceres::Solve(sopt, &problem, &s3);
       sum.iterations += static_cast<int>(s3.iterations.size()) - 1;
       last = &s3;
     }
   }
+  if (options.select_roughness && !robust_stage)
+    sum.roughness_note = "no robust stage (loss none, too few iterations, or stage 1 failed): "
+                         "the roughness is the option's";
   sum.final_cost = last->final_cost;
   sum.message = last->message;
   sum.solve_time_s = Seconds(t_solve, Clock::now());

@@ -54,7 +54,7 @@ compass:
   field_fit_block_sigma_uT: 0.2          # noise of one block's mean |h| (street disturbance, gait)
   field_fit_max_rel: 0.05     # bound of the error, fraction of the horizontal field
   field_fit_max_turn_deg: 5.7 # gyro turn over the attitude's settling time above this: the sample does not teach the fit
-  field_fit_skip_standing: false  # true: samples taken standing (1.5 s after a step) do not teach the fit (docs/navigation.md)
+  field_fit_skip_standing: false  # true: samples taken standing (1.5 s or more after a step) do not teach the fit (docs/navigation.md)
 gnss:
   min_sigma_m: 1.5
   sigma_scale: 0.66           # reported accuracy x scale = 1 sigma per axis (a 68 % radius / 1.51)

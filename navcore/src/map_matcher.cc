@@ -487,11 +487,19 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
     if (o.pos_noise_from_dr_steps && dr.points[k].step) {
       // The step: the DR's travel since the previous step (a navigator
       // moves only at steps; a DR that moves between them is summed).
+      // Under GNSS that travel holds the fixes' pulls too, which are no
+      // step: there the step's model length (times the filter's scale)
+      // along the facing azimuth (once the heading is known).
       const Eigen::Vector2d d = dr_m[k] - dr_m[last_step_epoch];
-      const double L = d.norm();
+      const TrajectoryPoint& ps = dr.points[k];
+      const bool pulled =
+          ps.gnss_mode && ps.step_length_m > 0.0 && std::isfinite(ps.heading_rad);
+      const double L = pulled ? ps.step_length_m * ps.step_scale : d.norm();
       last_step_epoch = k;
       if (L > 0.0) {
-        const Eigen::Vector2d u = d / L, v(u.y(), -u.x());
+        const Eigen::Vector2d u =
+            pulled ? Eigen::Vector2d(std::sin(ps.heading_rad), std::cos(ps.heading_rad)) : d / L;
+        const Eigen::Vector2d v(u.y(), -u.x());
         const double var_l = step_frac * L * step_frac * L, var_c = L * step_az * L * step_az;
         step_noise_cov += var_l * u * u.transpose() + var_c * v * v.transpose();
       }

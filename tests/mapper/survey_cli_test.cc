@@ -183,6 +183,16 @@ TEST_F(SurveyCliTest, SolveChoosesTheRoughnessByHoldOutOnRequest) {
   const double rho = rep["curvature_roughness_uT_per_m"].get<double>();
   EXPECT_GE(rho, 3.0 / 4.0);  // roughness_factor_max 4
   EXPECT_LE(rho, 3.0 * 4.0);
+  EXPECT_TRUE(rep["roughness_note"].get<std::string>().empty()) << rep["roughness_note"];
+  // Without a robust stage there is no solution to select at: said, not
+  // silently skipped.
+  std::ofstream(cfg) << "select_roughness: true\nloss: none\n";
+  r = RunMagmap({"map", "solve", db, "--floor", "0", "--config", cfg, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json plain = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(plain["roughness_candidates_uT_per_m"].empty());
+  EXPECT_NE(plain["roughness_note"].get<std::string>().find("no robust stage"), std::string::npos)
+      << plain["roughness_note"];
   std::ofstream(cfg) << "select_roughness: true\nroughness_factor_max: 0.5\n";
   r = RunMagmap({"map", "solve", db, "--config", cfg});
   EXPECT_EQ(r.exit_code, 2);

@@ -287,6 +287,12 @@ TEST(PdrFilterTest, FieldFitSkippingStandingDoesNotLearnFromStandingWindows) {
   constexpr double kMarginFinal_m = 1.5;
   EXPECT_LT(e_stops.final_m, e_clean.final_m + kMarginFinal_m)
       << e_stops.final_m << " vs " << e_clean.final_m;
+  // And the margin means something: with the rule off the stops do teach.
+  o.field_fit_skip_standing = false;
+  const Errors e_taught = Evaluate(Navigate(stops, o), truth, c.rate_hz);
+  const Errors e_clean_off = Evaluate(Navigate(clean, o), truth, c.rate_hz);
+  EXPECT_GT(e_taught.final_m, e_clean_off.final_m + kMarginFinal_m)
+      << e_taught.final_m << " vs " << e_clean_off.final_m;
 }
 
 TEST(PdrFilterTest, SmootherIsNeverWorseThanTheFilter) {

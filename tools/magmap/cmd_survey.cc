@@ -352,6 +352,7 @@ nlohmann::json ReportJson(const MapSolveSummary& s) {
           {"curvature_roughness_uT_per_m", Num(s.curvature_roughness_uT_per_m)},
           {"roughness_candidates_uT_per_m", s.roughness_candidates_uT_per_m},
           {"roughness_holdout_scores", s.roughness_holdout_scores},
+          {"roughness_note", s.roughness_note},
           {"nodes", s.nodes},
           {"windows", s.windows},
           {"samples", s.samples},
@@ -552,6 +553,7 @@ void PrintReport(const MapSolveSummary& s, std::int64_t version) {
                                  s.roughness_candidates_uT_per_m.end()),
                *std::max_element(s.roughness_candidates_uT_per_m.begin(),
                                  s.roughness_candidates_uT_per_m.end()));
+  if (!s.roughness_note.empty()) fmt::print("  roughness by hold-out: {}\n", s.roughness_note);
   for (const TrackSolution& t : s.tracks) {
     fmt::print("  survey {} '{}' ({}): {} windows, RMS {:.3f} -> {:.3f} uT, outliers {:.1f} %",
                t.id, t.name, MagFrameName(t.frame), t.windows, t.rms_before_uT, t.rms_after_uT,

@@ -96,7 +96,8 @@ struct MapSolverOptions {
   // solve goes on with that roughness (summary: the candidates and scores).
   // Off by default: on the demo building it picks the roughest candidate,
   // better for the route's 90th percentile, worse for the field at the
-  // nodes, and costs 8 more factorisations (docs/ARCHITECTURE.md).
+  // nodes, and costs 2 factorisations per candidate (8 on the demo;
+  // docs/ARCHITECTURE.md). roughness_factor_max must be 2 or more.
   bool select_roughness = false;
   double roughness_holdout_block_s = 30.0;
   double roughness_factor_max = 4.0;
@@ -224,6 +225,8 @@ struct MapSolveSummary {
   double curvature_roughness_uT_per_m = NAN;
   std::vector<double> roughness_candidates_uT_per_m;
   std::vector<double> roughness_holdout_scores;
+  // With select_roughness, why no selection was made (empty when it was).
+  std::string roughness_note;
   std::size_t nodes = 0;
   std::size_t windows = 0;
   std::size_t samples = 0;

@@ -72,7 +72,9 @@ class HorizontalFieldFit {
   double Correction(double theta_rad, double H_uT) const;
   // Variance (rad^2) of Correction(theta, H) from the fit's own
   // uncertainty, J P J^T with J = (0, -sin theta, cos theta) / H; 0 before
-  // the first block (no correction applied, nothing to add).
+  // the first block (no correction applied, nothing to add). Unclamped:
+  // where Correction's max_rel bound scales the correction down, this
+  // overstates its variance (the safe side).
   double CorrectionVar(double theta_rad, double H_uT) const;
 
   bool usable() const { return usable_; }

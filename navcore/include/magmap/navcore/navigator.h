@@ -112,7 +112,8 @@ struct NavigatorOptions {
   // heading (e . u'(theta)) is what the magnitude on that leg cannot see
   // (e . u(theta)): it is learnt on the legs across it, and a fit that
   // forgets too slowly carries a drift of it from one such leg to the
-  // next. dr-loop closure, worst of seeds 1-3 (held-out 4-6 worst):
+  // next. dr-loop closure with the standing rule on, worst of seeds 1-3
+  // (held-out 4-6 worst):
   // 0.01: 0.139 % (0.080 %); 0.015: 0.111 % (0.086 %); 0.02: 0.114 %
   // (0.094 %).
   double field_fit_drift_uT_sqrt_s = 0.015;

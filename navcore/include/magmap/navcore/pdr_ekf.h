@@ -74,7 +74,8 @@ struct PdrNoise {
   // order 0.01-0.05 deg/s per kelvin) and the simulated phone's (tools/sim,
   // DefaultDevice). A fifth of it (2e-5) made the filter's bias lag the
   // drift by 0.05-0.2 deg/s in dead reckoning (dr-loop closure, worst of
-  // seeds 1-3, with today's field fit: 0.225 % at 2e-5, 0.111 % at 1e-4).
+  // seeds 1-3, with today's field fit and its optional standing rule on:
+  // 0.225 % at 2e-5, 0.111 % at 1e-4; the default, rule off: 0.141 %).
   double gyro_bias_rw_rad_s_sqrt_s = 1e-4;
   double step_scale_rw_per_sqrt_s = 2e-4;
   double compass_bias_rw_rad_sqrt_s = 5e-4;
