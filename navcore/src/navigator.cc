@@ -17,9 +17,6 @@ using Slot = PdrEkf::Slot;
 
 constexpr double kFastTurn_radps = 0.5;  // ~29 deg/s
 constexpr double kMaxSwing_rad = 0.1;    // ~6 deg: more than any hip yaw swing
-// Longer without a step than this the walker is standing (the step
-// detector's own default for "the walker stopped", steps.max_interval_s).
-constexpr double kWalkingGap_s = 1.5;
 
 // Gyro-integrated azimuth history, for the swing correction (mean over the
 // last stride) and the straightness test of GNSS azimuths.
@@ -716,7 +713,9 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
             // simulated dr-loop's 10-s stop before the loop taught the fit
             // 0.2 uT along the forward axis that took the loop's first
             // 500 s to unlearn (0.5 degrees of heading, 3 m north).
-            const bool walking = t - last_step_t < kWalkingGap_s;
+            // Longer without a step than the step detector's "the walker
+            // stopped" (steps.max_interval_s) the walker is standing.
+            const bool walking = t - last_step_t < opt.steps.max_interval_s;
             const bool teaches = !turning && (walking || !opt.field_fit_skip_standing);
             if (h_exp > 0.0) {
               field_fit.AddSample(h - h_exp, theta, teaches);
