@@ -21,9 +21,6 @@
 #include "magmap/navcore/errors.h"
 
 namespace magmap::mapper_internal {
-namespace {
-
-using Triplets = std::vector<Eigen::Triplet<double>>;
 
 double RobustWeightOf(RobustLoss loss, double scale, double s) {
   switch (loss) {
@@ -34,7 +31,6 @@ double RobustWeightOf(RobustLoss loss, double scale, double s) {
   return 1.0;
 }
 
-// rho(s) of the loss (for the reported cost): Ceres' definitions.
 double RobustCostOf(RobustLoss loss, double scale, double s) {
   switch (loss) {
     case RobustLoss::kNone: return s;
@@ -44,6 +40,10 @@ double RobustCostOf(RobustLoss loss, double scale, double s) {
   }
   return s;
 }
+
+namespace {
+
+using Triplets = std::vector<Eigen::Triplet<double>>;
 
 // The constant part (smoothness, curl, prior) of a grid's normal equations.
 void AddPriorTerms(const GridSpec& g, const FieldTerms& t, Triplets* K, Eigen::VectorXd* rhs) {

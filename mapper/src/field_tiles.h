@@ -27,6 +27,13 @@
 
 namespace magmap::mapper_internal {
 
+// The robust weight rho'(s) of a squared whitened residual s (the factor by
+// which the loss scales the window's information), and rho(s) itself
+// (Ceres' definitions): the reweighted solves here and the map solver's
+// layers and hold-out scores use both.
+double RobustWeightOf(RobustLoss loss, double scale, double s);
+double RobustCostOf(RobustLoss loss, double scale, double s);
+
 // One window, linear in the field once heading and iron are fixed.
 struct LinearWindow {
   Eigen::Vector2d p_en_m = Eigen::Vector2d::Zero();

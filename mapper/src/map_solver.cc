@@ -33,6 +33,8 @@ using mapper_internal::NodePriorCost;
 using mapper_internal::SoftIronAxisScaleCost;
 using mapper_internal::SoftIronScaleCost;
 using mapper_internal::TravelHeadingCost;
+using mapper_internal::RobustCostOf;
+using mapper_internal::RobustWeightOf;
 using Clock = std::chrono::steady_clock;
 
 // Fewer direction-of-travel observations than this leave the sigma a track
@@ -83,6 +85,14 @@ struct TrackState {
   }
 };
 
+// Whether any track has device-frame windows (heading knots and iron to
+// solve); without, the field is the only unknown.
+bool HasBodyWindows(const std::vector<TrackState>& states) {
+  for (const TrackState& st : states)
+    if (st.body && !st.windows.empty()) return true;
+  return false;
+}
+
 Eigen::Matrix3d SymFromSix(const double* s) {
   Eigen::Matrix3d m;
   m << s[0], s[1], s[2], s[1], s[3], s[4], s[2], s[4], s[5];
@@ -113,17 +123,6 @@ class ProgressCallback : public ceres::IterationCallback {
   int stage_;
   Clock::time_point start_;
 };
-
-// The robust weight rho'(s) of a squared whitened residual s (the factor by
-// which the loss scales the sample's information).
-double RobustWeight(RobustLoss loss, double scale, double s) {
-  switch (loss) {
-    case RobustLoss::kNone: return 1.0;
-    case RobustLoss::kHuber: return s <= scale * scale ? 1.0 : scale / std::sqrt(s);
-    case RobustLoss::kCauchy: return 1.0 / (1.0 + s / (scale * scale));
-  }
-  return 1.0;
-}
 
 ceres::LossFunction* MakeLoss(RobustLoss loss, double scale) {
   switch (loss) {
@@ -210,17 +209,6 @@ void DropOutlierWindows(const std::vector<Window>& windows, const std::vector<Tr
     }
   }
   *dropped = std::move(grown);
-}
-
-// rho(s) of the robust loss (Ceres' definitions), for the hold-out score.
-double RobustCost(RobustLoss loss, double scale, double s) {
-  switch (loss) {
-    case RobustLoss::kNone: return s;
-    case RobustLoss::kHuber:
-      return s <= scale * scale ? s : 2.0 * scale * std::sqrt(s) - scale * scale;
-    case RobustLoss::kCauchy: return scale * scale * std::log1p(s / (scale * scale));
-  }
-  return s;
 }
 
 // A window as a linear observation of the field, the headings and the iron
@@ -330,7 +318,7 @@ double SelectRoughness(const std::vector<FloorState>& floors,
     // The weight of a far outlier is tiny but not zero (Cauchy): floored so
     // that its sigma stays finite.
     weighted.sigma_uT /=
-        std::sqrt(std::max(RobustWeight(options.loss, options.loss_scale, s2), 1e-12));
+        std::sqrt(std::max(RobustWeightOf(options.loss, options.loss_scale, s2), 1e-12));
     const std::size_t slot = static_cast<std::size_t>(w.floor);
     fit[2 * slot + static_cast<std::size_t>(1 - fold)].push_back(weighted);
     left_out[2 * slot + static_cast<std::size_t>(fold)].push_back(wi);
@@ -361,7 +349,7 @@ double SelectRoughness(const std::vector<FloorState>& floors,
           for (int a = 0; a < 3; ++a)
             f[a] += w.w.w[c] * F[3 * w.w.node[c] + static_cast<std::size_t>(a)];
         const double s2 = ((lw[wi].A * f - lw[wi].y_uT) / w.sigma_uT).squaredNorm();
-        v += RobustCost(options.loss, options.loss_scale, s2);
+        v += RobustCostOf(options.loss, options.loss_scale, s2);
       }
     }
     score[e] = v;
@@ -758,8 +746,7 @@ void SolveTiled(std::vector<FloorState>& floors, std::vector<TrackState>& states
                 double& mount_delta, MapSolveSummary& sum) {
   const Clock::time_point t_solve = Clock::now();
   sum.setup_time_s = Seconds(t_start, t_solve);
-  bool any_body = false;
-  for (const TrackState& st : states) any_body = any_body || (st.body && !st.windows.empty());
+  const bool any_body = HasBodyWindows(states);
   std::string coarse_text;
   if (any_body) {
     std::vector<FloorGridSpec> coarse = floor_specs;
@@ -1096,8 +1083,7 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
   // direct reweighted solve (field_tiles.h; one tile up to
   // tile_core_nodes^2 nodes, the same minimum as Ceres' loss) instead of
   // Ceres' trust-region iterations, each of which refactorises.
-  bool world_only = true;
-  for (const TrackState& st : states) world_only = world_only && (!st.body || st.windows.empty());
+  const bool world_only = !HasBodyWindows(states);
   LinearSolver ls = options.linear_solver;
   if (ls == LinearSolver::kAuto)
     ls = world_only || floor_nodes > options.tile_above_nodes ? LinearSolver::kTiled
@@ -1226,7 +1212,7 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
       if (w.floor != static_cast<int>(fi) || dropped[wi]) continue;
       const TrackSample& s = states[static_cast<std::size_t>(w.track)].track->samples[w.sample];
       points.push_back(s.p_en_m);
-      const double rw = RobustWeight(options.loss, options.loss_scale, wsq[wi]);
+      const double rw = RobustWeightOf(options.loss, options.loss_scale, wsq[wi]);
       info.AddOuter(w.w.node.data(), w.w.w.data(), 4, rw / (w.sigma_uT * w.sigma_uT));
       for (int c = 0; c < 4; ++c) {
         const std::size_t k = w.w.node[static_cast<std::size_t>(c)];

@@ -208,21 +208,41 @@ FieldDifference Difference(const FloorMap& a, const FloorMap& b) {
 constexpr double kTiledRms_uT = 0.005;
 constexpr double kTiledMax_uT = 0.05;
 
+// The world-frame lanes on a 40 x 30 m grid and their joint Ceres solve,
+// converged: the default tolerance stops the joint solve a few hundredths
+// of a uT short of the optimum the direct and tiled solves reach. The
+// reference of the tests below (solved once per test process).
+struct WorldLanesJoint {
+  SynthOptions so;
+  SurveyTrack track;
+  GridSpec grid;
+  MapSolverOptions options;  // function_tolerance 1e-6, for both solves
+  MapSolution joint;
+};
+
+const WorldLanesJoint& JointWorldLanes() {
+  static const WorldLanesJoint c = [] {
+    WorldLanesJoint w;
+    w.track = WorldLanes(w.so);
+    w.grid = GridSpec::FromExtent(0.0, 0.0, 40.0, 30.0, 0.5);
+    w.options.function_tolerance = 1e-6;
+    MapSolverOptions joint = w.options;
+    joint.linear_solver = LinearSolver::kSparseCholesky;
+    w.joint = SolveSurveyMap({w.track}, {{0, 0.0, w.grid}}, w.so.earth_enu_uT, joint);
+    return w;
+  }();
+  return c;
+}
+
 TEST(MapSolverTest, TiledSolveMatchesTheJointSolveOnWorldFrameSamples) {
-  const SynthOptions so;
-  const SurveyTrack t = WorldLanes(so);
-  const GridSpec grid = GridSpec::FromExtent(0.0, 0.0, 40.0, 30.0, 0.5);
-  MapSolverOptions opt;
-  opt.linear_solver = LinearSolver::kSparseCholesky;
-  // Both converged: the default tolerance stops the joint solve a few
-  // hundredths of a uT short of the optimum the tiles reach.
-  opt.function_tolerance = 1e-6;
-  const MapSolution joint = SolveSurveyMap({t}, {{0, 0.0, grid}}, so.earth_enu_uT, opt);
+  const WorldLanesJoint& c = JointWorldLanes();
+  const MapSolution& joint = c.joint;
   // Automatic choice (world-frame samples only), tiles of 30 x 30 nodes.
+  MapSolverOptions opt = c.options;
   opt.linear_solver = LinearSolver::kAuto;
   opt.tile_above_nodes = 1000;
   opt.tile_core_nodes = 30;
-  const MapSolution tiled = SolveSurveyMap({t}, {{0, 0.0, grid}}, so.earth_enu_uT, opt);
+  const MapSolution tiled = SolveSurveyMap({c.track}, {{0, 0.0, c.grid}}, c.so.earth_enu_uT, opt);
   ASSERT_TRUE(tiled.summary.success);
   EXPECT_EQ(tiled.summary.linear_solver.rfind("tiled: 9 tiles", 0), 0u) << tiled.summary.linear_solver;
   const FieldDifference d = Difference(joint.map.floors.front(), tiled.map.floors.front());
@@ -238,19 +258,15 @@ TEST(MapSolverTest, TiledSolveMatchesTheJointSolveOnWorldFrameSamples) {
 
 // World-frame samples only: the problem is linear in the field apart from
 // the robust loss, so the automatic choice is the direct reweighted solve
-// (one tile on a grid this size), and it reaches the
-// joint Ceres solve's minimum (same bounds as the tiles above). Body
+// (one tile on a grid this size), and it reaches the joint Ceres solve's
+// minimum (same bounds as the tiles above). Body
 // tracks keep the joint solve (their heading knots and iron are unknowns).
 TEST(MapSolverTest, WorldFrameSamplesTakeTheDirectSolveWithTheSameMinimum) {
-  const SynthOptions so;
-  const SurveyTrack t = WorldLanes(so);
-  const GridSpec grid = GridSpec::FromExtent(0.0, 0.0, 40.0, 30.0, 0.5);
-  MapSolverOptions opt;
-  opt.linear_solver = LinearSolver::kSparseCholesky;
-  opt.function_tolerance = 1e-6;
-  const MapSolution joint = SolveSurveyMap({t}, {{0, 0.0, grid}}, so.earth_enu_uT, opt);
+  const WorldLanesJoint& c = JointWorldLanes();
+  const MapSolution& joint = c.joint;
+  MapSolverOptions opt = c.options;
   opt.linear_solver = LinearSolver::kAuto;
-  const MapSolution direct = SolveSurveyMap({t}, {{0, 0.0, grid}}, so.earth_enu_uT, opt);
+  const MapSolution direct = SolveSurveyMap({c.track}, {{0, 0.0, c.grid}}, c.so.earth_enu_uT, opt);
   ASSERT_TRUE(direct.summary.success);
   EXPECT_EQ(direct.summary.linear_solver.rfind("tiled: 1 tiles", 0), 0u)
       << direct.summary.linear_solver;

@@ -87,6 +87,15 @@ SiteMap MakeMap(bool flat) {
   return map;
 }
 
+// The varied map (MakeMap(false), good to its 0.3 uT) with sigma layers
+// claiming `sigma_uT` for every component.
+SiteMap MapClaimingSigma(double sigma_uT) {
+  SiteMap map = MakeMap(false);
+  for (const char* name : {layer::kSigmaFieldEast, layer::kSigmaFieldNorth, layer::kSigmaFieldUp})
+    map.floors[0].FindLayer(name)->values.assign(map.floors[0].grid.NodeCount(), sigma_uT);
+  return map;
+}
+
 // A 36 x 18 m rectangle walked twice (216 m, ~3 minutes).
 std::vector<test::WalkSegment> Loop() {
   std::vector<test::WalkSegment> s;
@@ -355,9 +364,7 @@ TEST(MapMatcherTest, MapSigmaScaleCalibratesAnOverstatedMap) {
   // likelihood is flatter than it should be. map_sigma_scale = 0.1 restores
   // the calibration, and the match is as good as with honest layers.
   const World w = MakeWorld(false, kDriftDps, kScaleErr);
-  SiteMap map = MakeMap(false);
-  for (const char* name : {layer::kSigmaFieldEast, layer::kSigmaFieldNorth, layer::kSigmaFieldUp})
-    map.floors[0].FindLayer(name)->values.assign(map.floors[0].grid.NodeCount(), 3.0);
+  const SiteMap map = MapClaimingSigma(3.0);
   MapMatcherOptions o;
   o.map_sigma_scale = 0.1;
   const Errors scaled = Evaluate(MatchToMap(w.log, w.dr, map, NavOptions(), o).points, w.truth);
@@ -375,9 +382,7 @@ TEST(MapMatcherTest, AdaptiveMapSigmaTightensAnOverstatedMap) {
   // (the maximum likelihood scale is ~0.01, below min_map_variance_scale),
   // and the match is better than with the stated sigma.
   const World w = MakeWorld(false, kDriftDps, kScaleErr);
-  SiteMap map = MakeMap(false);
-  for (const char* name : {layer::kSigmaFieldEast, layer::kSigmaFieldNorth, layer::kSigmaFieldUp})
-    map.floors[0].FindLayer(name)->values.assign(map.floors[0].grid.NodeCount(), 3.0);
+  const SiteMap map = MapClaimingSigma(3.0);
   MapMatcherOptions o;
   const MapMatchResult adapted = MatchToMap(w.log, w.dr, map, NavOptions(), o);
   constexpr double kScaleTol = 1e-9;  // the grid's end point
