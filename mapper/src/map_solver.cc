@@ -420,13 +420,25 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
   // Smoothness and the prior, per floor. The thin-plate terms share one
   // loss wrapper: a roughness chosen by hold-out rescales them (ScaledLoss
   // by (rho / rho_new)^2, the same as building them with rho_new).
+  // Continuation: with a robust stage, the terms are built with the
+  // smoother start roughness (MapSolverOptions::start_curvature_roughness),
+  // rescaled to the map's roughness once the outliers are out.
   auto curvature_scale =
       std::make_unique<ceres::LossFunctionWrapper>(nullptr, ceres::TAKE_OWNERSHIP);
+  // (Body tracks only: world-frame samples have no iron or heading for a
+  // burst to bend, and the tiled solve, their usual path, has no stages.)
+  const bool robust_possible = HasBodyWindows(states) && options.loss != RobustLoss::kNone &&
+                               options.max_iterations > options.start_iterations;
+  const double rho_build =
+      robust_possible && options.start_curvature_roughness_uT_per_m > 0.0
+          ? std::min(options.start_curvature_roughness_uT_per_m,
+                     options.curvature_roughness_uT_per_m)
+          : options.curvature_roughness_uT_per_m;
   const double sqrt2 = std::sqrt(2.0);
   for (FloorState& fl : floors) {
     const GridSpec& g = fl.spec.grid;
     const double s = g.spacing_m;
-    const double rho = options.curvature_roughness_uT_per_m;
+    const double rho = rho_build;
     const double gamma = options.gradient_roughness_uT;
     const Eigen::Vector3d prior_sigma(options.wmm_prior_sigma_uT, options.wmm_prior_sigma_uT,
                                       PriorSigmaUp_uT(states, options));
@@ -697,17 +709,15 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
       sum.dropped_windows = n_drop;
     }
     // The roughness by hold-out, on the windows that stay (SelectRoughness).
-    bool rho_changed = false;
-    if (s2.IsSolutionUsable() && options.select_roughness) {
-      const double rho =
-          SelectRoughness(floors, states, windows, dropped, wmm_field_enu_uT, options, &sum);
-      if (rho != options.curvature_roughness_uT_per_m) {
-        const double a = options.curvature_roughness_uT_per_m / rho;
-        curvature_scale->Reset(new ceres::ScaledLoss(nullptr, a * a, ceres::TAKE_OWNERSHIP),
-                               ceres::TAKE_OWNERSHIP);
-        sum.curvature_roughness_uT_per_m = rho;
-        rho_changed = true;
-      }
+    double rho = options.curvature_roughness_uT_per_m;
+    if (s2.IsSolutionUsable() && options.select_roughness)
+      rho = SelectRoughness(floors, states, windows, dropped, wmm_field_enu_uT, options, &sum);
+    const bool rho_changed = s2.IsSolutionUsable() && rho != rho_build;
+    if (rho_changed) {
+      const double a = rho_build / rho;
+      curvature_scale->Reset(new ceres::ScaledLoss(nullptr, a * a, ceres::TAKE_OWNERSHIP),
+                             ceres::TAKE_OWNERSHIP);
+      sum.curvature_roughness_uT_per_m = rho;
     }
     if (n_drop > 0 || rho_changed) {
       // The travel sigmas again: the first estimate saw the headings the

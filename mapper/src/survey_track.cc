@@ -53,6 +53,150 @@ AttitudeTrack RunAttitude(const SensorLog& log, const AttitudeOptions& options) 
   return out;
 }
 
+// The tilt of a body track, smoothed offline (TrackOptions::
+// tilt_half_window_s). The attitude filter is causal and first order: its
+// tilt follows the low-frequency part of the walking accelerations (0.85
+// deg RMS on the demo survey, correlated over ~3 s, where a 1-degree tilt
+// error puts ~0.7 uT of the vertical field into the horizontal). Offline,
+// at each epoch t_k the up direction is the mean specific force over a
+// symmetric window, rotated into the level frame of t_k by the gyro alone,
+// less the reference trajectory's own acceleration there:
+//   m_k = sum_j w_j ( L_k Q_j f_j - Rz(theta_j)^T a_ref(t_j) ) / sum_j w_j,
+//   L_k = R_lvl_body(t_k) Q_k^T,
+// with Q_j the gyro-integrated orientation (body to an arbitrary frame), f_j
+// the accelerometer's specific force, w_j a Hann window of half-width T,
+// a_ref the second difference of the reference positions (ENU) and theta
+// the heading offset of the level frame (R_enu_body = Rz(theta) R_lvl_body),
+// a running circular mean of the forward axis' level azimuth minus the
+// reference's direction of travel. Over whole strides the walking
+// accelerations average out (the Hann window's sidelobes fall as f^-3,
+// where the filter's response falls as f^-1); a gyro bias b turns the
+// relative rotations by b (t_j - t_k), whose symmetric mean is zero; the
+// turns' centripetal acceleration is in a_ref. The rotation taking m_k to
+// the vertical then corrects R_lvl_body(t_k), interpolated between epochs.
+void SmoothTilt(const std::vector<Vec3Sample>& acc, const std::vector<Vec3Sample>& gyro,
+                const ReferenceTrajectory& ref, const Eigen::Vector3d& fwd,
+                const Eigen::Vector3d& fb, double mounting_offset_rad, double half_window_s,
+                AttitudeTrack* att) {
+  if (att->t_s.size() < 2 || acc.size() < 2 || gyro.size() != att->t_s.size()) return;
+  // Gyro-only orientation at the gyro stamps (rate held over the interval).
+  std::vector<Eigen::Quaterniond> q(gyro.size());
+  q[0].setIdentity();
+  for (std::size_t i = 1; i < gyro.size(); ++i) {
+    const double dt = gyro[i].t_s - gyro[i - 1].t_s;
+    const Eigen::Vector3d w = gyro[i - 1].v * (dt > 0.0 && dt < 0.5 ? dt : 0.0);
+    const double a = w.norm();
+    const Eigen::Quaterniond dq =
+        a > 0.0 ? Eigen::Quaterniond(Eigen::AngleAxisd(a, w / a)) : Eigen::Quaterniond::Identity();
+    q[i] = (q[i - 1] * dq).normalized();
+  }
+  const auto gyro_at = [&](double t, const std::vector<Eigen::Quaterniond>& v) {
+    if (t <= gyro.front().t_s) return v.front();
+    if (t >= gyro.back().t_s) return v.back();
+    const auto it = std::upper_bound(att->t_s.begin(), att->t_s.end(), t);
+    const std::size_t k = static_cast<std::size_t>(it - att->t_s.begin());
+    const double dt = att->t_s[k] - att->t_s[k - 1];
+    return v[k - 1].slerp(dt > 0.0 ? (t - att->t_s[k - 1]) / dt : 0.0, v[k]);
+  };
+
+  // Heading offset of the level frame against the reference, every 0.5 s
+  // where the reference moves, then a running circular mean over +-15 s.
+  const double t0 = att->t_s.front(), t1 = att->t_s.back();
+  const double dt_theta = 0.5, theta_half_s = 15.0, d_ref = 0.5;
+  std::vector<double> theta_t, theta_c, theta_s;
+  for (double t = t0 + d_ref; t + d_ref <= t1; t += dt_theta) {
+    const PositionEstimate a = ref.At(t - d_ref), b = ref.At(t + d_ref);
+    if (!a.valid || !b.valid) continue;
+    const Eigen::Vector2d d = b.p_en_m - a.p_en_m;
+    if (d.norm() < 0.3 * 2.0 * d_ref) continue;
+    const double psi_lvl = AxisAzimuth(att->At(t).toRotationMatrix(), fwd, fb);
+    const double th = WrapPi(psi_lvl - AzimuthOf(d.x(), d.y()) + mounting_offset_rad);
+    theta_t.push_back(t);
+    theta_c.push_back(std::cos(th));
+    theta_s.push_back(std::sin(th));
+  }
+  if (theta_t.empty()) return;  // no motion: the filter's tilt has no walking error to remove
+  const auto theta_at = [&](double t) {
+    const auto lo = std::lower_bound(theta_t.begin(), theta_t.end(), t - theta_half_s);
+    const auto hi = std::upper_bound(theta_t.begin(), theta_t.end(), t + theta_half_s);
+    double c = 0.0, s = 0.0;
+    for (auto it = lo; it != hi; ++it) {
+      const std::size_t i = static_cast<std::size_t>(it - theta_t.begin());
+      c += theta_c[i];
+      s += theta_s[i];
+    }
+    if (lo == hi) {  // nearest estimate
+      const std::size_t i = std::min<std::size_t>(static_cast<std::size_t>(lo - theta_t.begin()),
+                                                  theta_t.size() - 1);
+      c = theta_c[i];
+      s = theta_s[i];
+    }
+    return std::atan2(s, c);
+  };
+
+  // Per accelerometer sample: the specific force in the gyro frame and the
+  // reference's acceleration in the level frame (zero where it has none).
+  std::vector<Eigen::Vector3d> f_g(acc.size()), a_lvl(acc.size());
+  std::vector<double> theta_acc(acc.size());
+  for (std::size_t j = 0; j < acc.size(); ++j) {
+    const double t = acc[j].t_s;
+    f_g[j] = gyro_at(t, q) * acc[j].v;
+    const PositionEstimate a = ref.At(t - d_ref), b = ref.At(t), c = ref.At(t + d_ref);
+    a_lvl[j].setZero();
+    if (a.valid && b.valid && c.valid) {
+      const Eigen::Vector2d a_en = (a.p_en_m - 2.0 * b.p_en_m + c.p_en_m) / (d_ref * d_ref);
+      const double th = theta_at(t);
+      // a_lvl = Rz(theta)^T a_enu
+      a_lvl[j] << std::cos(th) * a_en.x() + std::sin(th) * a_en.y(),
+          -std::sin(th) * a_en.x() + std::cos(th) * a_en.y(), 0.0;
+    }
+  }
+
+  // The correction (a rotation vector in the level frame) every 0.1 s.
+  const double dt_corr = 0.1;
+  std::vector<double> corr_t;
+  std::vector<Eigen::Vector3d> corr;
+  std::size_t j0 = 0;
+  for (double t = t0; t <= t1; t += dt_corr) {
+    while (j0 < acc.size() && acc[j0].t_s < t - half_window_s) ++j0;
+    const Eigen::Matrix3d L =
+        (att->At(t) * gyro_at(t, q).conjugate()).toRotationMatrix();  // gyro frame -> level(t)
+    Eigen::Vector3d m = Eigen::Vector3d::Zero();
+    double w_before = 0.0, w_after = 0.0;
+    for (std::size_t j = j0; j < acc.size() && acc[j].t_s <= t + half_window_s; ++j) {
+      const double u = (acc[j].t_s - t) / half_window_s;
+      const double w = 0.5 * (1.0 + std::cos(kPi * u));
+      m += w * (L * f_g[j] - a_lvl[j]);
+      (u < 0.0 ? w_before : w_after) += w;
+    }
+    // Both halves of the window present (a gap or an end leaves the filter's tilt).
+    const double w_half = 0.25 * half_window_s / 0.01;  // ~a quarter of a full 100-Hz half
+    const double w_need = std::min(w_half, 0.25 * (w_before + w_after));
+    if (w_before < w_need || w_after < w_need || m.norm() < 1.0) continue;
+    const Eigen::Vector3d u = m.normalized();
+    const Eigen::Vector3d axis = u.cross(Eigen::Vector3d::UnitZ());
+    const double sn = axis.norm(), cs = u.z();
+    corr_t.push_back(t);
+    corr.push_back(sn > 1e-12 ? Eigen::Vector3d(axis / sn * std::atan2(sn, cs))
+                              : Eigen::Vector3d::Zero());
+  }
+  if (corr_t.empty()) return;
+  std::size_t c = 0;
+  for (std::size_t i = 0; i < att->t_s.size(); ++i) {
+    const double t = att->t_s[i];
+    while (c + 1 < corr_t.size() && corr_t[c + 1] <= t) ++c;
+    Eigen::Vector3d v = corr[c];
+    if (c + 1 < corr_t.size() && t > corr_t[c]) {
+      const double u = (t - corr_t[c]) / (corr_t[c + 1] - corr_t[c]);
+      v = (1.0 - u) * corr[c] + u * corr[c + 1];
+    }
+    const double a = v.norm();
+    if (a > 0.0)
+      att->q_lvl_body[i] =
+          (Eigen::Quaterniond(Eigen::AngleAxisd(a, v / a)) * att->q_lvl_body[i]).normalized();
+  }
+}
+
 // Height (m) from pressure relative to p0 (ISA troposphere, the barometric
 // formula h = 44330 (1 - (p/p0)^(1/5.255))).
 double PressureHeight_m(double p_hPa, double p0_hPa) {
@@ -235,14 +379,16 @@ SurveyTrack BuildSurveyTrack(const SensorLog& log, const TrackOptions& options,
       track.still_intervals = still.size();
       if (n > 0) track.gyro_bias_removed_radps = sum / static_cast<double>(n);
     }
-    if (track.gyro_bias_removed_radps.squaredNorm() > 0.0) {
-      SensorLog corrected;
-      corrected.acc_mps2 = log.acc_mps2;
-      corrected.gyro_radps = log.gyro_radps;
-      for (Vec3Sample& g : corrected.gyro_radps) g.v -= track.gyro_bias_removed_radps;
-      att = RunAttitude(corrected, options.attitude);
-    } else {
-      att = RunAttitude(log, options.attitude);
+    SensorLog corrected;
+    corrected.acc_mps2 = log.acc_mps2;
+    corrected.gyro_radps = log.gyro_radps;
+    for (Vec3Sample& g : corrected.gyro_radps) g.v -= track.gyro_bias_removed_radps;
+    att = RunAttitude(corrected, options.attitude);
+    if (options.tilt_half_window_s > 0.0) {
+      Eigen::Vector3d fwd = options.forward_axis_body, fb = options.fallback_axis_body;
+      if (!fwd.allFinite() || !fb.allFinite()) DefaultForwardAxes(log.axes, &fwd, &fb);
+      SmoothTilt(corrected.acc_mps2, corrected.gyro_radps, ref, fwd, fb,
+                 options.mounting_offset_rad, options.tilt_half_window_s, &att);
     }
   }
 

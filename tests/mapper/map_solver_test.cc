@@ -4,6 +4,7 @@
 // uncertainty calibration on the simulator's demo building.
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <cstdio>
 #include <random>
 #include <string>
@@ -664,6 +665,132 @@ TEST(MapSolverTest, DeviationUncertaintyIsCalibratedOnSimulatorTruth) {
     EXPECT_GE(share, kFieldWithin2SigmaMin) << "component " << a;
     EXPECT_LE(share, kFieldWithin2SigmaMax) << "component " << a;
   }
+}
+
+// The demo building's survey simulated for `duration_s`, with the truth as
+// its reference trajectory (every 10th truth row).
+struct DemoSurvey {
+  GeomagneticModel model = GeomagneticModel::LoadDefault();
+  sim::Scenario scenario;
+  std::unique_ptr<sim::MagneticScene> scene;
+  sim::RouteSimulation sim;
+};
+
+std::unique_ptr<DemoSurvey> SimulateDemoSurvey(double duration_s) {
+  auto d = std::make_unique<DemoSurvey>();
+  d->scenario = sim::LoadScenario(test::SourcePath("maps/demo-building.yaml"));
+  d->scene = std::make_unique<sim::MagneticScene>(sim::BuildScene(d->scenario, d->model));
+  for (const sim::RouteSpec& r : d->scenario.routes)
+    if (r.name == "survey") d->sim = sim::SimulateScenarioRoute(d->scenario, *d->scene, r, 1, duration_s);
+  d->sim.log.reference.clear();
+  for (std::size_t k = 0; k < d->sim.truth.size(); k += 10) {
+    ReferencePoint r;
+    r.t_s = d->sim.truth[k].t_s;
+    r.has_local = true;
+    r.east_m = d->sim.truth[k].pose.p_enu_m.x();
+    r.north_m = d->sim.truth[k].pose.p_enu_m.y();
+    d->sim.log.reference.push_back(r);
+  }
+  return d;
+}
+
+// RMS angle (deg) between the windows' vertical in the body frame and the
+// truth's at the window time.
+double WindowTiltErrorRms_deg(const SurveyTrack& track, const std::vector<sim::TruthRow>& truth) {
+  std::size_t k = 0;
+  double sum = 0.0;
+  for (const TrackSample& w : track.samples) {
+    while (k + 1 < truth.size() && truth[k + 1].t_s <= w.t_s) ++k;
+    const Eigen::Vector3d up_truth = truth[k].pose.R_enu_body.transpose() * Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d up = (w.R_lvl_body.transpose() * Eigen::Vector3d::UnitZ()).normalized();
+    sum += std::pow(std::acos(std::min(1.0, up.dot(up_truth))), 2);
+  }
+  return RadToDeg(std::sqrt(sum / static_cast<double>(track.samples.size())));
+}
+
+// The attitude filter's causal tilt follows the low-frequency part of the
+// walking accelerations (0.85 deg RMS over the whole demo survey); the
+// offline smoothing (TrackOptions::tilt_half_window_s) takes the vertical
+// from the specific force over whole strides, rotated by the gyro, less the
+// reference's acceleration in the turns: 0.07 deg over the whole survey.
+constexpr double kSmoothedTiltMax_deg = 0.2;
+constexpr double kFilterTiltMin_deg = 0.5;
+
+TEST(SurveyTrackTest, TiltIsSmoothedOfflineAgainstTheWalkingAccelerations) {
+  const std::unique_ptr<DemoSurvey> d = SimulateDemoSurvey(180.0);
+  TrackOptions smooth, causal;
+  causal.tilt_half_window_s = 0.0;
+  const SurveyTrack a = BuildSurveyTrack(d->sim.log, smooth, nullptr);
+  const SurveyTrack b = BuildSurveyTrack(d->sim.log, causal, nullptr);
+  const double ea = WindowTiltErrorRms_deg(a, d->sim.truth);
+  const double eb = WindowTiltErrorRms_deg(b, d->sim.truth);
+  std::printf("window tilt error RMS: smoothed %.3f deg, filter %.3f deg (%zu windows)\n", ea, eb,
+              a.samples.size());
+  ASSERT_GT(a.samples.size(), 1000u);
+  EXPECT_LT(ea, kSmoothedTiltMax_deg);
+  EXPECT_GT(eb, kFilterTiltMin_deg);  // the walk does tilt the filter: the test sees the smoothing
+}
+
+// Bursts of corrupted samples (2 s, 20-60 uT, an elevator passing) and a
+// rough map: fitted in plain least squares from the start, the map bends
+// into the bursts and the robust loss finds nothing left to reject; started
+// at the smooth roughness (MapSolverOptions::start_curvature_roughness), the
+// bursts stand out, are dropped, and the map goes on at its own roughness.
+TEST(MapSolverTest, ARoughMapStartsSmoothSoBurstsAreNotFitted) {
+  const std::unique_ptr<DemoSurvey> d = SimulateDemoSurvey(240.0);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  SensorLog bad = d->sim.log;
+  const double dur = bad.mag_uT.back().t_s;
+  for (int b = 0; b < static_cast<int>(std::round(0.05 * dur / 2.0)); ++b) {
+    const double t0 = u01(rng) * (dur - 2.0);
+    const Eigen::Vector3d off =
+        (20.0 + 40.0 * u01(rng)) * Eigen::Vector3d(n01(rng), n01(rng), n01(rng)).normalized();
+    for (Vec3Sample& m : bad.mag_uT)
+      if (m.t_s >= t0 && m.t_s < t0 + 2.0) m.v += off;
+  }
+  SurveyTrack clean_track = BuildSurveyTrack(d->sim.log, TrackOptions{}, nullptr);
+  SurveyTrack bad_track = BuildSurveyTrack(bad, TrackOptions{}, nullptr);
+  for (SurveyTrack* t : {&clean_track, &bad_track}) {
+    t->soft_iron = d->sim.device.mag_soft_iron;
+    t->hard_iron_uT = d->sim.device.mag_hard_iron_uT;
+    t->iron_known = true;
+  }
+  const GridSpec g = GridSpec::FromExtent(-1.0, -1.0, 57.0, 11.0, 0.5);
+  const Eigen::Vector3d earth = d->scene->earth().f0_enu_uT;
+  double h = 0.0;
+  for (const sim::TruthRow& t : d->sim.truth) h += t.pose.p_enu_m.z();
+  h /= static_cast<double>(d->sim.truth.size());
+  // Median field vector error at the nodes within 1 m of the path.
+  const auto node_error = [&](const MapSolution& sol) {
+    const FloorMap& f = sol.map.floors.front();
+    const std::vector<double>& cov = f.FindLayer(layer::kCoverage)->values;
+    std::vector<double> e;
+    for (std::size_t k = 0; k < g.NodeCount(); ++k) {
+      if (!(cov[k] <= 1.0)) continue;
+      const Eigen::Vector2d p = g.NodePosition(k);
+      const Eigen::Vector3d est(f.FindLayer(layer::kFieldEast)->values[k],
+                                f.FindLayer(layer::kFieldNorth)->values[k],
+                                f.FindLayer(layer::kFieldUp)->values[k]);
+      e.push_back((est - d->scene->StaticFieldAt_uT(Eigen::Vector3d(p.x(), p.y(), h))).norm());
+    }
+    return Median(e);
+  };
+  MapSolverOptions opt;
+  opt.curvature_roughness_uT_per_m = 12.0;
+  MapSolverOptions at_once = opt;
+  at_once.start_curvature_roughness_uT_per_m = 0.0;
+  const double e_clean = node_error(SolveSurveyMap({clean_track}, {{0, 0.0, g}}, earth, opt));
+  const MapSolution started = SolveSurveyMap({bad_track}, {{0, 0.0, g}}, earth, opt);
+  const MapSolution direct = SolveSurveyMap({bad_track}, {{0, 0.0, g}}, earth, at_once);
+  const double e_started = node_error(started), e_direct = node_error(direct);
+  std::printf("node field median: clean %.3f uT, corrupted %.3f uT started smooth "
+              "(%zu windows dropped), %.3f uT at once (%zu dropped)\n",
+              e_clean, e_started, started.summary.dropped_windows, e_direct,
+              direct.summary.dropped_windows);
+  EXPECT_LT(e_started, 1.1 * e_clean);
+  EXPECT_GT(e_direct, 1.2 * e_clean);
 }
 
 }  // namespace

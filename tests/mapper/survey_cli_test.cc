@@ -115,7 +115,7 @@ TEST_F(SurveyCliTest, ImportSolveAndExport) {
       // Within half a metre of the survey the map has values and a sigma.
       EXPECT_FALSE(f[5].empty());
       EXPECT_GT(std::stod(f[9]), 0.0);
-      EXPECT_LT(std::stod(f[9]), 30.0);
+      EXPECT_LT(std::stod(f[9]), 30.0) << line;
     }
   }
   EXPECT_EQ(rows, 117 * 21);  // floor 0 only: the solve was for floor 0

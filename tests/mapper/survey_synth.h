@@ -137,8 +137,19 @@ inline SynthSurvey MakeSynthSurvey(const SynthOptions& o) {
     for (int a = 0; a < 3; ++a) m[a] += o.mag_noise_uT * n01(rng);
     for (const auto& [tb, off] : bursts)
       if (t >= tb && t < tb + o.burst_s) m += off;
-    Vec3Sample acc{t, Eigen::Vector3d(0.02 * n01(rng), 0.02 * n01(rng),
-                                      kStandardGravity_mps2 + 0.02 * n01(rng))};
+    // The specific force of the walk: R^T (a + g up), a the path's own
+    // acceleration (the centripetal one in the turns; a second difference
+    // over +-50 ms).
+    const double h = 0.05;
+    Eigen::Vector2d p_prev, p_next;
+    double az_unused = 0.0;
+    SynthWalk(o, std::max(0.0, t - h), &p_prev, &az_unused);
+    SynthWalk(o, t + h, &p_next, &az_unused);
+    const Eigen::Vector2d a_en = t >= h ? Eigen::Vector2d((p_next - 2.0 * p + p_prev) / (h * h))
+                                        : Eigen::Vector2d::Zero();
+    const Eigen::Vector3d f_enu(a_en.x(), a_en.y(), kStandardGravity_mps2);
+    Vec3Sample acc{t, R.transpose() * f_enu +
+                          Eigen::Vector3d(0.02 * n01(rng), 0.02 * n01(rng), 0.02 * n01(rng))};
     Vec3Sample gyro{t, Eigen::Vector3d(o.gyro_noise_radps * n01(rng),
                                        o.gyro_noise_radps * n01(rng),
                                        rate + o.gyro_bias_z_radps + o.gyro_noise_radps * n01(rng))};

@@ -109,7 +109,9 @@ const DemoWorld& Demo() {
 
 // Replaces `fraction` of the magnetometer samples by corrupted ones: bursts
 // of 2 s (an elevator passing, a phone call) with an offset of 20-60 uT.
-void Corrupt(SensorLog* log, double fraction, unsigned seed) {
+// With `remove`, the same samples are taken out instead (the oracle that
+// knows which samples were corrupted: what is left is the data loss).
+void Corrupt(SensorLog* log, double fraction, unsigned seed, bool remove = false) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   std::normal_distribution<double> g(0.0, 1.0);
@@ -121,6 +123,12 @@ void Corrupt(SensorLog* log, double fraction, unsigned seed) {
         (20.0 + 40.0 * u01(rng)) * Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
     for (Vec3Sample& m : log->mag_uT)
       if (m.t_s >= t0 && m.t_s < t0 + 2.0) m.v += off;
+    if (remove)
+      log->mag_uT.erase(std::remove_if(log->mag_uT.begin(), log->mag_uT.end(),
+                                       [t0](const Vec3Sample& m) {
+                                         return m.t_s >= t0 && m.t_s < t0 + 2.0;
+                                       }),
+                        log->mag_uT.end());
   }
 }
 
@@ -145,12 +153,12 @@ struct DemoResult {
 };
 
 DemoResult RunDemo(double duration_s, double corrupt_fraction, bool with_profile,
-                   const MapSolverOptions& opt) {
+                   const MapSolverOptions& opt, bool remove_corrupted = false) {
   const DemoWorld& w = Demo();
   sim::RouteSimulation survey = sim::SimulateScenarioRoute(
       w.scenario, *w.scene, Route(w.scenario, "survey"), 1, duration_s);
   AttachTruthReference(&survey);
-  if (corrupt_fraction > 0.0) Corrupt(&survey.log, corrupt_fraction, 11);
+  if (corrupt_fraction > 0.0) Corrupt(&survey.log, corrupt_fraction, 11, remove_corrupted);
   TrackOptions topt;
   topt.window_max_move_m = 0.25 * w.grid.spacing_m;
   SurveyTrack track = BuildSurveyTrack(survey.log, topt, nullptr);
@@ -327,6 +335,15 @@ std::vector<Measurement> DemoMeasurements(const BenchContext& ctx, bool with_pro
     m.push_back(AtMost("5 % corrupted: change of the node field median error",
                        rel(b.field_median_uT, a.field_median_uT), "%", 10.0));
     m.push_back(Info("5 % corrupted: robust-loss outlier share", 100.0 * b.outlier_share, "%"));
+    // The same 5 % taken out instead: the part of the change that is the
+    // data loss, not the corruption (the robust loss can do no better).
+    const DemoResult c = RunDemo(dur, 0.05, with_profile, opt, true);
+    m.push_back(Info("5 % removed instead (oracle): change of the navigation median error",
+                     rel(c.nav_median_deg, a.nav_median_deg), "%"));
+    m.push_back(Info("5 % corrupted against 5 % removed: difference of the navigation median",
+                     rel(b.nav_median_deg, c.nav_median_deg), "%"));
+    m.push_back(Info("5 % corrupted against 5 % removed: difference of the node field median",
+                     rel(b.field_median_uT, c.field_median_uT), "%"));
   }
   return m;
 }

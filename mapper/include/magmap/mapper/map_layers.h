@@ -49,7 +49,10 @@ namespace magmap {
 
 struct UncertaintyOptions {
   int patch_radius = 3;           // nodes: a 7 x 7 patch
-  double resolution_gain = 1.0;   // c_res
+  // c_res. 0.7 since the map's roughness went from 3 to 8 uT/m (rougher
+  // solved fields have more curvature kappa): at 1.0, 99.9-100 % of the
+  // demo route's points had |F_a error| <= 2 sigma (docs/ARCHITECTURE.md).
+  double resolution_gain = 0.7;
   double max_sigma_deviation_deg = 90.0;  // clamp (a map with |F_h| near 0 knows nothing)
 };
 

@@ -82,7 +82,22 @@ struct MapSolverOptions {
   //   int |d2F|^2 dA / rho^2   (thin plate; rho: curvature roughness, uT/m)
   //   int |dF|^2 dA / gamma^2  (membrane; gamma: gradient roughness, uT)
   // on the grid, so their weight does not depend on the spacing.
-  double curvature_roughness_uT_per_m = 3.0;
+  // 8 uT/m: on the demo survey, with the tilt smoothed (survey_track.h),
+  // the residual RMS after the solve falls to about the windows' noise
+  // (0.091 uT against 0.3 uT / sqrt(12 samples)), where 3 left it at 0.17,
+  // twice that: the map was smoother than the data. Node field median 0.90
+  // uT at 8 against 1.25 at 3 (iron estimated); docs/ARCHITECTURE.md.
+  double curvature_roughness_uT_per_m = 8.0;
+  // Continuation: stages 0-1 and the robust stage until the outlier windows
+  // are dropped solve with this (smoother) roughness, then the map goes on
+  // at curvature_roughness_uT_per_m. A rough map fitted in plain least
+  // squares bends into a 2-s burst of corrupted samples (an elevator
+  // passing), and the robust loss then finds no outlier to reject (demo
+  // survey, 5 % corrupted, 12 uT/m: route 90th percentile 18 deg from the
+  // start, 3.9 with the continuation). Body tracks only (world-frame samples
+  // have no iron or heading for a burst to bend). 0, or at least
+  // curvature_roughness: none.
+  double start_curvature_roughness_uT_per_m = 3.0;
   double gradient_roughness_uT = 30.0;
   // The curvature roughness from the data (map_solver.cc, SelectRoughness):
   // at the robust solution, with the headings and iron held (the field is

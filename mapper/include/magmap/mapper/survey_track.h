@@ -115,6 +115,11 @@ struct TrackOptions {
   // 2 mrad/s at k_p = 0.5/s), and a 1-degree tilt error turns the vertical
   // field into ~0.7 uT of horizontal error, two degrees of deviation.
   bool remove_still_gyro_bias = true;
+  // Smooth the attitude filter's tilt offline (survey_track.cc, SmoothTilt):
+  // the up direction from the specific force averaged over a Hann window of
+  // this half-width, rotated by the gyro, less the reference trajectory's
+  // acceleration. 0: the filter's causal tilt.
+  double tilt_half_window_s = 2.0;
 
   double window_max_s = 0.25;
   double window_max_move_m = 0.125;  // a quarter of a 0.5-m grid
