@@ -188,6 +188,49 @@ double RobustLogLikelihood(double r, double S, double eps, double W) {
   return hi + std::log1p(std::exp(lo - hi));
 }
 
+// Per particle, for one field component (|F| or F_U), a two-state Kalman
+// filter over x = (b, u): b the device-minus-map offset (a random walk
+// along the travel), u the map's own error at the particle in units of
+// the map's sigma there (a first-order Gauss-Markov process along the
+// travel with unit variance and correlation length D), so that
+//   z = h(p) + b + s(p) u + v,   s(p) = sqrt(c) sigma_map(p),  v ~ N(0, R),
+//   predict over a travel L:  b <- b + N(0, q_b),  u <- a u + N(0, 1 - a^2),
+//                             a = exp(-L / D)   (a = 0 for D = 0).
+// Consecutive measurements of a particle share its map error (the map is
+// smooth and its error too): the likelihood charges a place's map
+// uncertainty once per correlation length, not once per update. With
+// a = 0 (D = 0) it is the independent-error model z = h + b + N(0, s^2 + R).
+struct OffsetFilters {
+  std::vector<double> b, u, P_bb, P_bu, P_uu;
+
+  OffsetFilters(std::size_t n, double P_b0)
+      : b(n, 0.0), u(n, 0.0), P_bb(n, P_b0), P_bu(n, 0.0), P_uu(n, 1.0) {}
+
+  void Predict(double q_b, double a) {
+    const double q_u = 1.0 - a * a;
+    for (std::size_t i = 0; i < b.size(); ++i) {
+      P_bb[i] += q_b;
+      u[i] *= a;
+      P_bu[i] *= a;
+      P_uu[i] = a * a * P_uu[i] + q_u;
+    }
+  }
+  // The predicted offset h + b + s u - h and its variance (without R).
+  double Mean(std::size_t i, double s) const { return b[i] + s * u[i]; }
+  double Var(std::size_t i, double s) const { return P_bb[i] + s * (2.0 * P_bu[i] + s * P_uu[i]); }
+  // The update with the innovation r = z - h - Mean and S = Var + R.
+  void Update(std::size_t i, double s, double r, double S) {
+    const double k_b = (P_bb[i] + s * P_bu[i]) / S, k_u = (P_bu[i] + s * P_uu[i]) / S;
+    b[i] += k_b * r;
+    u[i] += k_u * r;
+    // P - k k^T S; the diagonal cannot go negative in exact arithmetic
+    // (S >= the state's own variance plus R > 0), rounding can.
+    P_bb[i] = std::max(0.0, P_bb[i] - k_b * k_b * S);
+    P_bu[i] -= k_b * k_u * S;
+    P_uu[i] = std::max(0.0, P_uu[i] - k_u * k_u * S);
+  }
+};
+
 // The cloud at one update epoch, in the current particle order; epochs from
 // `epoch` up to the next snapshot's are this state moved deterministically
 // by the DR (no noise between updates).
@@ -234,9 +277,10 @@ std::string MapMatcherOptions::Validate() const {
                            heading_rw_rad_per_sqrt_m, step_scale_rw_per_sqrt_m,
                            bias_prior_sigma_uT,      bias_rw_uT_per_sqrt_m,
                            off_map_sigmas,           smoothing_lag_m,
-                           max_coverage_m};
+                           max_coverage_m,           map_error_correlation_m};
   for (double v : nonneg)
-    if (!(v >= 0.0 && std::isfinite(v))) return "noise, spread, coverage and lag options: must be >= 0";
+    if (!(v >= 0.0 && std::isfinite(v)))
+      return "noise, spread, coverage, lag and correlation options: must be >= 0";
   if (!(meas_sigma_magnitude_uT > 0.0 && meas_sigma_up_uT > 0.0 && default_map_sigma_uT > 0.0 &&
         map_sigma_scale > 0.0 && std::isfinite(map_sigma_scale)))
     return "meas_sigma_*_uT, default_map_sigma_uT, map_sigma_scale: must be positive";
@@ -269,8 +313,14 @@ std::string MapMatcherOptions::Validate() const {
   return "";
 }
 
-MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteMap& map,
-                          const NavigatorOptions& nav, const MapMatcherOptions& o) {
+namespace {
+
+// One pass of the filter over the walk; fixed_var_scale > 0: the map's
+// variance scale, held from the start (no adaptation); NaN: as the options
+// say.
+MapMatchResult MatchPass(const SensorLog& log, const NavResult& dr, const SiteMap& map,
+                         const NavigatorOptions& nav, const MapMatcherOptions& o,
+                         double fixed_var_scale) {
   const std::string& src = log.source_path;
   if (const std::string bad = o.Validate(); !bad.empty())
     throw InputError(src, 0, "map matcher options", bad);
@@ -349,9 +399,9 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
     snaps.push_back(std::move(s));
   }
   std::vector<double> w(Nz, 1.0 / N);
-  // Per-particle bias filters (mean, variance) of |F| and F_U.
+  // Per-particle filters of |F| and F_U: the offset b and the map's error u.
   const double P_b0 = o.bias_prior_sigma_uT * o.bias_prior_sigma_uT;
-  std::vector<double> b_mag(Nz, 0.0), P_mag(Nz, P_b0), b_up(Nz, 0.0), P_up(Nz, P_b0);
+  OffsetFilters off_mag(Nz, P_b0), off_up(Nz, P_b0);
 
   MapMatchResult result;
   result.points = dr.points;
@@ -411,7 +461,7 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
   std::vector<int> idx(Nz);
   std::vector<double> tmp, loglik(Nz);
   std::vector<char> on_map(Nz);
-  std::vector<double> h_mag(Nz), h_up(Nz), v_mag(Nz), v_up(Nz);
+  std::vector<double> h_mag(Nz), h_up(Nz), v_mag(Nz), v_up(Nz), s_mag(Nz), s_up(Nz);
   const double eps = o.outlier_probability, W = o.outlier_width_uT;
   const double R_mag = o.meas_sigma_magnitude_uT * o.meas_sigma_magnitude_uT;
   const double R_up = o.meas_sigma_up_uT * o.meas_sigma_up_uT;
@@ -450,7 +500,9 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
   // robust log-likelihood, summed over the measurements on the map, on a
   // log-spaced grid over [min_map_variance_scale, 1].
   constexpr int kScaleGridSize = 25;  // steps of (1/min)^(1/24): 7 % for min 0.2
-  double var_scale = 1.0;
+  // A scale fixed by the caller (the second pass) holds from the start.
+  const bool adapt = o.adapt_map_sigma && !(fixed_var_scale > 0.0);
+  double var_scale = fixed_var_scale > 0.0 ? fixed_var_scale : 1.0;
   std::vector<double> scale_grid(kScaleGridSize), scale_ll(kScaleGridSize, 0.0);
   for (int j = 0; j < kScaleGridSize; ++j)
     scale_grid[static_cast<std::size_t>(j)] =
@@ -598,12 +650,12 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
       snap_walked.push_back(walked_m);
       continue;
     }
-    // The bias random walk over the travel since the last measurement.
+    // The offsets' random walk and the map errors' decay over the travel
+    // since the last measurement.
     const double q_b = o.bias_rw_uT_per_sqrt_m * o.bias_rw_uT_per_sqrt_m * L;
-    for (std::size_t i = 0; i < Nz; ++i) {
-      P_mag[i] += q_b;
-      P_up[i] += q_b;
-    }
+    const double a_map = o.map_error_correlation_m > 0.0 ? std::exp(-L / o.map_error_correlation_m) : 0.0;
+    off_mag.Predict(q_b, a_map);
+    off_up.Predict(q_b, a_map);
 
     MapMatchUpdate up;
     up.t_s = t;
@@ -667,9 +719,11 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
           h_up[i] = mv.up_uT;
           v_mag[i] = mv.var_mag_uT2;
           v_up[i] = mv.var_up_uT2;
+          s_mag[i] = std::sqrt(var_scale * mv.var_mag_uT2);
+          s_up[i] = std::sqrt(var_scale * mv.var_up_uT2);
           on_w += w[i];
-          exp_mag += w[i] * (mv.mag_uT + b_mag[i]);
-          exp_up += w[i] * (mv.up_uT + b_up[i]);
+          exp_mag += w[i] * (mv.mag_uT + off_mag.b[i]);
+          exp_up += w[i] * (mv.up_uT + off_up.b[i]);
         }
       }
       up.on_map_fraction = on_w;
@@ -679,16 +733,28 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
         // The predictive variance of z over the cloud on the map (spread of
         // h + b across the particles plus each particle's own S): the
         // normalised innovation squared of the measurement, per component.
+        // These consistency statistics (the gate, the fall-back, the map's
+        // variance scale) use each measurement's marginal prediction: the
+        // map's error at its prior variance, u_i not conditioned on the
+        // earlier measurements (u_i's marginal is N(0, 1) whatever D), as
+        // for D = 0. Each innovation is then N(0, a + c b) under the model
+        // whatever the correlation between them, so the scale's estimate
+        // is a composite (independence) likelihood (Varin, Reid & Firth,
+        // "An overview of composite likelihood methods", Statistica Sinica
+        // 21, 2011: unbiased estimating equations, less efficient); the
+        // innovations conditioned on u_i would feed the current scale back
+        // into its estimate (on the synthetic test walk with an honest map
+        // they drive it to the floor).
         // The variance is split into the part that does not scale with the
-        // map's sigma (a: the spread of h + b over the cloud, the bias
+        // map's sigma (a: the spread of h + b over the cloud, the offset
         // variance, the measurement noise) and the map's own (b).
         double a_m = 0.0, a_u = 0.0, b_m = 0.0, b_u = 0.0;
         for (std::size_t i = 0; i < Nz; ++i) {
           if (!on_map[i]) continue;
-          const double dm = h_mag[i] + b_mag[i] - up.expected_magnitude_uT;
-          const double du = h_up[i] + b_up[i] - up.expected_up_uT;
-          a_m += w[i] * (dm * dm + P_mag[i] + R_mag);
-          a_u += w[i] * (du * du + P_up[i] + R_up);
+          const double dm = h_mag[i] + off_mag.b[i] - up.expected_magnitude_uT;
+          const double du = h_up[i] + off_up.b[i] - up.expected_up_uT;
+          a_m += w[i] * (dm * dm + off_mag.P_bb[i] + R_mag);
+          a_u += w[i] * (du * du + off_up.P_bb[i] + R_up);
           b_m += w[i] * v_mag[i];
           b_u += w[i] * v_up[i];
         }
@@ -702,7 +768,7 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
         nis_sum += nis1;
         nis_values.push_back(nis1);
         up.nis = 0.5 * (rm * rm / (a_m + var_scale * b_m) + ru * ru / (a_u + var_scale * b_u));
-        if (o.adapt_map_sigma) {
+        if (adapt) {
           for (std::size_t j = 0; j < scale_grid.size(); ++j)
             scale_ll[j] += RobustLogLikelihood(rm, a_m + scale_grid[j] * b_m, eps, W) +
                            RobustLogLikelihood(ru, a_u + scale_grid[j] * b_u, eps, W);
@@ -719,25 +785,18 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
         double max_ll = -std::numeric_limits<double>::infinity();
         for (std::size_t i = 0; i < Nz; ++i) {
           if (on_map[i]) {
-            const double S_m = P_mag[i] + var_scale * v_mag[i] + R_mag;
-            const double S_u = P_up[i] + var_scale * v_up[i] + R_up;
-            const double r_m = z_mag - h_mag[i] - b_mag[i], r_u = z_up - h_up[i] - b_up[i];
+            const double S_m = off_mag.Var(i, s_mag[i]) + R_mag;
+            const double S_u = off_up.Var(i, s_up[i]) + R_up;
+            const double r_m = z_mag - h_mag[i] - off_mag.Mean(i, s_mag[i]);
+            const double r_u = z_up - h_up[i] - off_up.Mean(i, s_up[i]);
             loglik[i] = RobustLogLikelihood(r_m, S_m, eps, W) + RobustLogLikelihood(r_u, S_u, eps, W);
-            // The bias filters learn only from inliers (3 sigma): a
+            // The offset filters learn only from inliers (3 sigma): a
             // disturbance must not drag the offset along.
-            if (r_m * r_m < 9.0 * S_m) {
-              const double K_m = P_mag[i] / S_m;
-              b_mag[i] += K_m * r_m;
-              P_mag[i] *= 1.0 - K_m;
-            }
-            if (r_u * r_u < 9.0 * S_u) {
-              const double K_u = P_up[i] / S_u;
-              b_up[i] += K_u * r_u;
-              P_up[i] *= 1.0 - K_u;
-            }
+            if (r_m * r_m < 9.0 * S_m) off_mag.Update(i, s_mag[i], r_m, S_m);
+            if (r_u * r_u < 9.0 * S_u) off_up.Update(i, s_up[i], r_u, S_u);
           } else {
-            const double S_m = P_mag[i] + var_scale * def_var + R_mag;
-            const double S_u = P_up[i] + var_scale * def_var + R_up;
+            const double S_m = off_mag.P_bb[i] + var_scale * def_var + R_mag;
+            const double S_u = off_up.P_bb[i] + var_scale * def_var + R_up;
             loglik[i] = RobustLogLikelihood(o.off_map_sigmas * std::sqrt(S_m), S_m, eps, W) +
                         RobustLogLikelihood(o.off_map_sigmas * std::sqrt(S_u), S_u, eps, W);
           }
@@ -749,7 +808,7 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
       }
       // The next updates weigh with the scale of highest likelihood so far
       // (causal: the smoother's output does not change it afterwards).
-      if (o.adapt_map_sigma && scale_n >= o.adapt_map_sigma_min_updates) {
+      if (adapt && scale_n >= o.adapt_map_sigma_min_updates) {
         std::size_t best = 0;
         for (std::size_t j = 1; j < scale_grid.size(); ++j)
           if (scale_ll[j] > scale_ll[best]) best = j;
@@ -794,10 +853,8 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
         Permute(idx, &sn.theta_rad, &tmp);
         Permute(idx, &sn.scale, &tmp);
       }
-      Permute(idx, &b_mag, &tmp);
-      Permute(idx, &P_mag, &tmp);
-      Permute(idx, &b_up, &tmp);
-      Permute(idx, &P_up, &tmp);
+      for (OffsetFilters* f : {&off_mag, &off_up})
+        for (std::vector<double>* v : {&f->b, &f->u, &f->P_bb, &f->P_bu, &f->P_uu}) Permute(idx, v, &tmp);
       Permute(idx, &mode_offset_rad, &tmp);
       Permute(idx, &mode_length, &tmp);
       Permute(idx, &stair_length, &tmp);
@@ -828,8 +885,8 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
 
   double bm = 0, bu = 0, th = 0, sc = 0;
   for (std::size_t i = 0; i < Nz; ++i) {
-    bm += w[i] * b_mag[i];
-    bu += w[i] * b_up[i];
+    bm += w[i] * off_mag.b[i];
+    bu += w[i] * off_up.b[i];
     th += w[i] * snaps.back().theta_rad[i];
     sc += w[i] * snaps.back().scale[i];
   }
@@ -871,6 +928,23 @@ MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteM
     sum.message = buf;
   }
   return result;
+}
+
+}  // namespace
+
+MapMatchResult MatchToMap(const SensorLog& log, const NavResult& dr, const SiteMap& map,
+                          const NavigatorOptions& nav, const MapMatcherOptions& o) {
+  MapMatchResult first = MatchPass(log, dr, map, nav, o, NAN);
+  // The scale is a property of the map along this walk, one number: a
+  // causal estimate leaves the first adapt_map_sigma_min_updates updates at
+  // the stated sigma, and they are where the cloud must converge (the
+  // campus floor's entry from the stairs, 4.8 m off). The second pass
+  // weighs every update with the first pass's estimate (one step of the
+  // fixed-point iteration: estimate the parameter, filter with it).
+  if (!o.adapt_map_sigma || !o.rerun_with_map_variance_scale || first.summary.fell_back ||
+      !(first.summary.map_variance_scale < 1.0))
+    return first;
+  return MatchPass(log, dr, map, nav, o, first.summary.map_variance_scale);
 }
 
 }  // namespace magmap

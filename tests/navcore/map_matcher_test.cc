@@ -384,6 +384,9 @@ TEST(MapMatcherTest, AdaptiveMapSigmaTightensAnOverstatedMap) {
   const World w = MakeWorld(false, kDriftDps, kScaleErr);
   const SiteMap map = MapClaimingSigma(3.0);
   MapMatcherOptions o;
+  // The causal filter: the weighting itself, which the smoother's 30 m of
+  // look-ahead would largely mend in both runs (0.075 / 0.082 m).
+  o.smoothing_lag_m = 0.0;
   const MapMatchResult adapted = MatchToMap(w.log, w.dr, map, NavOptions(), o);
   constexpr double kScaleTol = 1e-9;  // the grid's end point
   EXPECT_NEAR(adapted.summary.map_variance_scale, o.min_map_variance_scale, kScaleTol);
@@ -536,6 +539,93 @@ TEST(MapMatcherTest, AMapThatDoesNotExplainTheWalkFallsBackToTheDr) {
   EXPECT_LT(good.summary.median_nis, kConsistentNis);
 }
 
+// The varied map (MakeMap(false)) plus a smooth error field: 30 broad
+// Gaussian bumps (4-8 m wide) of up to +-2 uT per component, ~1 uT RMS,
+// correlated over metres as a solved map's error is where the survey was
+// thin; its sigma layers claim `sigma_uT`.
+SiteMap MapWithSmoothError(double sigma_uT) {
+  SiteMap map = MapClaimingSigma(sigma_uT);
+  FloorMap& f = map.floors[0];
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> ue(-8.0, 48.0), un(-8.0, 28.0), ua(-2.0, 2.0), us(4.0, 8.0);
+  const char* names[3] = {layer::kFieldEast, layer::kFieldNorth, layer::kFieldUp};
+  for (int b = 0; b < 30; ++b) {
+    const Eigen::Vector2d c(ue(rng), un(rng));
+    const Eigen::Vector3d a(ua(rng), ua(rng), ua(rng));
+    const double w = us(rng);
+    for (std::size_t k = 0; k < f.grid.NodeCount(); ++k) {
+      const double g = std::exp(-0.5 * (f.grid.NodePosition(k) - c).squaredNorm() / (w * w));
+      for (int r = 0; r < 3; ++r) f.FindLayer(names[r])->values[k] += a[r] * g;
+    }
+  }
+  return map;
+}
+
+TEST(MapMatcherTest, ASmoothMapErrorIsSharedAlongTheTravel) {
+  // The map is off by a smooth ~1 uT field and claims 3 uT, as a solved
+  // map does where the survey was thin (campus bench's B floor: 4.5 uT
+  // claimed, 0.6 uT real, errors correlated over metres). With the error
+  // drawn afresh at every update (D = 0) each update charges the map's
+  // uncertainty again and the cloud follows the error's pattern; shared
+  // along the travel (the default D) the pattern is learnt by the per-
+  // particle error state and the field's own variation places the cloud.
+  const World w = MakeWorld(false, kDriftDps, kScaleErr);
+  const SiteMap map = MapWithSmoothError(3.0);
+  MapMatcherOptions o;
+  ASSERT_GT(o.map_error_correlation_m, 0.0);
+  const MapMatchResult shared = MatchToMap(w.log, w.dr, map, NavOptions(), o);
+  o.map_error_correlation_m = 0.0;
+  const MapMatchResult fresh = MatchToMap(w.log, w.dr, map, NavOptions(), o);
+  const Errors e_shared = Evaluate(shared.points, w.truth), e_fresh = Evaluate(fresh.points, w.truth);
+  RecordProperty("mean_shared_mm", static_cast<int>(1000.0 * e_shared.mean_m));
+  RecordProperty("mean_fresh_mm", static_cast<int>(1000.0 * e_fresh.mean_m));
+  constexpr double kSharedTol_m = 0.8;  // the smooth error's pull, learnt (0.22 m seen)
+  constexpr double kMinGain = 2.0;      // mean error, fresh over shared (1.62 m seen: 7x)
+  EXPECT_LT(e_shared.mean_m, kSharedTol_m) << "shared " << e_shared.mean_m << " m, fresh " << e_fresh.mean_m << " m";
+  EXPECT_GT(e_fresh.mean_m, kMinGain * e_shared.mean_m)
+      << "shared " << e_shared.mean_m << " m, fresh " << e_fresh.mean_m << " m";
+  EXPECT_FALSE(shared.summary.fell_back);
+}
+
+TEST(MapMatcherTest, TheSecondPassWeighsTheStartWithTheEstimatedScale) {
+  // A start 3 m off, known to be uncertain, on a map that claims 10 uT for
+  // its 0.3 uT: one pass weighs its first adapt_map_sigma_min_updates
+  // measurements (10 m) with the stated sigma (c = 1), just where the cloud
+  // must converge; the second pass weighs them with the first pass's
+  // estimate (the floor, 0.2: 4.5 uT).
+  const World w = MakeWorld(false, kDriftDps, kScaleErr, Eigen::Vector2d(2.4, -1.8));
+  const SiteMap map = MapClaimingSigma(10.0);
+  MapMatcherOptions o;
+  o.init_sigma_pos_m = 3.0;
+  // The causal filter: the early epochs as weighed, without the smoother's
+  // look-ahead (which mends them in both runs: 0.16 / 0.21 m).
+  o.smoothing_lag_m = 0.0;
+  ASSERT_TRUE(o.rerun_with_map_variance_scale);
+  const MapMatchResult two = MatchToMap(w.log, w.dr, map, NavOptions(), o);
+  o.rerun_with_map_variance_scale = false;
+  const MapMatchResult one = MatchToMap(w.log, w.dr, map, NavOptions(), o);
+  // The mean error over the first 10 s (about 25 updates).
+  const auto early_mean_m = [&](const MapMatchResult& r) {
+    double sum = 0.0;
+    int n = 0;
+    for (const TrajectoryPoint& p : r.points) {
+      if (p.t_s > 10.0) break;
+      const std::size_t i = static_cast<std::size_t>(std::lround(p.t_s * 100.0));
+      sum += std::hypot(p.east_m - w.truth.east_m[i], p.north_m - w.truth.north_m[i]);
+      ++n;
+    }
+    return sum / n;
+  };
+  const double e_two = early_mean_m(two), e_one = early_mean_m(one);
+  RecordProperty("early_mean_two_passes_mm", static_cast<int>(1000.0 * e_two));
+  RecordProperty("early_mean_one_pass_mm", static_cast<int>(1000.0 * e_one));
+  constexpr double kMinEarlyGain = 1.3;  // first 10 s, one pass over two (2.22 / 1.28 m seen)
+  EXPECT_GT(e_one, kMinEarlyGain * e_two) << "two passes " << e_two << " m, one " << e_one << " m";
+  // Both report the first pass's estimate (the floor here: 0.3 of 10 uT).
+  EXPECT_EQ(two.summary.map_variance_scale, one.summary.map_variance_scale);
+  EXPECT_LT(two.summary.map_variance_scale, 1.0);
+}
+
 TEST(MapMatcherTest, NewOptionsAreValidated) {
   MapMatcherOptions o;
   EXPECT_TRUE(o.Validate().empty()) << o.Validate();
@@ -557,6 +647,13 @@ TEST(MapMatcherTest, NewOptionsAreValidated) {
   EXPECT_FALSE(o.Validate().empty());
   o = MapMatcherOptions{};
   o.max_median_nis = 0.0;
+  EXPECT_FALSE(o.Validate().empty());
+  o = MapMatcherOptions{};
+  o.map_error_correlation_m = -1.0;
+  EXPECT_FALSE(o.Validate().empty());
+  o.map_error_correlation_m = 0.0;  // independent map errors: the earlier model
+  EXPECT_TRUE(o.Validate().empty());
+  o.map_error_correlation_m = std::numeric_limits<double>::infinity();
   EXPECT_FALSE(o.Validate().empty());
   o = MapMatcherOptions{};
   o.max_update_nis = std::numeric_limits<double>::infinity();  // off

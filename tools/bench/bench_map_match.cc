@@ -265,7 +265,7 @@ Measurement Info(const std::string& metric, double v, const std::string& unit) {
 // over each, and the matcher's variants.
 struct CaseRuns {
   NavResult dr, dr_map;
-  MapMatchResult pf, pf_causal, pf_plain, pf_truth, pf_no_jumps;
+  MapMatchResult pf, pf_causal, pf_plain, pf_truth, pf_no_jumps, pf_independent;
   double pf_s = 0.0;
   double worst_seed_mean_m = 0.0;
   // Against `scope_truth` (the mapped floor; the whole walk when none):
@@ -302,6 +302,13 @@ CaseRuns RunCase(const MatchWorld& w, const Track& truth, const Track* scope_tru
   no_jumps.nonforward_keep_probability = 1.0;
   no_jumps.nonforward_length_sigma = 0.0;
   r.pf_no_jumps = MatchToMap(w.nav.log, r.dr_map, w.map, aided, no_jumps);
+  // The earlier model: the map's error drawn afresh at every update, one
+  // pass with the causally adapted variance scale, a 10 m smoothing lag.
+  MapMatcherOptions independent = defaults;
+  independent.map_error_correlation_m = 0.0;
+  independent.rerun_with_map_variance_scale = false;
+  independent.smoothing_lag_m = 10.0;
+  r.pf_independent = MatchToMap(w.nav.log, r.dr_map, w.map, aided, independent);
   // The seed's influence: the same run with seeds 2-5.
   r.worst_seed_mean_m = Judge(r.pf.points, truth).mean_m;
   const Track& scope = scope_truth != nullptr ? *scope_truth : truth;
@@ -343,6 +350,8 @@ void ErrorRows(const CaseRuns& r, const Track& truth, const std::string& scope, 
       {"particle filter over the DR alone (no map heading)", &r.pf_plain.points, false},
       {"particle filter with the truth field as map", &r.pf_truth.points, false},
       {"particle filter without the non-forward step hypotheses", &r.pf_no_jumps.points, false},
+      {"particle filter, map errors independent between updates, one pass, 10 m lag (the earlier model)",
+       &r.pf_independent.points, false},
   };
   constexpr std::size_t kMain = 2;  // the issue's targets judge this run
   std::vector<AccuracyReport> acc;
@@ -376,6 +385,8 @@ void ErrorRows(const CaseRuns& r, const Track& truth, const std::string& scope, 
     m->push_back(Info(cut, dr.mean_m / pf.mean_m, "x"));
   }
   m->push_back(Info(scope + "same with the truth field as map: mean error cut", dr.mean_m / acc[5].mean_m, "x"));
+  m->push_back(Info(scope + "same with the earlier model (independent map errors, one pass, 10 m lag): mean error cut",
+                    dr.mean_m / acc[7].mean_m, "x"));
   m->push_back(Info(scope + "distance travelled (truth)", dr.truth_distance_m, "m"));
 }
 
@@ -445,7 +456,7 @@ MAGMAP_BENCH_CASE({"Map matching", "demo building, navigation route, no GNSS aft
                    "into a 0.5 m map; the navigation route (pause, backward and side steps) "
                    "navigated from a known start with GNSS off: DR, DR + map heading "
                    "(MapFieldReference), and MatchToMap over it (defaults: 5000 particles, 0.5 m "
-                   "updates, 10 m smoothing lag, seed 1)",
+                   "updates, 30 m smoothing lag, seed 1)",
                    BenchDemoRoute});
 MAGMAP_BENCH_CASE({"Map matching", "campus tour, map of building B floor 1",
                    "maps/campus.yaml: the survey-b lanes (off the column rows; truth reference with its floor, device profile) solved into a 0.5 m map "

@@ -6,10 +6,11 @@
 // navigator's NavResult, with or without the map's heading aid). Each
 // particle i carries a position p_i (ENU of the map, m), a heading offset
 // theta_i (rad, clockwise) and a step-length scale s_i, and, marginalised
-// analytically per particle (Rao-Blackwellised, a scalar Kalman filter per
-// component), the offsets b_i = (b_|F|, b_up) between this device's
+// analytically per particle (Rao-Blackwellised, a two-state Kalman filter
+// per component), the offsets b_i = (b_|F|, b_up) between this device's
 // magnetometer and the map (a residual calibration error, a survey made
-// with another phone).
+// with another phone) and the map's own error u_i at the particle (see the
+// measurement below).
 //
 // Motion (between DR epochs k-1 and k, d_k the DR displacement):
 //   p_i <- p_i + s_i R(theta_i) d_k,
@@ -44,10 +45,36 @@
 // levelled with the attitude filter's tilt (attitude.h: R_lvl_body, yaw not
 // needed), averaged over a window centred on the epoch:
 //   z = ( |m|, (R_lvl_body m)_up ),
-// against the map at the particle (bilinear over per-node |F| and F_U):
-//   z = h(p_i) + b_i + v,   v ~ N(0, diag(sigma_map^2(p_i) + sigma_meas^2)).
-// Per component, with the bias prediction (b, P_b) of the particle, the
-// innovation r = z - h - b has variance S = P_b + sigma_map^2 + sigma_meas^2
+// against the map at the particle (bilinear over per-node |F| and F_U),
+// per component:
+//   z = h(p_i) + b_i + s(p_i) u_i + v,   v ~ N(0, sigma_meas^2),
+//   s(p) = sqrt(c) sigma_map(p)   (c the map's variance scale, below),
+// b_i the device-minus-map offset (a random walk along the travel), u_i the
+// map's own error at the particle in units of its sigma: a first-order
+// Gauss-Markov process along the particle's travel L with unit variance
+// and correlation length D (`map_error_correlation_m`),
+//   u_i <- a u_i + sqrt(1 - a^2) n,   a = exp(-L / D),
+// so that consecutive measurements share the map's error at the place
+// instead of each drawing a fresh one (a non-stationary error field
+// e(p) = sigma(p) u(p) with a stationary unit field u; Rasmussen &
+// Williams, "Gaussian Processes for Machine Learning", 2006, Sec. 4.2).
+// (b_i, u_i) are marginalised per particle by a two-state Kalman filter
+// (Rao-Blackwellised; Doucet & Johansen 2009, Sec. 5.3); with D = 0 the
+// map error is drawn afresh at every update, the earlier model
+//   z = h + b + N(0, sigma_map^2 + sigma_meas^2).
+// Why it matters: with independent errors every update charges a place's
+// map uncertainty again (the -1/2 log S of its Gaussian), so over a stretch
+// where the map is vague (extrapolated beyond the survey) the cloud is
+// pulled, update after update, to a neighbouring place whose map is precise
+// and happens to fit (the campus bench's B floor: the corridor at y = 38 m,
+// 2.25 m beyond the last survey lane and 1 m north of a column row, loses
+// the cloud to the lane at 35.75 m on the row's mirrored side; the map is
+// 2-3 uT off in |F| there over 8 m). With the correlated error the
+// uncertainty is charged about once per correlation length and the place's
+// smooth misfit is learnt by u_i.
+// Per component, with the particle's predicted (b, u) and their covariance
+// P, the innovation r = z - h - b - s u has variance
+//   S = P_bb + 2 s P_bu + s^2 P_uu + sigma_meas^2
 // and the robust likelihood is the Gaussian-uniform mixture
 //   l(r) = (1 - eps) N(r; 0, S) + eps / W
 // (a disturbance the map does not hold, a passing trolley, flattens the
@@ -71,10 +98,17 @@
 // filtering", IEEE TAC 15(2), 1970: noise variances identified from the
 // innovation sequence), per component and measurement k
 //   c = argmax_c sum_k log l(r_k; a_k + c m_k),
-//   r_k = z_k - E[h(p_i) + b_i],  a_k = Var[h + b] + E[P_b] + sigma_meas^2,
+//   r_k = z_k - E[h(p_i) + b_i],  a_k = Var[h + b] + E[P_bb] + sigma_meas^2,
 //   m_k = E[sigma_map^2(p_i)]    (E, Var over the cloud on the map),
-// with l the robust mixture above, searched on a log grid over [c_min, 1];
-// the next measurements weigh with it.
+// with l the robust mixture above, searched on a log grid over [c_min, 1]:
+// the marginal prediction (u_i at its prior N(0, 1)), whose innovations are
+// N(0, a_k + c m_k) whatever D, a composite likelihood (Varin, Reid & Firth,
+// Statistica Sinica 21, 2011); the same statistic gates and judges the
+// fall-back below. The first pass weighs with the estimate so far (c = 1
+// for its first adapt_map_sigma_min_updates measurements); a second pass
+// (rerun_with_map_variance_scale) weighs every measurement with the first
+// pass's final c, so that the walk's first metres on the map, where the
+// cloud converges, do not weigh with the overstated sigma.
 // Consistency: each measurement's normalised innovation squared against
 // the cloud's predictive mean and variance (nis, ~1 when the map, its sigma
 // and the cloud agree) gates it (`max_update_nis`); when the median over the
@@ -164,11 +198,44 @@ struct MapMatcherOptions {
   // correlate along the route): 0.42 on the demo walk where the map's real
   // error gives 0.72, 0.05 on the campus floor for 0.11; the floor 0.2
   // keeps the campus map's sigma above its real error (1.28 vs 0.95 uT).
+  // (The solver's map of this session claims 4.5 uT for 0.62 uT real
+  // along the campus route, c = 0.02; the floor leaves it 3x overstated.
+  // A floor of 0.05 gave 1.10 against 1.27 m there in one trial; not
+  // adopted without a wider check.)
   // Before adapt_map_sigma_min_updates measurements on the map, c = 1.
   bool adapt_map_sigma = true;
   double min_map_variance_scale = 0.2;
   int adapt_map_sigma_min_updates = 20;
+  // A second pass with the first pass's estimated scale from the start (the
+  // run time doubles). The campus floor is entered once, from the stairs
+  // with the DR 4.8 m ahead, and its first 20 updates (10 m) are where the
+  // cloud must converge: one pass weighs them with the stated sigma (4.5
+  // uT claimed along the route against 0.62 uT real, the solver's working
+  // copy of session 6). Mapped-floor mean error, seeds 1-3, D = 30 m, 10 m
+  // lag: campus 1.55 -> 1.27 m; demo 0.60 -> 0.64 m (its map is entered at
+  // the start, from a known start position).
+  bool rerun_with_map_variance_scale = true;
   double max_coverage_m = 3.0;         // farther from the survey: off the map
+  // The correlation length D of the map's error along a particle's travel
+  // (the u_i of the header comment; 0: a fresh error at every update, the
+  // earlier model). What the likelihood must not count again at every
+  // 0.5-m update is the smooth misfit of a whole poorly observed stretch
+  // (the campus corridor's 2-3 uT over 8 m): metres to tens of metres. The
+  // map's normalised error at the true positions decorrelates faster (1/e
+  // in ~2 m on the campus floor, ~0.7 m on the demo; its small-scale part),
+  // but a D that short gains little. Bench, mapped-floor mean error over
+  // seeds 1-3 with the second pass and a 10 m lag, on the map solver's
+  // working copy of session 6 (campus B floor / demo building):
+  //   D = 0: 2.75 / 1.23 m,  2: 2.32 / 0.71,  5: 2.19 / 0.61,
+  //   10: 1.65 / 0.60,  20: 1.33 / 0.60,  30: 1.27 / 0.64,  50: 1.22 / 0.63
+  // (DR alone 4.12 / 1.39 m): the campus floor levels off from ~20-30 m,
+  // the demo from ~5 m. The synthetic test walk with a smooth 1-uT error
+  // (bumps 4-8 m wide) under a 3-uT claimed sigma: 0.33 m at 30 m against
+  // 1.67 m at 0. The cost: with an honest sigma (1 uT claimed for that
+  // error) and a DR drifting 34 degrees in 3 minutes, 2.31 m against 2.09
+  // m at D = 0 (10 m lag; the error state takes a little of the position
+  // signal).
+  double map_error_correlation_m = 30.0;
   bool single_floor_for_all = true;    // a one-floor map serves every floor
   // Device-minus-map offset of each component: prior and random walk.
   double bias_prior_sigma_uT = 3.0;
@@ -192,7 +259,15 @@ struct MapMatcherOptions {
   // previous update, clamped to these half-widths (s).
   double min_half_window_s = 0.1;
   double max_half_window_s = 0.75;
-  double smoothing_lag_m = 10.0;       // DR travel; 0: a causal filter
+  // The fixed lag (DR travel; 0: a causal filter). Measurements inform an
+  // earlier position as far as the errors they constrain stay correlated:
+  // the heading offset (heading_offset_correlation_m) and the map's error
+  // (map_error_correlation_m), both 30 m. Mapped-floor mean error, seeds
+  // 1-3, campus / demo: lag 5 m 1.30 / 0.62, 10 m 1.27 / 0.64, 15 m 1.15 /
+  // 0.52, 20 m 1.12 / 0.51, 30 m 1.05 / 0.49, 50 m 1.09 / 0.48 (with the
+  // earlier independent map errors, on the committed solver's map, 20 m had
+  // cost the campus floor 2.08 -> 2.32 m, seeds 1-3).
+  double smoothing_lag_m = 30.0;
   // Steps the DR classified as non-forward (backward, side steps) are the
   // least reliable part of it: the class may be wrong and the step-length
   // model is fitted to forward walking. For them each particle keeps the
@@ -239,8 +314,9 @@ struct MapMatchUpdate {
   // Normalised innovation squared of (|m|, m_up) against the cloud's
   // predictive mean and variance, mean of the two components (about 1 when
   // the map, its sigma and the cloud are consistent), with the map's
-  // variance scale of the moment (MapMatchSummary::map_variance_scale); NaN
-  // when not fused.
+  // variance scale of the moment (MapMatchSummary::map_variance_scale); the
+  // marginal prediction (the map's error u_i at its prior, not conditioned
+  // on the earlier measurements). NaN when not fused.
   double nis = NAN;
 };
 
@@ -268,8 +344,9 @@ struct MapMatchSummary {
   double final_heading_offset_deg = 0.0;
   double final_step_scale = 1.0;      // multiplies the DR's step scale
   double mean_correction_m = 0.0;     // mean |output - DR| over the epochs
-  // The map's variance scale c at the end of the walk (adapt_map_sigma; 1
-  // when off or before enough measurements).
+  // The map's variance scale c (adapt_map_sigma): the first pass's final
+  // estimate, which the second pass (rerun_with_map_variance_scale) used
+  // throughout; 1 when off or before enough measurements.
   double map_variance_scale = 1.0;
 };
 
