@@ -671,6 +671,7 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
           ceres::TAKE_OWNERSHIP);
     }
   };
+  constexpr double kHeadingSigmaRefit = 1.25;
   const bool robust_stage = s1.IsSolutionUsable() && options.loss != RobustLoss::kNone &&
                             options.max_iterations > sopt.max_num_iterations;
   if (s1.IsSolutionUsable() && options.estimate_heading_sigma && !robust_stage)
@@ -730,6 +731,27 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
       ceres::Solve(sopt, &problem, &s3);
       sum.iterations += static_cast<int>(s3.iterations.size()) - 1;
       last = &s3;
+      // Iterated to a fixed point (Koch 1999, sect. 3.6.4): when the
+      // solution without the bursts gives travel sigmas unlike the ones it
+      // was solved with (by more than kHeadingSigmaRefit), once more. On the
+      // demo survey, 5 % corrupted (seed 13), the estimate before the drop
+      // was 1.63 against 0.33 clean: the robust stage's first steps had all
+      // been rejected, and its headings were still those the bursts bent.
+      if (n_drop > 0 && options.estimate_heading_sigma && s3.IsSolutionUsable()) {
+        std::vector<double> before;
+        for (const TrackState& st : states) before.push_back(st.heading_sigma_factor);
+        estimate_heading_sigma();
+        bool moved = false;
+        for (std::size_t ti = 0; ti < states.size(); ++ti)
+          moved = moved || std::abs(std::log(states[ti].heading_sigma_factor / before[ti])) >
+                               std::log(kHeadingSigmaRefit);
+        if (moved) {
+          ceres::Solver::Summary s4;
+          ceres::Solve(sopt, &problem, &s4);
+          sum.iterations += static_cast<int>(s4.iterations.size()) - 1;
+          s3 = s4;
+        }
+      }
     }
   }
   if (options.select_roughness && !robust_stage)

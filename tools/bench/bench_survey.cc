@@ -153,12 +153,14 @@ struct DemoResult {
 };
 
 DemoResult RunDemo(double duration_s, double corrupt_fraction, bool with_profile,
-                   const MapSolverOptions& opt, bool remove_corrupted = false) {
+                   const MapSolverOptions& opt, bool remove_corrupted = false,
+                   unsigned corrupt_seed = 11) {
   const DemoWorld& w = Demo();
   sim::RouteSimulation survey = sim::SimulateScenarioRoute(
       w.scenario, *w.scene, Route(w.scenario, "survey"), 1, duration_s);
   AttachTruthReference(&survey);
-  if (corrupt_fraction > 0.0) Corrupt(&survey.log, corrupt_fraction, 11, remove_corrupted);
+  if (corrupt_fraction > 0.0)
+    Corrupt(&survey.log, corrupt_fraction, corrupt_seed, remove_corrupted);
   TrackOptions topt;
   topt.window_max_move_m = 0.25 * w.grid.spacing_m;
   SurveyTrack track = BuildSurveyTrack(survey.log, topt, nullptr);
@@ -344,6 +346,20 @@ std::vector<Measurement> DemoMeasurements(const BenchContext& ctx, bool with_pro
                      rel(b.nav_median_deg, c.nav_median_deg), "%"));
     m.push_back(Info("5 % corrupted against 5 % removed: difference of the node field median",
                      rel(b.field_median_uT, c.field_median_uT), "%"));
+    // Other burst patterns (seeds 12, 13): the worst of the three.
+    double worst_nav = rel(b.nav_median_deg, c.nav_median_deg);
+    double worst_change = rel(b.nav_median_deg, a.nav_median_deg);
+    for (unsigned seed : {12u, 13u}) {
+      const DemoResult bs = RunDemo(dur, 0.05, with_profile, opt, false, seed);
+      const DemoResult cs = RunDemo(dur, 0.05, with_profile, opt, true, seed);
+      worst_nav = std::max(worst_nav, rel(bs.nav_median_deg, cs.nav_median_deg));
+      worst_change = std::max(worst_change, rel(bs.nav_median_deg, a.nav_median_deg));
+    }
+    m.push_back(Info("5 % corrupted, burst seeds 11-13: worst change of the navigation median",
+                     worst_change, "%"));
+    m.push_back(Info("5 % corrupted against removed, burst seeds 11-13: worst difference of the "
+                     "navigation median",
+                     worst_nav, "%"));
   }
   return m;
 }
