@@ -427,8 +427,10 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
       std::make_unique<ceres::LossFunctionWrapper>(nullptr, ceres::TAKE_OWNERSHIP);
   // (Body tracks only: world-frame samples have no iron or heading for a
   // burst to bend, and the tiled solve, their usual path, has no stages.)
-  const bool robust_possible = HasBodyWindows(states) && options.loss != RobustLoss::kNone &&
-                               options.max_iterations > options.start_iterations;
+  // (The same test as the robust stage's below.)
+  const bool robust_possible =
+      HasBodyWindows(states) && options.loss != RobustLoss::kNone &&
+      options.max_iterations > std::max(1, std::min(options.start_iterations, options.max_iterations));
   const double rho_build =
       robust_possible && options.start_curvature_roughness_uT_per_m > 0.0
           ? std::min(options.start_curvature_roughness_uT_per_m,
@@ -723,7 +725,9 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
     if (n_drop > 0 || rho_changed) {
       // The travel sigmas again: the first estimate saw the headings the
       // bursts had bent.
-      if (n_drop > 0 && options.estimate_heading_sigma) estimate_heading_sigma();
+      // (And after a roughness change: a rougher map takes up more of the
+      // field, and the headings' residuals change with it.)
+      if (options.estimate_heading_sigma) estimate_heading_sigma();
       // A changed roughness moves the whole field: at least three more
       // iterations toward its minimum, whatever drop_outlier_iterations is.
       sopt.max_num_iterations =
@@ -737,7 +741,7 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
       // demo survey, 5 % corrupted (seed 13), the estimate before the drop
       // was 1.63 against 0.33 clean: the robust stage's first steps had all
       // been rejected, and its headings were still those the bursts bent.
-      if (n_drop > 0 && options.estimate_heading_sigma && s3.IsSolutionUsable()) {
+      if (options.estimate_heading_sigma && s3.IsSolutionUsable()) {
         std::vector<double> before;
         for (const TrackState& st : states) before.push_back(st.heading_sigma_factor);
         estimate_heading_sigma();

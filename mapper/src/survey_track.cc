@@ -74,29 +74,56 @@ AttitudeTrack RunAttitude(const SensorLog& log, const AttitudeOptions& options) 
 // relative rotations by b (t_j - t_k), whose symmetric mean is zero; the
 // turns' centripetal acceleration is in a_ref. The rotation taking m_k to
 // the vertical then corrects R_lvl_body(t_k), interpolated between epochs.
+// A sample enters a window only with a precise reference (sigma <=
+// kTiltRefSigmaMax_m: the second difference divides a position error by
+// 0.25 s^2, and a GNSS reference's metres would tilt it by degrees), a
+// finite reading, and in the same gyro segment as t_k (no gyro gap
+// between them). An epoch is corrected only when each half of its window
+// holds at least kTiltMinHalfShare of its ideal weight (log ends, gaps),
+// |m_k| is within kTiltMaxForceDev of g and the correction is below
+// kTiltMaxCorrection; between corrected epochs the correction is
+// interpolated, next to them held for at most a half window, elsewhere
+// the filter's tilt stays.
+constexpr double kTiltRefSigmaMax_m = 0.1;
+constexpr double kTiltMinHalfShare = 0.8;
+constexpr double kTiltMaxForceDev_mps2 = 1.0;
+constexpr double kTiltMaxCorrection_rad = 5.0 * kPi / 180.0;
+constexpr double kTiltGyroGap_s = 0.5;
+
 void SmoothTilt(const std::vector<Vec3Sample>& acc, const std::vector<Vec3Sample>& gyro,
                 const ReferenceTrajectory& ref, const Eigen::Vector3d& fwd,
                 const Eigen::Vector3d& fb, double mounting_offset_rad, double half_window_s,
                 AttitudeTrack* att) {
   if (att->t_s.size() < 2 || acc.size() < 2 || gyro.size() != att->t_s.size()) return;
-  // Gyro-only orientation at the gyro stamps (rate held over the interval).
+  // Gyro-only orientation at the gyro stamps (rate held over the interval)
+  // and its segments: a gap of kTiltGyroGap_s or more starts a new one.
   std::vector<Eigen::Quaterniond> q(gyro.size());
+  std::vector<int> segment(gyro.size(), 0);
   q[0].setIdentity();
   for (std::size_t i = 1; i < gyro.size(); ++i) {
     const double dt = gyro[i].t_s - gyro[i - 1].t_s;
-    const Eigen::Vector3d w = gyro[i - 1].v * (dt > 0.0 && dt < 0.5 ? dt : 0.0);
+    const bool gap = !(dt > 0.0 && dt < kTiltGyroGap_s) || !gyro[i - 1].v.allFinite();
+    segment[i] = segment[i - 1] + (gap ? 1 : 0);
+    const Eigen::Vector3d w = gap ? Eigen::Vector3d::Zero() : Eigen::Vector3d(gyro[i - 1].v * dt);
     const double a = w.norm();
     const Eigen::Quaterniond dq =
         a > 0.0 ? Eigen::Quaterniond(Eigen::AngleAxisd(a, w / a)) : Eigen::Quaterniond::Identity();
     q[i] = (q[i - 1] * dq).normalized();
   }
-  const auto gyro_at = [&](double t, const std::vector<Eigen::Quaterniond>& v) {
-    if (t <= gyro.front().t_s) return v.front();
-    if (t >= gyro.back().t_s) return v.back();
+  // The gyro interval holding t: index k - 1 of [t_{k-1}, t_k], -1 outside
+  // the stream or across a gap.
+  const auto interval_of = [&](double t) -> std::ptrdiff_t {
+    if (t < att->t_s.front() || t > att->t_s.back()) return -1;
     const auto it = std::upper_bound(att->t_s.begin(), att->t_s.end(), t);
-    const std::size_t k = static_cast<std::size_t>(it - att->t_s.begin());
-    const double dt = att->t_s[k] - att->t_s[k - 1];
-    return v[k - 1].slerp(dt > 0.0 ? (t - att->t_s[k - 1]) / dt : 0.0, v[k]);
+    const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(it - att->t_s.begin()),
+                                                att->t_s.size() - 1);
+    if (k == 0 || segment[k] != segment[k - 1]) return -1;
+    return static_cast<std::ptrdiff_t>(k - 1);
+  };
+  const auto q_at = [&](double t, std::ptrdiff_t i) {
+    const std::size_t k = static_cast<std::size_t>(i);
+    const double dt = att->t_s[k + 1] - att->t_s[k];
+    return q[k].slerp(dt > 0.0 ? (t - att->t_s[k]) / dt : 0.0, q[k + 1]);
   };
 
   // Heading offset of the level frame against the reference, every 0.5 s
@@ -125,70 +152,118 @@ void SmoothTilt(const std::vector<Vec3Sample>& acc, const std::vector<Vec3Sample
       c += theta_c[i];
       s += theta_s[i];
     }
-    if (lo == hi) {  // nearest estimate
-      const std::size_t i = std::min<std::size_t>(static_cast<std::size_t>(lo - theta_t.begin()),
-                                                  theta_t.size() - 1);
+    if (lo == hi) {  // none within the span: the nearest estimate
+      const std::size_t n = static_cast<std::size_t>(lo - theta_t.begin());
+      std::size_t i = std::min(n, theta_t.size() - 1);
+      if (n > 0 && (n == theta_t.size() || t - theta_t[n - 1] < theta_t[n] - t)) i = n - 1;
       c = theta_c[i];
       s = theta_s[i];
     }
     return std::atan2(s, c);
   };
 
-  // Per accelerometer sample: the specific force in the gyro frame and the
-  // reference's acceleration in the level frame (zero where it has none).
+  // Per accelerometer sample: the specific force in the gyro frame, the
+  // reference's acceleration in the level frame, its gyro segment, and
+  // whether it may enter a window at all.
   std::vector<Eigen::Vector3d> f_g(acc.size()), a_lvl(acc.size());
-  std::vector<double> theta_acc(acc.size());
+  std::vector<int> acc_segment(acc.size(), -1);
   for (std::size_t j = 0; j < acc.size(); ++j) {
     const double t = acc[j].t_s;
-    f_g[j] = gyro_at(t, q) * acc[j].v;
-    const PositionEstimate a = ref.At(t - d_ref), b = ref.At(t), c = ref.At(t + d_ref);
-    a_lvl[j].setZero();
-    if (a.valid && b.valid && c.valid) {
-      const Eigen::Vector2d a_en = (a.p_en_m - 2.0 * b.p_en_m + c.p_en_m) / (d_ref * d_ref);
-      const double th = theta_at(t);
-      // a_lvl = Rz(theta)^T a_enu
-      a_lvl[j] << std::cos(th) * a_en.x() + std::sin(th) * a_en.y(),
-          -std::sin(th) * a_en.x() + std::cos(th) * a_en.y(), 0.0;
+    const std::ptrdiff_t i = interval_of(t);
+    if (i < 0 || !acc[j].v.allFinite()) continue;
+    // Centred where it can be; at the reference's ends one-sided (the
+    // acceleration half a step earlier or later: a log that stops in a turn).
+    PositionEstimate a = ref.At(t - d_ref), b = ref.At(t), c = ref.At(t + d_ref);
+    if (b.valid && a.valid && !c.valid) {
+      c = b;
+      b = a;
+      a = ref.At(t - 2.0 * d_ref);
+    } else if (b.valid && !a.valid && c.valid) {
+      a = b;
+      b = c;
+      c = ref.At(t + 2.0 * d_ref);
     }
+    if (!a.valid || !b.valid || !c.valid ||
+        !(std::max({a.sigma_m, b.sigma_m, c.sigma_m}) <= kTiltRefSigmaMax_m))
+      continue;
+    const Eigen::Vector2d a_en = (a.p_en_m - 2.0 * b.p_en_m + c.p_en_m) / (d_ref * d_ref);
+    const double th = theta_at(t);
+    // a_lvl = Rz(theta)^T a_enu
+    a_lvl[j] << std::cos(th) * a_en.x() + std::sin(th) * a_en.y(),
+        -std::sin(th) * a_en.x() + std::cos(th) * a_en.y(), 0.0;
+    f_g[j] = q_at(t, i) * acc[j].v;
+    acc_segment[j] = segment[static_cast<std::size_t>(i)];
   }
+  // The ideal weight of a half window at the accelerometer's rate: the
+  // Hann window's half integrates to T/2.
+  std::vector<double> dts;
+  for (std::size_t j = 1; j < acc.size(); ++j)
+    if (acc[j].t_s > acc[j - 1].t_s) dts.push_back(acc[j].t_s - acc[j - 1].t_s);
+  if (dts.empty()) return;
+  const double dt_acc = Median(dts);
+  const double w_need = kTiltMinHalfShare * 0.5 * half_window_s / dt_acc;
 
-  // The correction (a rotation vector in the level frame) every 0.1 s.
+  // The correction (a rotation vector in the level frame) every 0.1 s; NaN
+  // where the epoch keeps the filter's tilt.
   const double dt_corr = 0.1;
   std::vector<double> corr_t;
   std::vector<Eigen::Vector3d> corr;
   std::size_t j0 = 0;
   for (double t = t0; t <= t1; t += dt_corr) {
+    corr_t.push_back(t);
+    corr.push_back(Eigen::Vector3d::Constant(NAN));
     while (j0 < acc.size() && acc[j0].t_s < t - half_window_s) ++j0;
-    const Eigen::Matrix3d L =
-        (att->At(t) * gyro_at(t, q).conjugate()).toRotationMatrix();  // gyro frame -> level(t)
+    const std::ptrdiff_t i = interval_of(t);
+    if (i < 0) continue;
+    const int seg = segment[static_cast<std::size_t>(i)];
+    const Eigen::Matrix3d L = (att->At(t) * q_at(t, i).conjugate()).toRotationMatrix();
     Eigen::Vector3d m = Eigen::Vector3d::Zero();
     double w_before = 0.0, w_after = 0.0;
     for (std::size_t j = j0; j < acc.size() && acc[j].t_s <= t + half_window_s; ++j) {
+      if (acc_segment[j] != seg) continue;  // across a gap, no precise reference, a bad sample
       const double u = (acc[j].t_s - t) / half_window_s;
       const double w = 0.5 * (1.0 + std::cos(kPi * u));
       m += w * (L * f_g[j] - a_lvl[j]);
       (u < 0.0 ? w_before : w_after) += w;
     }
-    // Both halves of the window present (a gap or an end leaves the filter's tilt).
-    const double w_half = 0.25 * half_window_s / 0.01;  // ~a quarter of a full 100-Hz half
-    const double w_need = std::min(w_half, 0.25 * (w_before + w_after));
-    if (w_before < w_need || w_after < w_need || m.norm() < 1.0) continue;
+    if (w_before < w_need || w_after < w_need) continue;
+    m /= w_before + w_after;
+    if (std::abs(m.norm() - kStandardGravity_mps2) > kTiltMaxForceDev_mps2) continue;
     const Eigen::Vector3d u = m.normalized();
     const Eigen::Vector3d axis = u.cross(Eigen::Vector3d::UnitZ());
-    const double sn = axis.norm(), cs = u.z();
-    corr_t.push_back(t);
-    corr.push_back(sn > 1e-12 ? Eigen::Vector3d(axis / sn * std::atan2(sn, cs))
-                              : Eigen::Vector3d::Zero());
+    const double sn = axis.norm(), angle = std::atan2(sn, u.z());
+    if (angle > kTiltMaxCorrection_rad) continue;
+    corr.back() = sn > 1e-12 ? Eigen::Vector3d(axis / sn * angle) : Eigen::Vector3d::Zero();
   }
-  if (corr_t.empty()) return;
+  // Applied between two corrected neighbouring epochs (interpolated);
+  // elsewhere the nearest corrected epoch's, held for at most a half
+  // window (the correction is correlated over seconds, and at a log's end
+  // or a gap the filter's own tilt can be degrees off in a turn: the demo
+  // survey cut at 180 s ends in one, 2.5-3.3 deg); beyond, the filter's.
+  std::vector<std::size_t> valid;
+  for (std::size_t e = 0; e < corr.size(); ++e)
+    if (corr[e].allFinite()) valid.push_back(e);
+  if (valid.empty()) return;
   std::size_t c = 0;
   for (std::size_t i = 0; i < att->t_s.size(); ++i) {
     const double t = att->t_s[i];
     while (c + 1 < corr_t.size() && corr_t[c + 1] <= t) ++c;
-    Eigen::Vector3d v = corr[c];
-    if (c + 1 < corr_t.size() && t > corr_t[c]) {
-      const double u = (t - corr_t[c]) / (corr_t[c + 1] - corr_t[c]);
+    Eigen::Vector3d v = Eigen::Vector3d::Zero();
+    if (corr[c].allFinite() && c + 1 < corr_t.size() && corr[c + 1].allFinite()) {
+      const double u = std::clamp((t - corr_t[c]) / (corr_t[c + 1] - corr_t[c]), 0.0, 1.0);
       v = (1.0 - u) * corr[c] + u * corr[c + 1];
+    } else {
+      const auto it = std::lower_bound(valid.begin(), valid.end(), c + 1);
+      double best = std::numeric_limits<double>::infinity();
+      if (it != valid.end() && corr_t[*it] - t < best) {
+        best = corr_t[*it] - t;
+        v = corr[*it];
+      }
+      if (it != valid.begin() && t - corr_t[*(it - 1)] < best) {
+        best = t - corr_t[*(it - 1)];
+        v = corr[*(it - 1)];
+      }
+      if (!(best <= half_window_s)) continue;
     }
     const double a = v.norm();
     if (a > 0.0)

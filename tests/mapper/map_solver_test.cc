@@ -339,9 +339,18 @@ TEST(MapSolverTest, BurstsOfCorruptedSamplesAreDroppedBeforeTheIronSettles) {
   bad.outlier_fraction = 0.05;
   bad.outlier_uT = 40.0;
   bad.burst_s = 2.0;
-  const SynthErrors ref = SolveSynth(clean, MapSolverOptions{});
-  const SynthErrors dropped = SolveSynth(bad, MapSolverOptions{});
-  MapSolverOptions keep;
+  // One stage at 3 uT/m, where a kept burst bends the solution: at the
+  // defaults (8 uT/m after a start at 3, the travel sigmas estimated again
+  // after the switch) the same bursts kept under the loss move the heading
+  // offset by only 0.017 deg, and the test could not see the dropping
+  // (MapSolverTest.ARoughMapStartsSmoothSoBurstsAreNotFitted checks the
+  // start).
+  MapSolverOptions base;
+  base.curvature_roughness_uT_per_m = 3.0;
+  base.start_curvature_roughness_uT_per_m = 0.0;
+  const SynthErrors ref = SolveSynth(clean, base);
+  const SynthErrors dropped = SolveSynth(bad, base);
+  MapSolverOptions keep = base;
   keep.drop_outlier_scales = 0.0;
   const SynthErrors kept = SolveSynth(bad, keep);
   const TrackSolution& r = ref.solution.summary.tracks.front();
@@ -729,6 +738,28 @@ TEST(SurveyTrackTest, TiltIsSmoothedOfflineAgainstTheWalkingAccelerations) {
   ASSERT_GT(a.samples.size(), 1000u);
   EXPECT_LT(ea, kSmoothedTiltMax_deg);
   EXPECT_GT(eb, kFilterTiltMin_deg);  // the walk does tilt the filter: the test sees the smoothing
+}
+
+// A reference of metres (GNSS outdoors, a trajectory of 1-m sigma with
+// 1-m noise): its second difference would tilt the vertical by degrees, so
+// the smoothing leaves the filter's tilt (reviewed: 1-m white noise on a 1-Hz
+// reference had taken the survey's tilt error from 0.88 to 5.2 deg).
+TEST(SurveyTrackTest, TiltIsLeftToTheFilterWhereTheReferenceIsImprecise) {
+  std::unique_ptr<DemoSurvey> d = SimulateDemoSurvey(120.0);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  for (ReferencePoint& r : d->sim.log.reference) {
+    r.east_m += n01(rng);
+    r.north_m += n01(rng);
+  }
+  TrackOptions smooth, causal;
+  smooth.reference_options.trajectory_sigma_m = 1.0;
+  causal.reference_options.trajectory_sigma_m = 1.0;
+  causal.tilt_half_window_s = 0.0;
+  const double ea = WindowTiltErrorRms_deg(BuildSurveyTrack(d->sim.log, smooth, nullptr), d->sim.truth);
+  const double eb = WindowTiltErrorRms_deg(BuildSurveyTrack(d->sim.log, causal, nullptr), d->sim.truth);
+  std::printf("imprecise reference: smoothed %.3f deg, filter %.3f deg\n", ea, eb);
+  EXPECT_NEAR(ea, eb, 1e-6);
 }
 
 // Bursts of corrupted samples (2 s, 20-60 uT, an elevator passing) and a

@@ -161,6 +161,7 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
   TrackOptions& t = c->track;
   std::map<std::string, double*> num = {
       {"curvature_roughness_uT_per_m", &s.curvature_roughness_uT_per_m},
+      {"start_curvature_roughness_uT_per_m", &s.start_curvature_roughness_uT_per_m},
       {"gradient_roughness_uT", &s.gradient_roughness_uT},
       {"roughness_holdout_block_s", &s.roughness_holdout_block_s},
       {"roughness_factor_max", &s.roughness_factor_max},
@@ -278,6 +279,7 @@ nlohmann::json SettingsJson(const SolveConfig& c) {
   const MapSolverOptions& s = c.solver;
   const TrackOptions& t = c.track;
   return {{"curvature_roughness_uT_per_m", s.curvature_roughness_uT_per_m},
+          {"start_curvature_roughness_uT_per_m", s.start_curvature_roughness_uT_per_m},
           {"gradient_roughness_uT", s.gradient_roughness_uT},
           {"select_roughness", s.select_roughness},
           {"roughness_holdout_block_s", s.roughness_holdout_block_s},
