@@ -74,10 +74,12 @@ AttitudeTrack RunAttitude(const SensorLog& log, const AttitudeOptions& options) 
 // relative rotations by b (t_j - t_k), whose symmetric mean is zero; the
 // turns' centripetal acceleration is in a_ref. The rotation taking m_k to
 // the vertical then corrects R_lvl_body(t_k), interpolated between epochs.
-// A sample enters a window only with a precise reference (sigma <=
-// kTiltRefSigmaMax_m: the second difference divides a position error by
-// 0.25 s^2, and a GNSS reference's metres would tilt it by degrees), a
-// finite reading, and in the same gyro segment as t_k (no gyro gap
+// A sample enters a window only with a reference whose acceleration
+// means something: a trajectory of sigma <= kTiltRefSigmaMax_m (the second
+// difference divides a position error by 0.25 s^2: a trajectory or GNSS
+// reference with metres of independent error would tilt it by degrees) or
+// checkpoints (joined by the dead-reckoned shape: off by their sigma, but
+// smooth; GNSS references are not used at all), a finite reading, and in the same gyro segment as t_k (no gyro gap
 // between them). An epoch is corrected only when each half of its window
 // holds at least kTiltMinHalfShare of its ideal weight (log ends, gaps),
 // |m_k| is within kTiltMaxForceDev of g and the correction is below
@@ -95,6 +97,11 @@ void SmoothTilt(const std::vector<Vec3Sample>& acc, const std::vector<Vec3Sample
                 const Eigen::Vector3d& fb, double mounting_offset_rad, double half_window_s,
                 AttitudeTrack* att) {
   if (att->t_s.size() < 2 || acc.size() < 2 || gyro.size() != att->t_s.size()) return;
+  // GNSS fixes are independent metres: no acceleration from them.
+  if (ref.kind() == ReferenceKind::kGnss) return;
+  // Checkpoints are joined by the dead-reckoned shape: metres off in
+  // position (their sigma) but smooth, its turns the walk's own.
+  const bool smooth_shape = ref.kind() == ReferenceKind::kCheckpoints;
   // Gyro-only orientation at the gyro stamps (rate held over the interval)
   // and its segments: a gap of kTiltGyroGap_s or more starts a new one.
   std::vector<Eigen::Quaterniond> q(gyro.size());
@@ -183,8 +190,9 @@ void SmoothTilt(const std::vector<Vec3Sample>& acc, const std::vector<Vec3Sample
       b = c;
       c = ref.At(t + 2.0 * d_ref);
     }
-    if (!a.valid || !b.valid || !c.valid ||
-        !(std::max({a.sigma_m, b.sigma_m, c.sigma_m}) <= kTiltRefSigmaMax_m))
+    if (!a.valid || !b.valid || !c.valid || !(smooth_shape || std::max({a.sigma_m, b.sigma_m,
+                                                                         c.sigma_m}) <=
+                                                                    kTiltRefSigmaMax_m))
       continue;
     const Eigen::Vector2d a_en = (a.p_en_m - 2.0 * b.p_en_m + c.p_en_m) / (d_ref * d_ref);
     const double th = theta_at(t);
