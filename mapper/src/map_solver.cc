@@ -425,14 +425,16 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
   // rescaled to the map's roughness once the outliers are out.
   auto curvature_scale =
       std::make_unique<ceres::LossFunctionWrapper>(nullptr, ceres::TAKE_OWNERSHIP);
-  // (Body tracks only: world-frame samples have no iron or heading for a
-  // burst to bend, and the tiled solve, their usual path, has no stages.)
-  // (The same test as the robust stage's below.)
-  const bool robust_possible =
-      HasBodyWindows(states) && options.loss != RobustLoss::kNone &&
-      options.max_iterations > std::max(1, std::min(options.start_iterations, options.max_iterations));
+  // Stage 1's iterations, and whether a robust stage follows (if stage 1
+  // succeeds); the continuation is for body tracks only: world-frame
+  // samples have no iron or heading for a burst to bend, and the tiled
+  // solve, their usual path, has no stages.
+  const int stage1_iterations =
+      std::max(1, std::min(options.start_iterations, options.max_iterations));
+  const bool robust_planned =
+      options.loss != RobustLoss::kNone && options.max_iterations > stage1_iterations;
   const double rho_build =
-      robust_possible && options.start_curvature_roughness_uT_per_m > 0.0
+      robust_planned && HasBodyWindows(states) && options.start_curvature_roughness_uT_per_m > 0.0
           ? std::min(options.start_curvature_roughness_uT_per_m,
                      options.curvature_roughness_uT_per_m)
           : options.curvature_roughness_uT_per_m;
@@ -629,7 +631,7 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
                           options.max_iterations > options.start_iterations;
   if (soft_later)
     for (double* b : soft_held) problem.SetParameterBlockConstant(b);
-  sopt.max_num_iterations = std::max(1, std::min(options.start_iterations, options.max_iterations));
+  sopt.max_num_iterations = stage1_iterations;
   sopt.callbacks = {&cb1};
   ceres::Solve(sopt, &problem, &s1);
   sum.iterations = stage0_iterations + static_cast<int>(s1.iterations.size()) - 1;
@@ -674,8 +676,7 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
     }
   };
   constexpr double kHeadingSigmaRefit = 1.25;
-  const bool robust_stage = s1.IsSolutionUsable() && options.loss != RobustLoss::kNone &&
-                            options.max_iterations > sopt.max_num_iterations;
+  const bool robust_stage = s1.IsSolutionUsable() && robust_planned;
   if (s1.IsSolutionUsable() && options.estimate_heading_sigma && !robust_stage)
     estimate_heading_sigma();
   if (robust_stage) {

@@ -21,6 +21,15 @@ double Median(std::vector<double> v) {
   return v[mid];
 }
 
+// Spherical interpolation of the orientations q at stamps t_s within
+// [t_s[k], t_s[k + 1]].
+Eigen::Quaterniond SlerpWithin(const std::vector<double>& t_s,
+                               const std::vector<Eigen::Quaterniond>& q, std::size_t k,
+                               double t) {
+  const double dt = t_s[k + 1] - t_s[k];
+  return q[k].slerp(dt > 0.0 ? (t - t_s[k]) / dt : 0.0, q[k + 1]);
+}
+
 // Gyro-referenced attitude at the gyro time stamps.
 struct AttitudeTrack {
   std::vector<double> t_s;
@@ -32,20 +41,18 @@ struct AttitudeTrack {
     if (t <= t_s.front()) return q_lvl_body.front();
     if (t >= t_s.back()) return q_lvl_body.back();
     const auto it = std::upper_bound(t_s.begin(), t_s.end(), t);
-    const std::size_t k = static_cast<std::size_t>(it - t_s.begin());
-    const double dt = t_s[k] - t_s[k - 1];
-    const double u = dt > 0.0 ? (t - t_s[k - 1]) / dt : 0.0;
-    return q_lvl_body[k - 1].slerp(u, q_lvl_body[k]);
+    return SlerpWithin(t_s, q_lvl_body, static_cast<std::size_t>(it - t_s.begin()) - 1, t);
   }
 };
 
-AttitudeTrack RunAttitude(const SensorLog& log, const AttitudeOptions& options) {
+AttitudeTrack RunAttitude(const std::vector<Vec3Sample>& acc, const std::vector<Vec3Sample>& gyro,
+                          const AttitudeOptions& options) {
   AttitudeTrack out;
-  out.t_s.reserve(log.gyro_radps.size());
-  out.q_lvl_body.reserve(log.gyro_radps.size());
+  out.t_s.reserve(gyro.size());
+  out.q_lvl_body.reserve(gyro.size());
   // Gaps are not integrated over; the heading knots absorb the jump.
-  LogAttitudeReplay att(log.acc_mps2, options);
-  for (const Vec3Sample& g : log.gyro_radps) {
+  LogAttitudeReplay att(acc, options);
+  for (const Vec3Sample& g : gyro) {
     att.Advance(g);
     out.t_s.push_back(g.t_s);
     out.q_lvl_body.push_back(att.estimator().q_lvl_body());
@@ -128,9 +135,7 @@ void SmoothTilt(const std::vector<Vec3Sample>& acc, const std::vector<Vec3Sample
     return static_cast<std::ptrdiff_t>(k - 1);
   };
   const auto q_at = [&](double t, std::ptrdiff_t i) {
-    const std::size_t k = static_cast<std::size_t>(i);
-    const double dt = att->t_s[k + 1] - att->t_s[k];
-    return q[k].slerp(dt > 0.0 ? (t - att->t_s[k]) / dt : 0.0, q[k + 1]);
+    return SlerpWithin(att->t_s, q, static_cast<std::size_t>(i), t);
   };
 
   // Heading offset of the level frame against the reference, every 0.5 s
@@ -449,6 +454,11 @@ SurveyTrack BuildSurveyTrack(const SensorLog& log, const TrackOptions& options,
   track.mag_noise_uT = std::max(std::isfinite(noise) ? noise : 0.5, options.min_mag_noise_uT);
   track.stats.mag_noise_uT = track.mag_noise_uT;
 
+  // The forward axis (and its fallback) in the body frame, for the tilt
+  // smoothing's heading offset and the direction-of-travel observations.
+  Eigen::Vector3d fwd = options.forward_axis_body, fb = options.fallback_axis_body;
+  if (!fwd.allFinite() || !fb.allFinite()) DefaultForwardAxes(log.axes, &fwd, &fb);
+
   AttitudeTrack att;
   if (track.frame == MagFrame::kBody) {
     if (options.remove_still_gyro_bias) {
@@ -462,17 +472,17 @@ SurveyTrack BuildSurveyTrack(const SensorLog& log, const TrackOptions& options,
       track.still_intervals = still.size();
       if (n > 0) track.gyro_bias_removed_radps = sum / static_cast<double>(n);
     }
-    SensorLog corrected;
-    corrected.acc_mps2 = log.acc_mps2;
-    corrected.gyro_radps = log.gyro_radps;
-    for (Vec3Sample& g : corrected.gyro_radps) g.v -= track.gyro_bias_removed_radps;
-    att = RunAttitude(corrected, options.attitude);
-    if (options.tilt_half_window_s > 0.0) {
-      Eigen::Vector3d fwd = options.forward_axis_body, fb = options.fallback_axis_body;
-      if (!fwd.allFinite() || !fb.allFinite()) DefaultForwardAxes(log.axes, &fwd, &fb);
-      SmoothTilt(corrected.acc_mps2, corrected.gyro_radps, ref, fwd, fb,
-                 options.mounting_offset_rad, options.tilt_half_window_s, &att);
+    // The gyro with the still intervals' bias out (a copy only then).
+    std::vector<Vec3Sample> gyro_corrected;
+    if (track.gyro_bias_removed_radps.squaredNorm() > 0.0) {
+      gyro_corrected = log.gyro_radps;
+      for (Vec3Sample& g : gyro_corrected) g.v -= track.gyro_bias_removed_radps;
     }
+    const std::vector<Vec3Sample>& gyro = gyro_corrected.empty() ? log.gyro_radps : gyro_corrected;
+    att = RunAttitude(log.acc_mps2, gyro, options.attitude);
+    if (options.tilt_half_window_s > 0.0)
+      SmoothTilt(log.acc_mps2, gyro, ref, fwd, fb, options.mounting_offset_rad,
+                 options.tilt_half_window_s, &att);
   }
 
   FloorAssigner floors(log, options);
@@ -507,8 +517,6 @@ SurveyTrack BuildSurveyTrack(const SensorLog& log, const TrackOptions& options,
 
   // Direction of travel on straight stretches (body tracks only).
   if (track.frame == MagFrame::kBody) {
-    Eigen::Vector3d fwd = options.forward_axis_body, fb = options.fallback_axis_body;
-    if (!fwd.allFinite() || !fb.allFinite()) DefaultForwardAxes(log.axes, &fwd, &fb);
     const double w = options.heading_window_s;
     std::size_t ig = 0;
     for (double ta = track.t_begin_s; ta + w <= track.t_end_s; ta += w) {

@@ -603,6 +603,40 @@ TEST(MapSolverTest, RoughnessByHoldOutFollowsARoughField) {
   ExpectRoughnessMovesToward(f, 0.75, true);
 }
 
+// The demo building's survey simulated for `duration_s`, with the truth as
+// its reference trajectory (every 10th truth row).
+struct DemoSurvey {
+  GeomagneticModel model = GeomagneticModel::LoadDefault();
+  sim::Scenario scenario;
+  std::unique_ptr<sim::MagneticScene> scene;
+  sim::RouteSimulation sim;
+
+  // The device's mean height over the walk (the map's plane).
+  double MeanHeight_m() const {
+    double h = 0.0;
+    for (const sim::TruthRow& t : sim.truth) h += t.pose.p_enu_m.z();
+    return h / static_cast<double>(sim.truth.size());
+  }
+};
+
+std::unique_ptr<DemoSurvey> SimulateDemoSurvey(double duration_s) {
+  auto d = std::make_unique<DemoSurvey>();
+  d->scenario = sim::LoadScenario(test::SourcePath("maps/demo-building.yaml"));
+  d->scene = std::make_unique<sim::MagneticScene>(sim::BuildScene(d->scenario, d->model));
+  for (const sim::RouteSpec& r : d->scenario.routes)
+    if (r.name == "survey") d->sim = sim::SimulateScenarioRoute(d->scenario, *d->scene, r, 1, duration_s);
+  d->sim.log.reference.clear();
+  for (std::size_t k = 0; k < d->sim.truth.size(); k += 10) {
+    ReferencePoint r;
+    r.t_s = d->sim.truth[k].t_s;
+    r.has_local = true;
+    r.east_m = d->sim.truth[k].pose.p_enu_m.x();
+    r.north_m = d->sim.truth[k].pose.p_enu_m.y();
+    d->sim.log.reference.push_back(r);
+  }
+  return d;
+}
+
 // The uncertainty calibration of the issue: on the simulator's truth,
 // |delta - delta_true| <= 2 sigma at >= 90 % of the nodes within 1 m of the
 // survey path. The first four minutes of the demo building's survey (its
@@ -611,31 +645,15 @@ constexpr double kFieldWithin2SigmaMin = 0.90;
 constexpr double kFieldWithin2SigmaMax = 0.99;
 
 TEST(MapSolverTest, DeviationUncertaintyIsCalibratedOnSimulatorTruth) {
-  const GeomagneticModel model = GeomagneticModel::LoadDefault();
-  const sim::Scenario sc = sim::LoadScenario(test::SourcePath("maps/demo-building.yaml"));
-  const sim::MagneticScene scene = sim::BuildScene(sc, model);
-  const sim::RouteSpec* route = nullptr;
-  for (const sim::RouteSpec& r : sc.routes)
-    if (r.name == "survey") route = &r;
-  ASSERT_NE(route, nullptr);
-  sim::RouteSimulation sim = sim::SimulateScenarioRoute(sc, scene, *route, 1, 240.0);
-  sim.log.reference.clear();
-  for (std::size_t k = 0; k < sim.truth.size(); k += 10) {
-    ReferencePoint r;
-    r.t_s = sim.truth[k].t_s;
-    r.has_local = true;
-    r.east_m = sim.truth[k].pose.p_enu_m.x();
-    r.north_m = sim.truth[k].pose.p_enu_m.y();
-    sim.log.reference.push_back(r);
-  }
-  const SurveyTrack track = BuildSurveyTrack(sim.log, TrackOptions{}, nullptr);
+  const std::unique_ptr<DemoSurvey> d = SimulateDemoSurvey(240.0);
+  ASSERT_FALSE(d->sim.truth.empty());  // the scenario has its survey route
+  const sim::MagneticScene& scene = *d->scene;
+  const SurveyTrack track = BuildSurveyTrack(d->sim.log, TrackOptions{}, nullptr);
   const GridSpec g = GridSpec::FromExtent(-1.0, -1.0, 57.0, 11.0, 0.5);
   const Eigen::Vector3d earth = scene.earth().f0_enu_uT;
   const MapSolution sol = SolveSurveyMap({track}, {{0, 0.0, g}}, earth);
   const FloorMap& f = sol.map.floors.front();
-  double h = 0.0;
-  for (const sim::TruthRow& t : sim.truth) h += t.pose.p_enu_m.z();
-  h /= static_cast<double>(sim.truth.size());
+  const double h = d->MeanHeight_m();
   const double decl0 = std::atan2(earth.x(), earth.y());
   const std::vector<double>& cov = f.FindLayer(layer::kCoverage)->values;
   const std::vector<double>& dev = f.FindLayer(layer::kDeviation)->values;
@@ -674,33 +692,6 @@ TEST(MapSolverTest, DeviationUncertaintyIsCalibratedOnSimulatorTruth) {
     EXPECT_GE(share, kFieldWithin2SigmaMin) << "component " << a;
     EXPECT_LE(share, kFieldWithin2SigmaMax) << "component " << a;
   }
-}
-
-// The demo building's survey simulated for `duration_s`, with the truth as
-// its reference trajectory (every 10th truth row).
-struct DemoSurvey {
-  GeomagneticModel model = GeomagneticModel::LoadDefault();
-  sim::Scenario scenario;
-  std::unique_ptr<sim::MagneticScene> scene;
-  sim::RouteSimulation sim;
-};
-
-std::unique_ptr<DemoSurvey> SimulateDemoSurvey(double duration_s) {
-  auto d = std::make_unique<DemoSurvey>();
-  d->scenario = sim::LoadScenario(test::SourcePath("maps/demo-building.yaml"));
-  d->scene = std::make_unique<sim::MagneticScene>(sim::BuildScene(d->scenario, d->model));
-  for (const sim::RouteSpec& r : d->scenario.routes)
-    if (r.name == "survey") d->sim = sim::SimulateScenarioRoute(d->scenario, *d->scene, r, 1, duration_s);
-  d->sim.log.reference.clear();
-  for (std::size_t k = 0; k < d->sim.truth.size(); k += 10) {
-    ReferencePoint r;
-    r.t_s = d->sim.truth[k].t_s;
-    r.has_local = true;
-    r.east_m = d->sim.truth[k].pose.p_enu_m.x();
-    r.north_m = d->sim.truth[k].pose.p_enu_m.y();
-    d->sim.log.reference.push_back(r);
-  }
-  return d;
 }
 
 // RMS angle (deg) between the windows' vertical in the body frame and the
@@ -790,9 +781,7 @@ TEST(MapSolverTest, ARoughMapStartsSmoothSoBurstsAreNotFitted) {
   }
   const GridSpec g = GridSpec::FromExtent(-1.0, -1.0, 57.0, 11.0, 0.5);
   const Eigen::Vector3d earth = d->scene->earth().f0_enu_uT;
-  double h = 0.0;
-  for (const sim::TruthRow& t : d->sim.truth) h += t.pose.p_enu_m.z();
-  h /= static_cast<double>(d->sim.truth.size());
+  const double h = d->MeanHeight_m();
   // Median field vector error at the nodes within 1 m of the path.
   const auto node_error = [&](const MapSolution& sol) {
     const FloorMap& f = sol.map.floors.front();
