@@ -26,6 +26,7 @@ magmap_add_library(navcore
     src/reader_nmea.cc
     src/sensor_log.cc
     src/step_detector.cc
+    src/step_interpolation.cc
     src/step_length.cc
     src/site_map.cc
     src/time.cc

@@ -72,6 +72,7 @@ add_dependencies(calibrate_cli_test magmap)
 
 magmap_add_test(navcore_nav
   SOURCES navcore/nav_components_test.cc navcore/pdr_filter_test.cc navcore/map_aided_test.cc
+          navcore/step_interpolation_test.cc
   LIBS magmap::navcore)
 magmap_add_test(navcore_field_fit SOURCES navcore/field_fit_test.cc LIBS magmap::navcore)
 magmap_add_test(navcore_map_matcher SOURCES navcore/map_matcher_test.cc LIBS magmap::navcore)

@@ -22,8 +22,8 @@ step_length:
   b_m_per_hz: 0.25
   c_m_per_var: 0.0
   weinberg_k: 0.45
-  backward_factor: 1.0        # backward steps: this times the model's length (0.6 typical)
-  side_factor: 1.0            # side steps (left/right; 0.5 typical)
+  backward_factor: 0.6        # backward steps: this times the model's length (gait studies: 0.6-0.7)
+  side_factor: 0.5            # side steps (left/right; about half)
 noise:
   gyro_arw_deg_sqrt_s: 0.2
   gyro_bias_rw_deg_s_sqrt_s: 0.00573   # 1e-4 rad/s/sqrt(s): a phone MEMS gyro warming (0.34 deg/s per sqrt(hour))

@@ -198,7 +198,7 @@ NavigatorOptions NavOptions(const MatchWorld& w) {
 }
 
 AccuracyReport Judge(const std::vector<TrajectoryPoint>& pts, const Track& truth) {
-  return EvaluateTrack(TrackFromTrajectory(pts), truth);
+  return EvaluateTrack(OutputTrack(pts), truth);
 }
 
 // The truth restricted to the mapped floor (every 10th sample, as

@@ -136,7 +136,7 @@ NavRun RunScenario(const std::string& name, const std::string& route, std::uint6
   NavResult r;
   run.nav_s = TimeSeconds([&] { r = Navigate(rs.log, o); });
   run.imu_samples = rs.log.gyro_radps.size() + rs.log.acc_mps2.size() + rs.log.mag_uT.size();
-  const Track est = TrackFromTrajectory(r.points);
+  const Track est = OutputTrack(r.points);
   const Track truth = SimTruthTrack(rs);
   run.acc = EvaluateTrack(est, truth);
   run.summary = r.summary;

@@ -56,12 +56,19 @@ inline void AttachTruthReference(sim::RouteSimulation* rs) {
   }
 }
 
+// A trajectory as `magmap navigate` writes it: each step spread over its
+// duration (InterpolateBetweenSteps), then as a Track for EvaluateTrack.
+inline Track OutputTrack(std::vector<TrajectoryPoint> points) {
+  InterpolateBetweenSteps(&points);
+  return TrackFromTrajectory(points);
+}
+
 // A real log's navigation scored at its reference points after the first
 // (the first is the start it was given; the later ones are truth only):
 // the IPIN score, the checkpoint errors and the POSI on a wrong floor.
 inline AccuracyReport ScoreAtLaterReferences(const std::vector<TrajectoryPoint>& points,
                                              const SensorLog& log) {
-  Track est = TrackFromTrajectory(points);
+  Track est = OutputTrack(points);
   for (std::size_t i = 0; i < points.size(); ++i) {
     est.points[i].has_floor = true;
     est.points[i].floor = points[i].floor;

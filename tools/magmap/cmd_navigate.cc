@@ -35,6 +35,7 @@ struct NavigateArgs {
   std::string site;
   std::int64_t map_version = -1;  // -1: the latest
   bool no_map_match = false;
+  bool steps_only = false;  // positions as the filter holds them (a staircase between steps)
   int particles = MapMatcherOptions{}.particles;
   std::uint64_t seed = 1;
 };
@@ -199,6 +200,9 @@ void RunNavigate(const NavigateArgs& a) {
   }
   const double map_share =
       compass_windows > 0 ? static_cast<double>(map_used) / compass_windows : 0.0;
+  // Between two steps the walker moves on while the filter holds: spread
+  // each step over its duration (navigator.h, InterpolateBetweenSteps).
+  if (!a.steps_only) InterpolateBetweenSteps(&r.points);
   std::fprintf(stderr, "[3/3] writing %s\n", a.out_path.c_str());
   WriteTrajectory(r.points, out_format, a.out_path, log.start_unix_s);
   const NavSummary& s = r.summary;
@@ -352,6 +356,9 @@ void AddNavigateCommand(CLI::App& app) {
   cmd->add_flag("--use-reference-points", a->use_reference,
                 "Fuse the log's reference points after the first (normally ground truth)");
   cmd->add_flag("--smooth", a->smooth, "Rauch-Tung-Striebel smoothing (offline)");
+  cmd->add_flag("--steps-only", a->steps_only,
+                "Positions as the filter holds them: moved at the steps only (default: each step "
+                "spread over its duration, which looks one step ahead)");
   cmd->add_option("--start-lat", a->start_lat, "Start latitude (when no GNSS or reference point)");
   cmd->add_option("--start-lon", a->start_lon, "Start longitude");
   cmd->add_option("--start-azimuth", a->start_azimuth, "Start walking azimuth, degrees from true north");

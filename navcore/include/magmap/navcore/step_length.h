@@ -34,12 +34,12 @@ struct StepLengthModel {
   double max_length_m = 1.6;
   // Backward and side steps are shorter than forward ones at the same
   // cadence (about 30-40 % shorter backward, about half sideways, in gait
-  // studies); the model's length is scaled by these for them. Off (1) by
-  // default for now: 0.6 / 0.5 halve the demo walk's DR error (mean 1.41 ->
-  // 0.60 m), but map matching then no longer improves on that DR (issue #9,
-  // docs/navigation.md), and the two are to be switched on together.
-  double backward_factor = 1.0;
-  double side_factor = 1.0;
+  // studies; the simulator's walker takes 0.6 and 0.5); the model's length
+  // is scaled by these for them. The demo walk (7 backward, 10 side steps
+  // in 170 m), DR without the map, mean error 1.46 m at 1 / 1, 0.53 m at
+  // 0.6 / 0.5 (each step spread over its duration, InterpolateBetweenSteps).
+  double backward_factor = 0.6;
+  double side_factor = 0.5;
 
   double Length(const StepEvent& step) const;
 };
