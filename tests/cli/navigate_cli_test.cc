@@ -122,6 +122,59 @@ TEST_F(NavigateCliTest, EvaluateReportsTheErrorsAgainstTheTruth) {
   EXPECT_NE(text.out.find("horizontal error"), std::string::npos);
 }
 
+// The written positions spread each step over its duration; --steps-only
+// writes the filter's staircase. The step rows are the same in both files;
+// between two steps a spread row lies on the way from one step's position
+// to the next, on average half a step (0.35 m at 0.7 m steps) ahead of
+// the held one (StepInterpolationTest checks it against the truth).
+TEST_F(NavigateCliTest, StepsAreSpreadOverTheirDurationUnlessStepsOnly) {
+  const std::string spread = *dir_ + "/traj_spread.csv", held = *dir_ + "/traj_held.csv";
+  ASSERT_EQ(RunMagmap({"navigate", *dir_ + "/walk.csv", "--out", spread}).exit_code, 0);
+  ASSERT_EQ(RunMagmap({"navigate", *dir_ + "/walk.csv", "--out", held, "--steps-only"}).exit_code, 0);
+  struct Row {
+    double t, e, n;
+    bool step;
+  };
+  const auto load = [](const std::string& path) {
+    std::ifstream in(path);
+    std::string line;
+    std::getline(in, line);
+    std::vector<Row> rows;
+    while (std::getline(in, line)) {
+      std::stringstream ss(line);
+      std::vector<std::string> c;
+      for (std::string x; std::getline(ss, x, ',');) c.push_back(x);
+      rows.push_back({std::stod(c[0]), std::stod(c[3]), std::stod(c[4]), c[12] == "1"});
+    }
+    return rows;
+  };
+  const std::vector<Row> s = load(spread), h = load(held);
+  ASSERT_EQ(s.size(), h.size());
+  double ahead_sum = 0.0;
+  int between = 0;
+  std::size_t prev_step = 0;
+  for (std::size_t i = 1; i < h.size(); ++i) {
+    if (!h[i].step) continue;
+    EXPECT_NEAR(s[i].e, h[i].e, 1e-3);
+    EXPECT_NEAR(s[i].n, h[i].n, 1e-3);
+    if (prev_step > 0 && h[i].t - h[prev_step].t < 1.5) {
+      const double de = h[i].e - h[i - 1].e, dn = h[i].n - h[i - 1].n;
+      const double len2 = de * de + dn * dn;
+      for (std::size_t j = prev_step + 1; j < i; ++j) {
+        // The share of the step the row has moved: within [0, 1].
+        const double f = ((s[j].e - h[j].e) * de + (s[j].n - h[j].n) * dn) / std::max(len2, 1e-12);
+        EXPECT_GE(f, -1e-3);
+        EXPECT_LE(f, 1.0 + 1e-3);
+        ahead_sum += std::hypot(s[j].e - h[j].e, s[j].n - h[j].n);
+        ++between;
+      }
+    }
+    prev_step = i;
+  }
+  ASSERT_GT(between, 100);
+  EXPECT_NEAR(ahead_sum / between, 0.35, 0.1);
+}
+
 TEST_F(NavigateCliTest, OtherTrajectoryFormats) {
   for (const char* f : {"geojson", "gpx", "kml"}) {
     const std::string out = *dir_ + "/traj." + f;
@@ -232,6 +285,11 @@ TEST_F(NavigateCliTest, BadInputGivesExitCode2AndOneLine) {
   std::ofstream(negative) << "gnss:\n  min_sigma_m: 1.5\n  sigma_scale: -0.66\n";
   const std::string fraction = *dir_ + "/fraction.yaml";
   std::ofstream(fraction) << "baro:\n  floor_hysteresis_frac: 1.5\n";
+  const std::string not_profile = *dir_ + "/truth_device.json";
+  std::ofstream(not_profile) << R"j({"device": "phone (simulated)", "gyro": {"bias_at_start_radps": [0, 0, 0]},
+                                   "mag": {"hard_iron_h_uT": [12, -25, 40]}})j";
+  const std::string other_format = *dir_ + "/map_export.json";
+  std::ofstream(other_format) << R"({"format": "magmap-map-export", "hard_iron_uT": [0, 0, 0]})";
   struct Case {
     std::vector<std::string> args;
     std::string expect;
@@ -248,6 +306,12 @@ TEST_F(NavigateCliTest, BadInputGivesExitCode2AndOneLine) {
       {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--start-lat", "46"},
        "--start-lon"},
       {{"evaluate", *dir_ + "/truth.csv", *dir_ + "/nothing.csv"}, "nothing.csv"},
+      // A JSON file that is no device profile (the simulator's truth device
+      // has a gyro model, but none of a profile's fields) and another format.
+      {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--device", not_profile},
+       not_profile + ": not a device profile"},
+      {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--device", other_format},
+       other_format + ": field 'format': not a device profile"},
   };
   for (const auto& c : cases) {
     const RunResult r = RunMagmap(c.args);

@@ -1,8 +1,10 @@
 #include "nav_config.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <map>
 #include <set>
 
@@ -202,6 +204,18 @@ void ApplyDeviceProfile(const std::string& path, NavigatorOptions* o, bool use_g
   } catch (const nlohmann::json::parse_error& e) {
     throw InputError(path, 0, "", std::string("not valid JSON: ") + e.what());
   }
+  // Another JSON file given by mistake (the simulator's truth_device.json,
+  // a map export) must not pass as a profile that calibrates nothing.
+  if (!j.is_object()) throw InputError(path, 0, "", "not a device profile: expected a JSON object");
+  if (j.contains("format") && j["format"] != "magmap-device-profile")
+    throw InputError(path, 0, "format", "not a device profile (expected \"magmap-device-profile\")");
+  static const char* kProfileKeys[] = {"hard_iron_uT", "soft_iron", "mag_alignment",
+                                       "gyro_bias_radps", "mounting_offset_deg", "step_model"};
+  const bool gyro_keys = j.contains("gyro") && j["gyro"].is_object() &&
+                         (j["gyro"].contains("bias_radps") || j["gyro"].contains("scale"));
+  if (!gyro_keys && std::none_of(std::begin(kProfileKeys), std::end(kProfileKeys),
+                                 [&j](const char* k) { return j.contains(k); }))
+    throw InputError(path, 0, "", "not a device profile: none of hard_iron_uT, soft_iron, gyro, step_model");
   if (j.contains("hard_iron_uT")) o->mag_hard_iron_uT = Vec3(j["hard_iron_uT"], path, "hard_iron_uT");
   if (j.contains("soft_iron")) {
     const auto& s = j["soft_iron"];
