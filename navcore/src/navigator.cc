@@ -172,6 +172,9 @@ class BaroFloor {
     const double alpha = dt / (dt + kTau_s);
     h_ = have_ ? h_ + alpha * (h - h_) : h;
     have_ = true;
+    // The window of raw heights for the vertical speed.
+    win_.push_back({t, h});
+    while (!win_.empty() && win_.front().first < t - kRateWindow_s) win_.pop_front();
     const double level = h_ / floor_height_m_;
     const int rel = floor_ - start_floor_;
     if (level > rel + 0.5 + hyst_) {
@@ -183,14 +186,35 @@ class BaroFloor {
     }
   }
   double height_m() const { return have_ ? h_ : 0.0; }
+  // The vertical speed: the least-squares slope of the raw heights over
+  // the last kRateWindow_s (a phone barometer's 0.03 hPa, 0.25 m, of
+  // noise per sample at 10 Hz leaves 0.07 m/s; a stair climb is 0.2-0.4
+  // m/s). NaN with fewer than 5 samples or a window under half its span.
+  double vertical_speed_mps(double t) const {
+    if (win_.size() < 5 || t - win_.front().first < 0.5 * kRateWindow_s) return NAN;
+    double st = 0.0, sh = 0.0;
+    for (const auto& q : win_) {
+      st += q.first;
+      sh += q.second;
+    }
+    const double n = static_cast<double>(win_.size()), tm = st / n, hm = sh / n;
+    double stt = 0.0, sth = 0.0;
+    for (const auto& q : win_) {
+      stt += (q.first - tm) * (q.first - tm);
+      sth += (q.first - tm) * (q.second - hm);
+    }
+    return stt > 0.0 ? sth / stt : NAN;
+  }
   int floor() const { return floor_; }
   int changes() const { return changes_; }
 
  private:
   static constexpr double kTau_s = 1.5;
+  static constexpr double kRateWindow_s = 2.5;
   double floor_height_m_, hyst_;
   int floor_, start_floor_;
   double p0_ = -1.0, h_ = 0.0, t_last_ = 0.0;
+  std::deque<std::pair<double, double>> win_;  // (t, raw height)
   bool have_ = false;
   int changes_ = 0;
 };
@@ -612,11 +636,23 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
         const MotionDirection dir = classifier.Classify(wv, wf, wl);
         if (step.interval_s > 0.0) last_step_interval = step.interval_s;
         if (step.first_of_walk || t - last_step_t > 1.5) walk_start_t = step.t_s;
-        const double length =
+        double length =
             opt.step_length.Length(step) *
             (dir == MotionDirection::kBackward ? opt.step_length.backward_factor
              : dir == MotionDirection::kForward ? 1.0
                                                 : opt.step_length.side_factor);
+        // A stair step: the barometer's rise over the step (its vertical
+        // speed times the step's interval, within a walk) times the
+        // stair's run per rise (step_length.h).
+        const double v_up = baro.vertical_speed_mps(t);
+        const double since_step_s = t - last_step_t;
+        if (opt.step_length.stairs_run_per_rise > 0.0 && std::isfinite(v_up) &&
+            since_step_s <= opt.steps.max_interval_s &&
+            std::abs(v_up) >= opt.step_length.stairs_min_vertical_speed_mps) {
+          length = std::clamp(opt.step_length.stairs_run_per_rise * std::abs(v_up) * since_step_s,
+                              opt.step_length.min_length_m, length);
+          ++sum.steps_stairs;
+        }
         last_step_model_length_m = length;
         last_step_model_interval_s = step.interval_s;
         const double w = swing_correction_over(t, interval) + opt.mounting_offset_rad +

@@ -360,3 +360,63 @@ TEST(PdrFilterTest, RefusesALogWithoutAStart) {
 
 }  // namespace
 }  // namespace magmap
+
+namespace magmap {
+namespace {
+
+// Stairs: a flight of 18 steps climbing 0.17 m each over 0.30 m of tread,
+// between two level stretches, with a phone barometer (10 Hz, 0.03 hPa of
+// noise, 0.25 m). The level model takes the stair cadence for a walking
+// pace (0.75 m per step at 1.8 Hz): 8 m too far north. With the stair
+// steps' length from the barometer's rise (StepLengthModel::
+// stairs_run_per_rise, 1.75 for 0.30 / 0.17 = 1.76) the flight is 5.4 m.
+// Final error: 7.98 m without the stair lengths, 0.82 m with them.
+TEST(PdrFilterTest, StairStepsTakeTheirLengthFromTheBarometersRise) {
+  test::WalkConfig c = BaseConfig();
+  c.baro_rate_hz = 10.0;
+  c.baro_noise_hPa = 0.03;
+  c.step_length_m = 0.75;  // the level model's length at 1.8 Hz: the stairs are the only error
+  std::vector<test::WalkSegment> segs = {{0.0, 25}};
+  test::WalkSegment flight{0.0, 18};
+  flight.step_length_m = 0.30;
+  flight.rise_per_step_m = 0.17;
+  segs.push_back(flight);
+  segs.push_back({0.0, 25, MotionDirection::kForward, 1.0, 0.0});
+  segs.push_back({90.0, 25});
+  test::WalkTruth truth;
+  const SensorLog log = test::SimulateWalk(segs, c, &truth);
+  NavigatorOptions o = BaseOptions();
+  o.use_gnss = false;
+  o.start_lat_deg = c.lat0_deg;
+  o.start_lon_deg = c.lon0_deg;
+  o.start_azimuth_deg = 0.0;
+  const auto final_error_m = [&](const NavResult& r) {
+    const TrajectoryPoint& p = r.points.back();
+    return std::hypot(p.east_m - truth.east_m.back(), p.north_m - truth.north_m.back());
+  };
+  const NavResult with_stairs = Navigate(log, o);
+  NavigatorOptions level = o;
+  level.step_length.stairs_run_per_rise = 0.0;
+  const NavResult without = Navigate(log, level);
+  // The 2.5-s slope window sees the flight's first and last steps late:
+  // about two of the 18 each way.
+  EXPECT_NEAR(with_stairs.summary.steps_stairs, 18, 4);
+  EXPECT_EQ(without.summary.steps_stairs, 0);
+  EXPECT_GT(final_error_m(without), 6.0);
+  EXPECT_LT(final_error_m(with_stairs), 1.5);
+}
+
+// Level walking with the same noisy barometer: no step is a stair step.
+TEST(PdrFilterTest, LevelWalkingWithANoisyBarometerHasNoStairSteps) {
+  test::WalkConfig c = BaseConfig();
+  c.baro_rate_hz = 10.0;
+  c.baro_noise_hPa = 0.03;
+  c.gnss_sigma_m = 2.0;
+  test::WalkTruth truth;
+  const SensorLog log = test::SimulateWalk(Square(60, 2), c, &truth);  // 480 steps
+  const NavResult r = Navigate(log, BaseOptions());
+  EXPECT_LE(r.summary.steps_stairs, 2);
+}
+
+}  // namespace
+}  // namespace magmap

@@ -27,6 +27,8 @@ struct WalkSegment {
   MotionDirection direction = MotionDirection::kForward;  // of the steps, body faces azimuth
   double turn_s = 1.0;  // time to turn into this segment's azimuth
   double pause_s = 0.0; // standing still before the segment
+  double step_length_m = NAN;   // this segment's horizontal step length (NaN: WalkConfig's)
+  double rise_per_step_m = 0.0; // stairs: the height each step climbs (negative: down)
 };
 
 struct WalkConfig {
@@ -52,6 +54,8 @@ struct WalkConfig {
   double gnss_rate_hz = 1.0;
   double gnss_sigma_m = 0.0;       // 0: no GNSS
   double gnss_until_s = 1e9;
+  double baro_rate_hz = 0.0;       // 0: no barometer
+  double baro_noise_hPa = 0.0;     // per sample, white
   double lat0_deg = 46.5191, lon0_deg = 6.5668;
   double start_east_m = 0.0, start_north_m = 0.0;  // where the walk starts (ENU at lat0/lon0)
   unsigned seed = 1;
@@ -77,7 +81,7 @@ inline SensorLog SimulateWalk(const std::vector<WalkSegment>& segments, const Wa
   log.start_unix_s = 1780000000.0;  // 2026-05-28
   const double dt = 1.0 / c.rate_hz;
   const double T_step = 1.0 / c.step_hz;
-  double t = 0.0, e = c.start_east_m, n = c.start_north_m, dist = 0.0;
+  double t = 0.0, e = c.start_east_m, n = c.start_north_m, dist = 0.0, h = 0.0, next_baro = 0.0;
   double facing = DegToRad(segments.front().azimuth_deg);
   const double g = kStandardGravity_mps2;
   double next_gnss = 0.0;
@@ -132,6 +136,12 @@ inline SensorLog SimulateWalk(const std::vector<WalkSegment>& segments, const Wa
       log.gnss.push_back(fix);
       next_gnss += 1.0 / c.gnss_rate_hz;
     }
+    if (c.baro_rate_hz > 0.0 && t >= next_baro) {
+      // International standard atmosphere from 1000 hPa at the start.
+      const double p = 1000.0 * std::pow(1.0 - h / 44330.77, 1.0 / 0.190263);
+      log.pressure.push_back({t, p + c.baro_noise_hPa * n01(rng)});
+      next_baro += 1.0 / c.baro_rate_hz;
+    }
     t += dt;
   };
 
@@ -164,7 +174,8 @@ inline SensorLog SimulateWalk(const std::vector<WalkSegment>& segments, const Wa
           truth->step_t_s.push_back(t);
           truth->step_dir.push_back(seg.direction);
         }
-        const double ds = c.step_length_m / nper;
+        const double ds = (std::isnan(seg.step_length_m) ? c.step_length_m : seg.step_length_m) / nper;
+        h += seg.rise_per_step_m / nper;
         e += ds * std::sin(move_az);
         n += ds * std::cos(move_az);
         dist += ds;

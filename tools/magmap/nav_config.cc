@@ -51,6 +51,8 @@ std::map<std::string, std::function<void(double, NavigatorOptions*)>> NumericKey
   m["step_length.weinberg_k"] = [](double v, NavigatorOptions* o) { o->step_length.weinberg_k = v; };
   m["step_length.backward_factor"] = [](double v, NavigatorOptions* o) { o->step_length.backward_factor = v; };
   m["step_length.side_factor"] = [](double v, NavigatorOptions* o) { o->step_length.side_factor = v; };
+  m["step_length.stairs_run_per_rise"] = [](double v, NavigatorOptions* o) { o->step_length.stairs_run_per_rise = v; };
+  m["step_length.stairs_min_vertical_speed_mps"] = [](double v, NavigatorOptions* o) { o->step_length.stairs_min_vertical_speed_mps = v; };
   m["noise.gyro_arw_deg_sqrt_s"] = [](double v, NavigatorOptions* o) { o->noise.gyro_arw_rad_sqrt_s = DegToRad(v); };
   m["noise.gyro_bias_rw_deg_s_sqrt_s"] = [](double v, NavigatorOptions* o) { o->noise.gyro_bias_rw_rad_s_sqrt_s = DegToRad(v); };
   m["noise.step_scale_rw_per_sqrt_s"] = [](double v, NavigatorOptions* o) { o->noise.step_scale_rw_per_sqrt_s = v; };

@@ -40,6 +40,22 @@ struct StepLengthModel {
   // 0.6 / 0.5 (each step spread over its duration, InterpolateBetweenSteps).
   double backward_factor = 0.6;
   double side_factor = 0.5;
+  // Stairs: a step taken while the barometer's height changes at
+  // `stairs_min_vertical_speed_mps` or more (its least-squares slope over
+  // the last 2.5 s; a stair climb is 0.2-0.4 m/s, level walking 0 within
+  // the barometer's 0.07 m/s of noise), within a walk (the previous step
+  // at most steps.max_interval_s before: not the first step out of a
+  // lift), is a stair step, whose horizontal length is its rise times the
+  // stair's run per rise, at most the level model's length:
+  //   L = clamp(k |v_up| dt_step, min_length_m, L_model).
+  // The level model takes a stair step's cadence for a walking pace (0.65
+  // m at 1.4 Hz for a 0.36 m tread): the campus tour's flights of 7 m came
+  // out 12 m, 5 m off on every first floor. k: building codes' treads of
+  // 0.28-0.32 m on risers of 0.15-0.19 m (the 2R + T = 0.63 m rule) give
+  // 1.5-2.1; 1.75 is a 30-degree stair (the campus's are 27 degrees,
+  // 1.94). 0: off.
+  double stairs_run_per_rise = 1.75;
+  double stairs_min_vertical_speed_mps = 0.18;
 
   double Length(const StepEvent& step) const;
 };
