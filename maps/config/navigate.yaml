@@ -77,7 +77,7 @@ gnss:
   course_gait_sigma_deg: 5.7  # lateral sway of the device's velocity
 baro:
   floor_height_m: 4.0
-  floor_hysteresis_frac: 0.3
+  floor_hysteresis_frac: 0.1
 still:
   window_s: 1.0
   gyro_max_deg_s: 1.7

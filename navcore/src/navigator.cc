@@ -155,11 +155,24 @@ class StillDetector {
 // Barometric height relative to the start, and the floor it implies.
 //   h = 44330.77 (1 - (p / p0)^0.190263)   (international standard
 //   atmosphere, troposphere; ICAO Doc 7488)
+// Floors are counted from where the walker was last level, not from the
+// start: the height of the last level stretch (a window of vertical speed
+// under kLevelSpeed_mps for kLevelHold_s) anchors the count. While the
+// height departs from the anchor by more than (0.5 + hysteresis) floors the
+// floor is the anchor's plus round(dh / floor height); once level again the
+// count is settled by rounding and the anchor moves to the new height. A
+// level stretch within a quarter floor of the anchor moves it along (the
+// barometer's weather and ventilation drift, 0.3 hPa per sqrt(hour), never
+// adds up to a floor), one between a quarter and a half (a stair landing, a
+// mezzanine) leaves it. So a building whose floors are 3 m apart is counted
+// right with the 4-m default (IPIN 2023 T3 Trial51: 0, -3.2, -6.0 m; the
+// start-relative count stopped at -1 on the -2 floor, 4 POSI on a wrong
+// floor), and a drift does not pile up over a long walk.
 class BaroFloor {
  public:
   BaroFloor(double floor_height_m, double hysteresis_frac, int start_floor)
       : floor_height_m_(floor_height_m), hyst_(hysteresis_frac), floor_(start_floor),
-        start_floor_(start_floor) {}
+        anchor_floor_(start_floor) {}
   void Add(double t, double p_hPa) {
     if (!(p_hPa > 100.0 && p_hPa < 1200.0)) return;
     if (p0_ < 0.0) {
@@ -175,14 +188,27 @@ class BaroFloor {
     // The window of raw heights for the vertical speed.
     win_.push_back({t, h});
     while (!win_.empty() && win_.front().first < t - kRateWindow_s) win_.pop_front();
-    const double level = h_ / floor_height_m_;
-    const int rel = floor_ - start_floor_;
-    if (level > rel + 0.5 + hyst_) {
-      ++floor_;
-      ++changes_;
-    } else if (level < rel - 0.5 - hyst_) {
-      --floor_;
-      ++changes_;
+    const double v = vertical_speed_mps(t);
+    const bool level = !std::isfinite(v) || std::abs(v) < kLevelSpeed_mps;
+    if (!level) level_since_ = NAN;
+    else if (std::isnan(level_since_)) level_since_ = t;
+    const double d = (h_ - anchor_h_) / floor_height_m_;
+    int f = floor_;
+    if (level && t - level_since_ >= kLevelHold_s) {
+      const int n = static_cast<int>(std::lround(d));
+      if (n != 0 || std::abs(d) < 0.25) {
+        anchor_floor_ += n;
+        anchor_h_ = h_;
+      }
+      f = anchor_floor_;
+    } else if (std::abs(d) > 0.5 + hyst_) {
+      f = anchor_floor_ + static_cast<int>(std::lround(d));
+    } else if (std::abs(d) < 0.5 - hyst_) {
+      f = anchor_floor_;
+    }
+    if (f != floor_) {
+      changes_ += std::abs(f - floor_);
+      floor_ = f;
     }
   }
   double height_m() const { return have_ ? h_ : 0.0; }
@@ -211,8 +237,11 @@ class BaroFloor {
  private:
   static constexpr double kTau_s = 1.5;
   static constexpr double kRateWindow_s = 2.5;
+  static constexpr double kLevelSpeed_mps = 0.15;  // 2 sigma of the slope's noise
+  static constexpr double kLevelHold_s = 2.0;
   double floor_height_m_, hyst_;
-  int floor_, start_floor_;
+  int floor_, anchor_floor_;
+  double anchor_h_ = 0.0, level_since_ = NAN;
   double p0_ = -1.0, h_ = 0.0, t_last_ = 0.0;
   std::deque<std::pair<double, double>> win_;  // (t, raw height)
   bool have_ = false;

@@ -418,5 +418,51 @@ TEST(PdrFilterTest, LevelWalkingWithANoisyBarometerHasNoStairSteps) {
   EXPECT_LE(r.summary.steps_stairs, 2);
 }
 
+// Floors 3 m apart counted with the 4-m default floor height: two flights
+// down with a level stretch between (IPIN 2023 T3 Trial51's building: 0,
+// -3.2, -6.0 m; counting from the start stopped at -1 on the -2 floor).
+// The count starts from the last level stretch, so each flight of 3 m is
+// one floor; and a barometer drift of 6 m (1.5 floors) over a level walk
+// changes no floor.
+TEST(PdrFilterTest, FloorsAreCountedFromTheLastLevelStretch) {
+  test::WalkConfig c = BaseConfig();
+  c.baro_rate_hz = 10.0;
+  c.baro_noise_hPa = 0.03;
+  test::WalkSegment down{180.0, 18};
+  down.step_length_m = 0.30;
+  down.rise_per_step_m = -3.0 / 18;
+  const std::vector<test::WalkSegment> segs = {{0.0, 20}, down, {90.0, 20}, {180.0, 1}, down, {270.0, 20}};
+  test::WalkTruth truth;
+  const SensorLog log = test::SimulateWalk(segs, c, &truth);
+  NavigatorOptions o = BaseOptions();
+  o.use_gnss = false;
+  o.start_lat_deg = c.lat0_deg;
+  o.start_lon_deg = c.lon0_deg;
+  ASSERT_DOUBLE_EQ(o.floor_height_m, 4.0);
+  const NavResult r = Navigate(log, o);
+  // The walk's three level stretches, by time: 20 steps each at 1.8 Hz.
+  const double t_flight1 = truth.step_t_s[20], t_level2 = truth.step_t_s[38] + 2.0,
+               t_flight2 = truth.step_t_s[58], t_level3 = truth.step_t_s[77] + 2.0;
+  for (const TrajectoryPoint& p : r.points) {
+    if (p.t_s < t_flight1) {
+      EXPECT_EQ(p.floor, 0) << "t " << p.t_s;
+    } else if (p.t_s > t_level2 && p.t_s < t_flight2) {
+      EXPECT_EQ(p.floor, -1) << "t " << p.t_s;
+    } else if (p.t_s > t_level3) {
+      EXPECT_EQ(p.floor, -2) << "t " << p.t_s;
+    }
+  }
+  EXPECT_EQ(r.summary.floor_changes, 2);
+
+  // A level walk whose barometer drifts by 6 m of height (0.72 hPa).
+  test::WalkTruth level_truth;
+  SensorLog level = test::SimulateWalk(Square(40), c, &level_truth);
+  const double t_end = level.pressure.back().t_s;
+  for (PressureSample& q : level.pressure) q.pressure_hPa -= 0.72 * q.t_s / t_end;
+  const NavResult drift = Navigate(level, o);
+  EXPECT_EQ(drift.summary.floor_changes, 0);
+  EXPECT_EQ(drift.points.back().floor, 0);
+}
+
 }  // namespace
 }  // namespace magmap

@@ -166,7 +166,7 @@ struct NavigatorOptions {
   double still_acc_std_mps2 = 0.15;
   // Barometer: floor height and the hysteresis of a floor change.
   double floor_height_m = 4.0;
-  double floor_hysteresis_frac = 0.3;
+  double floor_hysteresis_frac = 0.1;  // while climbing; a level stretch settles the count (navigator.cc BaroFloor)
 
   // Initial uncertainties.
   double init_sigma_pos_m = 3.0;
