@@ -611,10 +611,11 @@ TEST(MapMatcherTest, TheSecondPassWeighsTheStartWithTheEstimatedScale) {
     for (const TrajectoryPoint& p : r.points) {
       if (p.t_s > 10.0) break;
       const std::size_t i = static_cast<std::size_t>(std::lround(p.t_s * 100.0));
+      if (i >= w.truth.east_m.size()) break;
       sum += std::hypot(p.east_m - w.truth.east_m[i], p.north_m - w.truth.north_m[i]);
       ++n;
     }
-    return sum / n;
+    return n > 0 ? sum / n : NAN;
   };
   const double e_two = early_mean_m(two), e_one = early_mean_m(one);
   RecordProperty("early_mean_two_passes_mm", static_cast<int>(1000.0 * e_two));
