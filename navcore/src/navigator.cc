@@ -213,9 +213,12 @@ class BaroFloor {
   }
   double height_m() const { return have_ ? h_ : 0.0; }
   // The vertical speed: the least-squares slope of the raw heights over
-  // the last kRateWindow_s (a phone barometer's 0.03 hPa, 0.25 m, of
-  // noise per sample at 10 Hz leaves 0.07 m/s; a stair climb is 0.2-0.4
-  // m/s). NaN with fewer than 5 samples or a window under half its span.
+  // the last kRateWindow_s. A stair climb is 0.2-0.4 m/s. A real phone's
+  // barometer on a level floor (IPIN 2023 T3 Trial01 and Trial21) wanders
+  // by tenths of a metre over seconds, more than its white noise says:
+  // over 2.5 s the slope exceeds 0.15 m/s 12-16 % of the time, over 5 s
+  // 0.7-1.1 % (Trial51's stairs: 27 %). NaN with fewer than 5 samples or
+  // a window under half its span.
   double vertical_speed_mps(double t) const {
     if (win_.size() < 5 || t - win_.front().first < 0.5 * kRateWindow_s) return NAN;
     double st = 0.0, sh = 0.0;
@@ -236,8 +239,8 @@ class BaroFloor {
 
  private:
   static constexpr double kTau_s = 1.5;
-  static constexpr double kRateWindow_s = 2.5;
-  static constexpr double kLevelSpeed_mps = 0.15;  // 2 sigma of the slope's noise
+  static constexpr double kRateWindow_s = 5.0;
+  static constexpr double kLevelSpeed_mps = 0.15;  // the stair threshold (step_length.h)
   static constexpr double kLevelHold_s = 2.0;
   double floor_height_m_, hyst_;
   int floor_, anchor_floor_;

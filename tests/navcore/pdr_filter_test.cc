@@ -370,7 +370,7 @@ namespace {
 // pace (0.75 m per step at 1.8 Hz): 8 m too far north. With the stair
 // steps' length from the barometer's rise (StepLengthModel::
 // stairs_run_per_rise, 1.75 for 0.30 / 0.17 = 1.76) the flight is 5.4 m.
-// Final error: 7.98 m without the stair lengths, 0.82 m with them.
+// Final error: 7.98 m without the stair lengths, 0.18 m with them.
 TEST(PdrFilterTest, StairStepsTakeTheirLengthFromTheBarometersRise) {
   test::WalkConfig c = BaseConfig();
   c.baro_rate_hz = 10.0;
@@ -398,7 +398,7 @@ TEST(PdrFilterTest, StairStepsTakeTheirLengthFromTheBarometersRise) {
   NavigatorOptions level = o;
   level.step_length.stairs_run_per_rise = 0.0;
   const NavResult without = Navigate(log, level);
-  // The 2.5-s slope window sees the flight's first and last steps late:
+  // The 5-s slope window sees the flight's first and last steps late:
   // about two of the 18 each way.
   EXPECT_NEAR(with_stairs.summary.steps_stairs, 18, 4);
   EXPECT_EQ(without.summary.steps_stairs, 0);

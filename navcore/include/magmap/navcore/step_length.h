@@ -42,8 +42,9 @@ struct StepLengthModel {
   double side_factor = 0.5;
   // Stairs: a step taken while the barometer's height changes at
   // `stairs_min_vertical_speed_mps` or more (its least-squares slope over
-  // the last 2.5 s; a stair climb is 0.2-0.4 m/s, level walking 0 within
-  // the barometer's 0.07 m/s of noise), within a walk (the previous step
+  // the last 5 s; a stair climb is 0.2-0.4 m/s; on the IPIN logs' level
+  // floors 1 % of the windows pass 0.15 m/s, 12-16 % over 2.5 s, which
+  // shortened 8 % of Trial01's steps), within a walk (the previous step
   // at most steps.max_interval_s before: not the first step out of a
   // lift), is a stair step, whose horizontal length is its rise times the
   // stair's run per rise, at most the level model's length:
@@ -55,7 +56,7 @@ struct StepLengthModel {
   // 1.5-2.1; 1.75 is a 30-degree stair (the campus's are 27 degrees,
   // 1.94). 0: off.
   double stairs_run_per_rise = 1.75;
-  double stairs_min_vertical_speed_mps = 0.18;
+  double stairs_min_vertical_speed_mps = 0.15;
 
   double Length(const StepEvent& step) const;
 };
