@@ -152,6 +152,42 @@ class StillDetector {
   int n_gyro_ = 0, n_acc_ = 0;
 };
 
+// The least-squares slope of (t, h) samples over the last `window_s`, in
+// O(1) per sample: running sums of t - t0, h, (t - t0)^2 and (t - t0) h
+// about the first sample's time t0, removed again as samples leave.
+class SlopeWindow {
+ public:
+  explicit SlopeWindow(double window_s) : window_s_(window_s) {}
+  void Add(double t, double h) {
+    if (q_.empty() && std::isnan(t0_)) t0_ = t;
+    const double x = t - t0_;
+    q_.push_back({x, h});
+    Accumulate(x, h, 1.0);
+    while (!q_.empty() && q_.front().first < x - window_s_) {
+      Accumulate(q_.front().first, q_.front().second, -1.0);
+      q_.pop_front();
+    }
+  }
+  // NaN with fewer than 5 samples or a window under half its span.
+  double Slope() const {
+    if (q_.size() < 5 || q_.back().first - q_.front().first < 0.5 * window_s_) return NAN;
+    const double n = static_cast<double>(q_.size());
+    const double sxx = st2_ - st_ * st_ / n, sxy = sth_ - st_ * sh_ / n;
+    return sxx > 0.0 ? sxy / sxx : NAN;
+  }
+
+ private:
+  void Accumulate(double x, double h, double sign) {
+    st_ += sign * x;
+    sh_ += sign * h;
+    st2_ += sign * x * x;
+    sth_ += sign * x * h;
+  }
+  double window_s_, t0_ = NAN;
+  double st_ = 0.0, sh_ = 0.0, st2_ = 0.0, sth_ = 0.0;
+  std::deque<std::pair<double, double>> q_;  // (t - t0, h)
+};
+
 // Barometric height relative to the start, and the floor it implies.
 //   h = 44330.77 (1 - (p / p0)^0.190263)   (international standard
 //   atmosphere, troposphere; ICAO Doc 7488)
@@ -185,10 +221,11 @@ class BaroFloor {
     const double alpha = dt / (dt + kTau_s);
     h_ = have_ ? h_ + alpha * (h - h_) : h;
     have_ = true;
-    // The window of raw heights for the vertical speed.
-    win_.push_back({t, h});
-    while (!win_.empty() && win_.front().first < t - kRateWindow_s) win_.pop_front();
-    const double v = vertical_speed_mps(t);
+    // The raw heights' slopes: the short one tells a level stretch, the
+    // long one a stair step (vertical_speed_mps).
+    level_rate_.Add(t, h);
+    stairs_rate_.Add(t, h);
+    const double v = level_rate_.Slope();
     const bool level = !std::isfinite(v) || std::abs(v) < kLevelSpeed_mps;
     if (!level) level_since_ = NAN;
     else if (std::isnan(level_since_)) level_since_ = t;
@@ -213,40 +250,29 @@ class BaroFloor {
   }
   double height_m() const { return have_ ? h_ : 0.0; }
   // The vertical speed: the least-squares slope of the raw heights over
-  // the last kRateWindow_s. A stair climb is 0.2-0.4 m/s. A real phone's
-  // barometer on a level floor (IPIN 2023 T3 Trial01 and Trial21) wanders
-  // by tenths of a metre over seconds, more than its white noise says:
-  // over 2.5 s the slope exceeds 0.15 m/s 12-16 % of the time, over 5 s
-  // 0.7-1.1 % (Trial51's stairs: 27 %). NaN with fewer than 5 samples or
-  // a window under half its span.
-  double vertical_speed_mps(double t) const {
-    if (win_.size() < 5 || t - win_.front().first < 0.5 * kRateWindow_s) return NAN;
-    double st = 0.0, sh = 0.0;
-    for (const auto& q : win_) {
-      st += q.first;
-      sh += q.second;
-    }
-    const double n = static_cast<double>(win_.size()), tm = st / n, hm = sh / n;
-    double stt = 0.0, sth = 0.0;
-    for (const auto& q : win_) {
-      stt += (q.first - tm) * (q.first - tm);
-      sth += (q.first - tm) * (q.second - hm);
-    }
-    return stt > 0.0 ? sth / stt : NAN;
-  }
+  // the last 5 s. A stair climb is 0.2-0.4 m/s. A real phone's barometer
+  // on a level floor (IPIN 2023 T3 Trial01 and Trial21) wanders by tenths
+  // of a metre over seconds, more than its white noise says: over 2.5 s
+  // the slope exceeds 0.15 m/s 12-16 % of the time, over 5 s 0.7-1.1 %
+  // (Trial51's stairs: 27 %). NaN before the window has half its span.
+  double vertical_speed_mps() const { return stairs_rate_.Slope(); }
   int floor() const { return floor_; }
   int changes() const { return changes_; }
 
  private:
   static constexpr double kTau_s = 1.5;
-  static constexpr double kRateWindow_s = 5.0;
-  static constexpr double kLevelSpeed_mps = 0.15;  // the stair threshold (step_length.h)
+  // Level: the slope over 2.5 s under 0.15 m/s for 2 s. The 5-s slope
+  // would call the slow parts of a climb with landings level (the anchor
+  // then follows the climb: Trial51's return to floor 0 was missed).
+  static constexpr double kLevelWindow_s = 2.5;
+  static constexpr double kStairsWindow_s = 5.0;
+  static constexpr double kLevelSpeed_mps = 0.15;
   static constexpr double kLevelHold_s = 2.0;
   double floor_height_m_, hyst_;
   int floor_, anchor_floor_;
   double anchor_h_ = 0.0, level_since_ = NAN;
   double p0_ = -1.0, h_ = 0.0, t_last_ = 0.0;
-  std::deque<std::pair<double, double>> win_;  // (t, raw height)
+  SlopeWindow level_rate_{kLevelWindow_s}, stairs_rate_{kStairsWindow_s};
   bool have_ = false;
   int changes_ = 0;
 };
@@ -676,7 +702,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
         // A stair step: the barometer's rise over the step (its vertical
         // speed times the step's interval, within a walk) times the
         // stair's run per rise (step_length.h).
-        const double v_up = baro.vertical_speed_mps(t);
+        const double v_up = baro.vertical_speed_mps();
         const double since_step_s = t - last_step_t;
         if (opt.step_length.stairs_run_per_rise > 0.0 && std::isfinite(v_up) &&
             since_step_s <= opt.steps.max_interval_s &&
