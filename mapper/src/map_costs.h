@@ -66,6 +66,33 @@ struct BodyFieldSampleCost {
   double inv_sigma_;
 };
 
+// A body-frame window inside a disturbance episode (an elevator passing, a
+// phone call: map_solver.h, MapSolverOptions::episode_offsets), whose
+// additive offset o_e (body frame, uT; one per episode) is a parameter:
+//   m_pred = S M^T Rz(theta)^T F(p) + h + o_e,   r = (m_pred - m) / sigma,
+// BodyFieldSampleCost with the hard iron h + o_e: the episode is a
+// temporary hard iron (a body-fixed source is constant in the body frame).
+struct BodyFieldEpisodeCost {
+  BodyFieldEpisodeCost(const double w[4], double u, const Eigen::Matrix3d& M_lvl_body,
+                       const Eigen::Vector3d& mag_body_uT, double sigma_uT)
+      : window_(w, u, M_lvl_body, mag_body_uT, sigma_uT) {}
+
+  template <typename T>
+  bool operator()(const T* f0, const T* f1, const T* f2, const T* f3, const T* theta_a,
+                  const T* theta_b, const T* h, const T* s, const T* offset, T* residual) const {
+    const T h_total[3] = {h[0] + offset[0], h[1] + offset[1], h[2] + offset[2]};
+    return window_(f0, f1, f2, f3, theta_a, theta_b, h_total, s, residual);
+  }
+
+  static ceres::CostFunction* Create(const double w[4], double u, const Eigen::Matrix3d& M,
+                                     const Eigen::Vector3d& m, double sigma_uT) {
+    return new ceres::AutoDiffCostFunction<BodyFieldEpisodeCost, 3, 3, 3, 3, 3, 1, 1, 3, 6, 3>(
+        new BodyFieldEpisodeCost(w, u, M, m, sigma_uT));
+  }
+
+  BodyFieldSampleCost window_;
+};
+
 // A linear combination of equally sized blocks against an offset:
 //   r = (sum_b c_b x_b - offset) / sigma
 // It serves every linear residual of the problem:

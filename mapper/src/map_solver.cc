@@ -26,6 +26,7 @@
 namespace magmap {
 namespace {
 
+using mapper_internal::BodyFieldEpisodeCost;
 using mapper_internal::BodyFieldSampleCost;
 using mapper_internal::CurlFreeCost;
 using mapper_internal::LinearCombinationCost;
@@ -62,6 +63,17 @@ struct Window {
   int knot = 0;   // theta between knots knot, knot + 1
   double u = 0.0;
   double sigma_uT = 1.0;
+  int episode = -1;  // slot in its track's episodes (kept with an offset), or -1
+};
+
+// A disturbance episode of a body track (MapSolverOptions::episode_offsets):
+// a run of windows in time that the robust solution called outliers, fitted
+// with one additive offset (body frame, uT). The offset is a Ceres parameter
+// block: the episodes of a track are sized once, before any block is added.
+struct Episode {
+  std::vector<std::size_t> windows;  // kept with the offset, in time order
+  double offset_uT[3] = {0.0, 0.0, 0.0};
+  bool dropped = false;  // its residuals stayed large with the offset fitted
 };
 
 struct TrackState {
@@ -73,6 +85,7 @@ struct TrackState {
   double s[6] = {1.0, 0.0, 0.0, 1.0, 0.0, 1.0};
   bool est_h = false, est_s = false;
   std::vector<std::size_t> windows;
+  std::vector<Episode> episodes;
   // The direction-of-travel sigmas scaled by this factor (variance
   // component estimate after stage 1; 1 before).
   double heading_sigma_factor = 1.0;
@@ -154,9 +167,12 @@ Eigen::Vector3d WindowResidual(const Window& w, const std::vector<TrackState>& s
   for (int k = 0; k < 4; ++k) n[k] = &F[3 * w.w.node[static_cast<std::size_t>(k)]];
   Eigen::Vector3d r;
   if (st.body) {
-    const BodyFieldSampleCost cost(w.w.w.data(), w.u, s.R_lvl_body, s.mag_uT, w.sigma_uT);
+    const BodyFieldEpisodeCost cost(w.w.w.data(), w.u, s.R_lvl_body, s.mag_uT, w.sigma_uT);
+    static constexpr double kNoOffset[3] = {0.0, 0.0, 0.0};
+    const double* offset =
+        w.episode >= 0 ? st.episodes[static_cast<std::size_t>(w.episode)].offset_uT : kNoOffset;
     cost(n[0], n[1], n[2], n[3], &st.theta[static_cast<std::size_t>(w.knot)],
-         &st.theta[static_cast<std::size_t>(w.knot) + 1], st.h, st.s, r.data());
+         &st.theta[static_cast<std::size_t>(w.knot) + 1], st.h, st.s, offset, r.data());
   } else {
     for (int a = 0; a < 3; ++a) {
       double f = 0.0;
@@ -178,7 +194,8 @@ Eigen::Vector3d WindowResidual(const Window& w, const std::vector<TrackState>& s
 // is the clean one without those windows. A window is an outlier beyond
 // `drop_outlier_scales` loss scales; a window next to one in time (same
 // track) joins it beyond one scale, so that the partly corrupted windows at
-// a burst's edges go with it.
+// a burst's edges go with it. The outliers are marked 1, the neighbours
+// that join them 2.
 void DropOutlierWindows(const std::vector<Window>& windows, const std::vector<TrackState>& states,
                         const std::vector<FloorState>& floors, const MapSolverOptions& options,
                         std::vector<char>* dropped) {
@@ -204,11 +221,160 @@ void DropOutlierWindows(const std::vector<Window>& windows, const std::vector<Tr
     const std::vector<std::size_t>& tw = st.windows;
     for (std::size_t k = 0; k < tw.size(); ++k) {
       if (!(*dropped)[tw[k]]) continue;
-      if (k > 0 && s[tw[k - 1]] > c2) grown[tw[k - 1]] = 1;
-      if (k + 1 < tw.size() && s[tw[k + 1]] > c2) grown[tw[k + 1]] = 1;
+      if (k > 0 && s[tw[k - 1]] > c2 && !grown[tw[k - 1]]) grown[tw[k - 1]] = 2;
+      if (k + 1 < tw.size() && s[tw[k + 1]] > c2 && !grown[tw[k + 1]]) grown[tw[k + 1]] = 2;
     }
   }
   *dropped = std::move(grown);
+}
+
+// Windows further apart in time than this are not one episode (a walk off
+// the grid or a gap in the log between them: whatever disturbed the one
+// need not have disturbed the other).
+constexpr double kEpisodeMaxGap_s = 1.0;
+// Two runs of outliers this close in time with mean residuals this close
+// (relative to the smaller) are one episode (FormEpisodes says why). The
+// bursts are tens of uT: 25 % is far beyond the noise of a mean of windows
+// and far below the difference of two unrelated offsets.
+constexpr double kEpisodeMergeGap_s = 3.0;
+constexpr double kEpisodeMergeTol = 0.25;
+// An episode whose median window stays beyond this many loss scales with
+// its offset fitted is not an offset: 3 scales is where the Cauchy weight
+// falls below a tenth (the summary's outlier share).
+constexpr double kEpisodeOutlierScales = 3.0;
+
+// The disturbance episodes of the outlier windows (MapSolverOptions::
+// episode_offsets). An elevator passing, a phone call, a magnet clasp adds
+// a field that is nearly constant over its seconds: dropped, its windows
+// leave a hole of metres in a lane, which the map then interpolates from
+// lanes 2.5 m away. Fitted with one offset per episode instead,
+//   m = S M^T Rz(theta)^T F(p) + h + o_e,
+// the episode's windows still carry the field's variation along the lane
+// (everything but its mean over the episode), and o_e is fixed by the
+// field the windows just before and after it measure (the map is
+// continuous along the lane) and by the lanes beside it. Body frame: a
+// source carried with the device (the phone's own call, a clasp) is
+// constant there; an external one (an elevator) is constant in the world
+// frame while it stays; on the straight 2-s stretch of a lane, the device
+// held steady, the two are the same offset, and the body frame is the one
+// in which the model is a temporary hard iron.
+//
+// An episode is a run of dropped windows of one track, successive in time
+// (gaps up to kEpisodeMaxGap_s), from its first to its last outlier (marked
+// 1 by DropOutlierWindows; windows of the run in between that were not
+// outliers join it), or two such runs merged (below). The neighbours at the
+// ends (marked 2: partly corrupted, by an unknown share) stay dropped. A
+// run shorter than episode_min_s (first to last outlier) stays dropped: a
+// disturbance that is an offset lasts seconds, while short runs of
+// outliers are more often the field next to steel that the grid cannot
+// resolve (the clean 20-minute speed survey: two runs of 0.55 and 0.65 s,
+// 15-18 uT; kept with an offset they would take that field out of the
+// map), and they hold too few windows to tell the map much besides their
+// offset. The offset starts at the mean residual m - m_pred of its
+// outliers. The windows given back to the fit have their `dropped` flag
+// cleared and `Window::episode` set; `dropped` is left as it was, and
+// nothing changed, when no run is an episode.
+bool FormEpisodes(std::vector<Window>& windows, std::vector<TrackState>& states,
+                  const std::vector<FloorState>& floors, const MapSolverOptions& options,
+                  std::vector<char>* dropped) {
+  bool any = false;
+  // A run of outliers: positions first..last in the track's windows, the
+  // sum of their residuals m - m_pred (uT) and their count.
+  struct Run {
+    std::size_t first = 0, last = 0;
+    Eigen::Vector3d sum_uT = Eigen::Vector3d::Zero();
+    std::size_t outliers = 0;
+    Eigen::Vector3d Mean() const { return sum_uT / static_cast<double>(outliers); }
+  };
+  for (std::size_t ti = 0; ti < states.size(); ++ti) {
+    TrackState& st = states[ti];
+    if (!st.body) continue;
+    const std::vector<std::size_t>& tw = st.windows;
+    const auto t_of = [&](std::size_t k) { return st.track->samples[windows[tw[k]].sample].t_s; };
+    // Whether positions j < k are joined by windows no further apart in
+    // time than kEpisodeMaxGap_s (all of them dropped, when `dropped_only`).
+    const auto contiguous = [&](std::size_t j, std::size_t k, bool dropped_only) {
+      for (std::size_t q = j; q < k; ++q) {
+        if (t_of(q + 1) - t_of(q) > kEpisodeMaxGap_s) return false;
+        if (dropped_only && !(*dropped)[tw[q + 1]]) return false;
+      }
+      return true;
+    };
+    // A jump between successive outliers as large as what makes a window
+    // an outlier (drop_outlier_scales loss scales) is a new offset: two
+    // bursts back to back, or overlapping (their offsets add), are two
+    // episodes.
+    const double jump_scales = options.drop_outlier_scales * options.loss_scale;
+    std::vector<Run> runs;
+    Eigen::Vector3d prev_uT = Eigen::Vector3d::Zero();
+    for (std::size_t k = 0; k < tw.size(); ++k) {
+      if ((*dropped)[tw[k]] != 1) continue;
+      const Window& w = windows[tw[k]];
+      const Eigen::Vector3d d_uT = -WindowResidual(w, states, floors) * w.sigma_uT;
+      if (runs.empty() || !contiguous(runs.back().last, k, true) ||
+          (d_uT - prev_uT).norm() >
+              jump_scales * std::max(w.sigma_uT, windows[tw[runs.back().last]].sigma_uT)) {
+        runs.emplace_back();
+        runs.back().first = k;
+      }
+      Run& r = runs.back();
+      r.last = k;
+      r.sum_uT += d_uT;
+      ++r.outliers;
+      prev_uT = d_uT;
+    }
+    // A map that bent into the middle of a burst, where the lane's clean
+    // windows hold it least, splits the burst in two runs (demo survey, 5 %
+    // corrupted, seed 13: 2 of its 21 bursts): runs of one track less than
+    // kEpisodeMergeGap_s apart whose mean residuals agree (within
+    // kEpisodeMergeTol of the smaller) are one episode, the windows between
+    // them with it.
+    std::vector<Run> merged;
+    for (const Run& r : runs) {
+      if (!merged.empty()) {
+        Run& p = merged.back();
+        const Eigen::Vector3d a = p.Mean(), b = r.Mean();
+        if (t_of(r.first) - t_of(p.last) <= kEpisodeMergeGap_s &&
+            contiguous(p.last, r.first, false) &&
+            (a - b).norm() <= kEpisodeMergeTol * std::min(a.norm(), b.norm())) {
+          p.last = r.last;
+          p.sum_uT += r.sum_uT;
+          p.outliers += r.outliers;
+          continue;
+        }
+      }
+      merged.push_back(r);
+    }
+    for (const Run& r : merged) {
+      if (t_of(r.last) - t_of(r.first) < options.episode_min_s) continue;
+      Episode e;
+      e.windows.assign(tw.begin() + static_cast<std::ptrdiff_t>(r.first),
+                       tw.begin() + static_cast<std::ptrdiff_t>(r.last) + 1);
+      const Eigen::Vector3d mean_uT = r.Mean();
+      for (int c = 0; c < 3; ++c) e.offset_uT[c] = mean_uT[c];
+      for (std::size_t wi : e.windows) {
+        windows[wi].episode = static_cast<int>(st.episodes.size());
+        (*dropped)[wi] = 0;
+      }
+      st.episodes.push_back(std::move(e));
+      any = true;
+    }
+  }
+  return any;
+}
+
+// The summary's counts: windows dropped, episodes kept and their windows.
+void CountEpisodes(const std::vector<TrackState>& states, const std::vector<Window>& windows,
+                   const std::vector<char>& dropped, MapSolveSummary* sum) {
+  sum->dropped_windows = 0;
+  sum->episode_windows = 0;
+  sum->episodes = 0;
+  for (std::size_t wi = 0; wi < windows.size(); ++wi) {
+    sum->dropped_windows += dropped[wi] ? 1 : 0;
+    sum->episode_windows += !dropped[wi] && windows[wi].episode >= 0 ? 1 : 0;
+  }
+  for (const TrackState& st : states)
+    for (const Episode& e : st.episodes) sum->episodes += e.dropped ? 0 : 1;
 }
 
 // A window as a linear observation of the field, the headings and the iron
@@ -229,6 +395,9 @@ mapper_internal::LinearWindow ToLinearWindow(const Window& w,
     RzT << std::cos(th), std::sin(th), 0.0, -std::sin(th), std::cos(th), 0.0, 0.0, 0.0, 1.0;
     l.A = SymFromSix(st.s) * s.R_lvl_body.transpose() * RzT;
     l.y_uT = s.mag_uT - Eigen::Vector3d(st.h[0], st.h[1], st.h[2]);
+    if (w.episode >= 0)
+      l.y_uT -= Eigen::Map<const Eigen::Vector3d>(
+          st.episodes[static_cast<std::size_t>(w.episode)].offset_uT);
   } else {
     l.A.setIdentity();
     l.y_uT = s.mag_uT;
@@ -382,7 +551,7 @@ double SelectRoughness(const std::vector<FloorState>& floors,
 
 // The joint nonlinear problem in Ceres (every unknown at once).
 void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& states,
-                    const std::vector<Window>& windows, const Eigen::Vector3d& wmm_field_enu_uT,
+                    std::vector<Window>& windows, const Eigen::Vector3d& wmm_field_enu_uT,
                     const MapSolverOptions& options, LinearSolver ls, Clock::time_point t_start,
                     double& mount_delta, std::vector<char>& dropped, MapSolveSummary& sum) {
   // ---- The problem ----------------------------------------------------------
@@ -416,6 +585,30 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
           loss.get(), {n0, n1, n2, n3});
     }
   }
+
+  // A window's block built again for its episode (Window::episode; -1: the
+  // plain window), in place of the one it has when `in_problem`.
+  const auto rebuild_window = [&](std::size_t wi, bool in_problem) {
+    const Window& w = windows[wi];
+    TrackState& st = states[static_cast<std::size_t>(w.track)];
+    FloorState& fl = floors[static_cast<std::size_t>(w.floor)];
+    const TrackSample& smp = st.track->samples[w.sample];
+    std::vector<double*> blocks = {fl.Node(w.w.node[0]), fl.Node(w.w.node[1]),
+                                   fl.Node(w.w.node[2]), fl.Node(w.w.node[3]),
+                                   &st.theta[static_cast<std::size_t>(w.knot)],
+                                   &st.theta[static_cast<std::size_t>(w.knot) + 1], st.h, st.s};
+    if (in_problem) problem.RemoveResidualBlock(window_blocks[wi]);
+    if (w.episode >= 0) {
+      blocks.push_back(st.episodes[static_cast<std::size_t>(w.episode)].offset_uT);
+      window_blocks[wi] = problem.AddResidualBlock(
+          BodyFieldEpisodeCost::Create(w.w.w.data(), w.u, smp.R_lvl_body, smp.mag_uT, w.sigma_uT),
+          loss.get(), blocks);
+    } else {
+      window_blocks[wi] = problem.AddResidualBlock(
+          BodyFieldSampleCost::Create(w.w.w.data(), w.u, smp.R_lvl_body, smp.mag_uT, w.sigma_uT),
+          loss.get(), blocks);
+    }
+  };
 
   // Smoothness and the prior, per floor. The thin-plate terms share one
   // loss wrapper: a roughness chosen by hold-out rescales them (ScaledLoss
@@ -736,26 +929,104 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
       ceres::Solve(sopt, &problem, &s3);
       sum.iterations += static_cast<int>(s3.iterations.size()) - 1;
       last = &s3;
+      // Stage 3b, the episodes (MapSolverOptions::episode_offsets;
+      // FormEpisodes says why): the outliers found again at this solution,
+      // every window back in, and each run of them fitted with its own
+      // offset. Not at the robust solution: where its steps were rejected
+      // (demo survey, 5 % corrupted, seed 13) the map there had bent into
+      // whole bursts, so that only part of a burst stood out, and clean
+      // windows beside it did; without the bursts the map is the clean one
+      // and a burst stands out whole.
+      bool episodes_dropped = false;
+      // When no run of outliers is an episode, the problem stays as it is
+      // (no more iterations).
+      std::vector<char> redetected;
+      if (options.episode_offsets && n_drop > 0 && s3.IsSolutionUsable()) {
+        DropOutlierWindows(windows, states, floors, options, &redetected);
+        if (!FormEpisodes(windows, states, floors, options, &redetected)) redetected.clear();
+      }
+      if (!redetected.empty()) {
+        for (std::size_t wi = 0; wi < windows.size(); ++wi) {
+          if (redetected[wi]) {
+            if (!dropped[wi]) problem.RemoveResidualBlock(window_blocks[wi]);
+          } else if (windows[wi].episode >= 0) {
+            rebuild_window(wi, !dropped[wi]);
+          } else if (dropped[wi]) {
+            rebuild_window(wi, false);  // not an outlier at this solution: back in
+          }
+        }
+        dropped = std::move(redetected);
+        // A weak prior on each offset (toward none): only to keep an
+        // episode that the map cannot pin (a lane's end, no lane beside it)
+        // from wandering; the data decide it where they can.
+        for (TrackState& st : states)
+          for (Episode& e : st.episodes)
+            problem.AddResidualBlock(
+                new LinearCombinationCost({1.0}, 3, {}, options.episode_offset_sigma_uT), nullptr,
+                {e.offset_uT});
+        CountEpisodes(states, windows, dropped, &sum);
+        ceres::Solver::Summary s3b;
+        sopt.max_num_iterations = std::max(1, options.drop_outlier_iterations);
+        ceres::Solve(sopt, &problem, &s3b);
+        sum.iterations += static_cast<int>(s3b.iterations.size()) - 1;
+        s3 = s3b;
+        // Episodes that the offset does not explain (noise, a field that
+        // changed within the episode): an episode whose median window is
+        // still beyond kEpisodeOutlierScales loss scales leaves the problem
+        // with its offset, and any window of a kept episode beyond
+        // drop_outlier_scales goes, as an outlier without an episode would.
+        if (s3.IsSolutionUsable() && sum.episodes > 0) {
+          const double c2 = options.loss_scale * options.loss_scale;
+          const double s_out = options.drop_outlier_scales * options.drop_outlier_scales * c2;
+          const double s_episode = kEpisodeOutlierScales * kEpisodeOutlierScales * c2;
+          for (TrackState& st : states)
+            for (Episode& e : st.episodes) {
+              if (e.dropped) continue;
+              std::vector<double> s2w;
+              for (std::size_t wi : e.windows)
+                s2w.push_back(WindowResidual(windows[wi], states, floors).squaredNorm());
+              std::vector<double> sorted = s2w;
+              std::nth_element(sorted.begin(),
+                               sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2),
+                               sorted.end());
+              e.dropped = sorted[sorted.size() / 2] > s_episode;
+              for (std::size_t k = 0; k < e.windows.size(); ++k) {
+                const std::size_t wi = e.windows[k];
+                if (!e.dropped && s2w[k] <= s_out) continue;
+                problem.RemoveResidualBlock(window_blocks[wi]);
+                dropped[wi] = 1;
+                episodes_dropped = true;
+              }
+              if (e.dropped) {
+                // Its offset then has only its prior left: held where it is.
+                problem.SetParameterBlockConstant(e.offset_uT);
+                for (std::size_t wi : e.windows) windows[wi].episode = -1;
+              }
+            }
+        }
+        CountEpisodes(states, windows, dropped, &sum);
+      }
       // Iterated to a fixed point (Koch 1999, sect. 3.6.4): when the
       // solution without the bursts gives travel sigmas unlike the ones it
       // was solved with (by more than kHeadingSigmaRefit), once more. On the
       // demo survey, 5 % corrupted (seed 13), the estimate before the drop
       // was 1.63 against 0.33 clean: the robust stage's first steps had all
       // been rejected, and its headings were still those the bursts bent.
+      // (Also once more when episodes were dropped above.)
+      bool moved = false;
       if (options.estimate_heading_sigma && s3.IsSolutionUsable()) {
         std::vector<double> before;
         for (const TrackState& st : states) before.push_back(st.heading_sigma_factor);
         estimate_heading_sigma();
-        bool moved = false;
         for (std::size_t ti = 0; ti < states.size(); ++ti)
           moved = moved || std::abs(std::log(states[ti].heading_sigma_factor / before[ti])) >
                                std::log(kHeadingSigmaRefit);
-        if (moved) {
-          ceres::Solver::Summary s4;
-          ceres::Solve(sopt, &problem, &s4);
-          sum.iterations += static_cast<int>(s4.iterations.size()) - 1;
-          s3 = s4;
-        }
+      }
+      if (moved || episodes_dropped) {
+        ceres::Solver::Summary s4;
+        ceres::Solve(sopt, &problem, &s4);
+        sum.iterations += static_cast<int>(s4.iterations.size()) - 1;
+        s3 = s4;
       }
     }
   }
@@ -1209,6 +1480,15 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
         heading_var_n += st.windows.size();
       }
       ts.heading_sigma_factor = st.heading_sigma_factor;
+      for (const Episode& e : st.episodes) {
+        if (e.dropped) continue;
+        EpisodeSolution es;
+        es.t_begin_s = t.samples[windows[e.windows.front()].sample].t_s;
+        es.t_end_s = t.samples[windows[e.windows.back()].sample].t_s;
+        for (std::size_t wi : e.windows) es.windows += dropped[wi] ? 0 : 1;
+        es.offset_body_uT = Eigen::Vector3d(e.offset_uT[0], e.offset_uT[1], e.offset_uT[2]);
+        ts.episodes.push_back(es);
+      }
       ts.hard_iron_uT = Eigen::Vector3d(st.h[0], st.h[1], st.h[2]);
       ts.soft_iron = SymFromSix(st.s);
       ts.iron_estimated = st.est_h || st.est_s;

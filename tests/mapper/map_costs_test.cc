@@ -17,6 +17,7 @@
 namespace magmap {
 namespace {
 
+using mapper_internal::BodyFieldEpisodeCost;
 using mapper_internal::BodyFieldSampleCost;
 using mapper_internal::CurlFreeCost;
 using mapper_internal::LinearCombinationCost;
@@ -139,6 +140,56 @@ TEST(MapCostsTest, BodyFieldSampleIsZeroAtTheTruth) {
   ASSERT_TRUE(cost(F.data(), F.data(), F.data(), F.data(), &off, &off, h.data(), s6, r));
   EXPECT_NEAR(std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]) * 0.3,
               std::hypot(F.x(), F.y()) * DegToRad(1.0), 0.02);
+}
+
+TEST(MapCostsTest, BodyFieldEpisodeJacobiansMatchNumericalDerivatives) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 5; ++trial) {
+    const double w[4] = {0.4, 0.1, 0.3, 0.2};
+    const Eigen::Matrix3d M =
+        Eigen::AngleAxisd(0.9 * trial - 0.4, Eigen::Vector3d(-0.2, 0.6, 1.0).normalized())
+            .toRotationMatrix() * 0.99;
+    const ceres::AutoDiffCostFunction<BodyFieldEpisodeCost, 3, 3, 3, 3, 3, 1, 1, 3, 6, 3> cost(
+        new BodyFieldEpisodeCost(w, 0.6, M, Eigen::Vector3d(-8.0, 25.0, 10.0), 0.35));
+    std::vector<std::vector<double>> params = {
+        Random(rng, 3, 30.0), Random(rng, 3, 30.0), Random(rng, 3, 30.0), Random(rng, 3, 30.0),
+        Random(rng, 1, 3.0),  Random(rng, 1, 3.0),  Random(rng, 3, 20.0),
+        {0.98, -0.01, 0.02, 1.03, 0.01, 0.99},      Random(rng, 3, 50.0)};
+    std::string log;
+    EXPECT_TRUE(CheckGradients(cost, &params, &log)) << log;
+  }
+}
+
+// The episode's offset adds to the hard iron: the window's residual with
+// offset o equals the plain window's with h + o, and is zero at the truth
+// of a window disturbed by o.
+TEST(MapCostsTest, BodyFieldEpisodeIsTheWindowWithATemporaryHardIron) {
+  const Eigen::Vector3d F(3.0, 21.0, -43.0);
+  const double theta = -0.3;
+  const Eigen::Matrix3d R_lvl_body =
+      Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Matrix3d R_enu_body =
+      Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitZ()).toRotationMatrix() * R_lvl_body;
+  const Eigen::Vector3d h(12.0, -25.0, 40.0), o(-30.0, 15.0, 22.0);
+  const Eigen::Vector3d m = R_enu_body.transpose() * F + h + o;
+  const double w[4] = {0.1, 0.2, 0.3, 0.4};
+  const double s6[6] = {1.0, 0.0, 0.0, 1.0, 0.0, 1.0};
+  const BodyFieldEpisodeCost episode(w, 0.5, R_lvl_body, m, 0.3);
+  double r[3];
+  ASSERT_TRUE(episode(F.data(), F.data(), F.data(), F.data(), &theta, &theta, h.data(), s6,
+                      o.data(), r));
+  for (double x : r) EXPECT_NEAR(x, 0.0, 1e-12);
+  // Without the offset the window is off by exactly o / sigma.
+  const double zero[3] = {0.0, 0.0, 0.0};
+  ASSERT_TRUE(episode(F.data(), F.data(), F.data(), F.data(), &theta, &theta, h.data(), s6,
+                      zero, r));
+  for (int a = 0; a < 3; ++a) EXPECT_NEAR(r[a], -o[a] / 0.3, 1e-9);
+  const BodyFieldSampleCost plain(w, 0.5, R_lvl_body, m, 0.3);
+  const Eigen::Vector3d h_total = h + o;
+  double r_plain[3];
+  ASSERT_TRUE(plain(F.data(), F.data(), F.data(), F.data(), &theta, &theta, h_total.data(), s6,
+                    r_plain));
+  for (int a = 0; a < 3; ++a) EXPECT_NEAR(r_plain[a], 0.0, 1e-12);
 }
 
 TEST(MapCostsTest, LinearCombinationJacobiansAndValue) {

@@ -125,8 +125,13 @@ TEST(MapSolverTest, RobustLossResistsBurstsOfCorruptedSamples) {
   EXPECT_LT(robust.horizontal_median_uT, 1.1 * ref.horizontal_median_uT + 0.02);
   // Without the robust loss the bursts leak into the map.
   EXPECT_GT(plain.horizontal_median_uT, 2.0 * robust.horizontal_median_uT);
-  // The corrupted windows are the ones the loss calls outliers.
-  EXPECT_NEAR(robust.solution.summary.outlier_share, 0.05, 0.02);
+  // The corrupted windows are the ones the loss calls outliers, or, fitted
+  // with an offset per burst, the episodes' (MapSolverOptions::
+  // episode_offsets).
+  const MapSolveSummary& rs = robust.solution.summary;
+  EXPECT_NEAR(rs.outlier_share + static_cast<double>(rs.episode_windows) /
+                                     static_cast<double>(rs.windows),
+              0.05, 0.02);
 }
 
 TEST(MapSolverTest, MapsWorldFrameSamplesWithoutAttitude) {
@@ -359,16 +364,21 @@ TEST(MapSolverTest, BurstsOfCorruptedSamplesAreDroppedBeforeTheIronSettles) {
   const auto soft_diff = [](const TrackSolution& a, const TrackSolution& b) {
     return (a.soft_iron - b.soft_iron).cwiseAbs().maxCoeff();
   };
-  std::printf("vs clean: dropped |dh| %.3f uT |dS| %.4f d offset %.3f deg (%zu windows dropped); "
+  std::printf("vs clean: dropped |dh| %.3f uT |dS| %.4f d offset %.3f deg (%zu windows dropped, "
+              "%zu in episodes); "
               "kept |dh| %.3f uT |dS| %.4f d offset %.3f deg\n",
               (d.hard_iron_uT - r.hard_iron_uT).head<2>().norm(), soft_diff(d, r),
               std::abs(d.heading_offset_deg - r.heading_offset_deg),
-              dropped.solution.summary.dropped_windows,
+              dropped.solution.summary.dropped_windows, dropped.solution.summary.episode_windows,
               (k.hard_iron_uT - r.hard_iron_uT).head<2>().norm(), soft_diff(k, r),
               std::abs(k.heading_offset_deg - r.heading_offset_deg));
   ASSERT_TRUE(dropped.solution.summary.success) << dropped.solution.summary.message;
   EXPECT_EQ(ref.solution.summary.dropped_windows, 0u);  // nothing to drop in a clean survey
-  const double share = static_cast<double>(dropped.solution.summary.dropped_windows) /
+  EXPECT_EQ(ref.solution.summary.episodes, 0u);
+  // The bursts' windows are dropped or, fitted with an offset each, kept
+  // as episodes (MapSolverOptions::episode_offsets): either way found.
+  const double share = static_cast<double>(dropped.solution.summary.dropped_windows +
+                                           dropped.solution.summary.episode_windows) /
                        static_cast<double>(dropped.solution.summary.windows);
   EXPECT_NEAR(share, bad.outlier_fraction, 0.02);
   EXPECT_LT((d.hard_iron_uT - r.hard_iron_uT).head<2>().norm(), kBurstIronTol_uT);
@@ -378,6 +388,153 @@ TEST(MapSolverTest, BurstsOfCorruptedSamplesAreDroppedBeforeTheIronSettles) {
   // the tolerance (0.15 deg): the test sees the dropping, not luck.
   EXPECT_GT(std::abs(k.heading_offset_deg - r.heading_offset_deg), kBurstOffsetTol_deg);
   EXPECT_LT(dropped.horizontal_median_uT, 1.1 * ref.horizontal_median_uT + 0.02);
+}
+
+// Disturbance episodes (MapSolverOptions::episode_offsets): bursts of a
+// constant offset (2 s, 40 uT, body frame: a phone call) on lanes 2 m
+// apart. Dropped, each burst leaves a 2-m hole in its lane that the map
+// fills from the lanes beside it; fitted with an offset per burst, the
+// burst's windows still give the field's variation along the lane. The
+// clean survey is the same log with the offsets taken out again (the same
+// noise), so the difference of the two maps is what the bursts did to the
+// map. Judged at the nodes within 1 m of the bursts' path. An episode's
+// level (its offset) is pinned by the windows at its two ends, to about
+// what the bilinear grid cannot represent there (model_sigma_uT 0.3 over
+// the few windows of a boundary cell): the tolerances.
+constexpr double kEpisodeMapTol_uT = 0.25;    // RMS of corrupted minus clean map there
+constexpr double kEpisodeOffsetTol_uT = 0.5;  // per component, of a 40-uT offset
+
+TEST(MapSolverTest, BurstsFittedWithAnOffsetEachGiveTheCleanMap) {
+  SynthOptions bad;
+  bad.lane_spacing_m = 2.0;
+  bad.lanes = 5;
+  bad.outlier_fraction = 0.1;
+  bad.outlier_uT = 40.0;
+  bad.burst_s = 2.0;
+  const test::SynthSurvey s_bad = MakeSynthSurvey(bad);
+  SensorLog clean_log = s_bad.log;
+  const auto burst_of = [&](double t) {
+    for (std::size_t b = 0; b < s_bad.burst_start_s.size(); ++b)
+      if (t >= s_bad.burst_start_s[b] && t < s_bad.burst_start_s[b] + bad.burst_s)
+        return static_cast<int>(b);
+    return -1;
+  };
+  for (Vec3Sample& m : clean_log.mag_uT) {
+    const int b = burst_of(m.t_s);
+    if (b >= 0) m.v -= s_bad.burst_offset_body_uT[static_cast<std::size_t>(b)];
+  }
+  // The nodes within 1 m of the path during a burst.
+  const GridSpec g = SynthGrid();
+  std::vector<std::size_t> near;
+  for (std::size_t k = 0; k < g.NodeCount(); ++k)
+    for (std::size_t i = 0; i < s_bad.path.size(); ++i)
+      if (burst_of(s_bad.log.mag_uT[i].t_s) >= 0 &&
+          (s_bad.path[i] - g.NodePosition(k)).norm() <= 1.0) {
+        near.push_back(k);
+        break;
+      }
+  ASSERT_GT(near.size(), 20u);
+  const auto solve = [&](const SensorLog& log, const MapSolverOptions& opt) {
+    SurveyTrack track = BuildSurveyTrack(log, TrackOptions{}, nullptr);
+    track.id = 1;
+    return SolveSurveyMap({track}, {{0, 0.0, g}}, bad.earth_enu_uT, opt);
+  };
+  MapSolverOptions with;
+  MapSolverOptions without = with;
+  without.episode_offsets = false;
+  const MapSolution ref = solve(clean_log, with);
+  const MapSolution ep = solve(s_bad.log, with);
+  const MapSolution drop = solve(s_bad.log, without);
+  ASSERT_TRUE(ep.summary.success) << ep.summary.message;
+  ASSERT_TRUE(drop.summary.success) << drop.summary.message;
+  // RMS of the field vector difference from the clean map at those nodes,
+  // and the RMS error of the clean map there against the truth.
+  const auto diff_rms = [&](const MapSolution& sol) {
+    double q = 0.0;
+    for (std::size_t k : near) {
+      Eigen::Vector3d d;
+      int a = 0;
+      for (const char* name : {layer::kFieldEast, layer::kFieldNorth, layer::kFieldUp}) {
+        d[a++] = sol.map.floors.front().FindLayer(name)->values[k] -
+                 ref.map.floors.front().FindLayer(name)->values[k];
+      }
+      q += d.squaredNorm();
+    }
+    return std::sqrt(q / static_cast<double>(near.size()));
+  };
+  const double d_ep = diff_rms(ep), d_drop = diff_rms(drop);
+  std::printf("%zu bursts, %zu nodes within 1 m: map minus clean map RMS %.3f uT with episodes "
+              "(%zu episodes, %zu windows; %zu dropped), %.3f uT dropped (%zu windows)\n",
+              s_bad.burst_start_s.size(), near.size(), d_ep, ep.summary.episodes,
+              ep.summary.episode_windows, ep.summary.dropped_windows, d_drop,
+              drop.summary.dropped_windows);
+  EXPECT_EQ(ref.summary.episodes, 0u);
+  ASSERT_EQ(ep.summary.episodes, s_bad.burst_start_s.size());
+  // Each burst is an episode, its offset recovered.
+  for (const EpisodeSolution& e : ep.summary.tracks.front().episodes) {
+    const int b = burst_of(0.5 * (e.t_begin_s + e.t_end_s));
+    ASSERT_GE(b, 0) << "an episode at " << e.t_begin_s << " s outside every burst";
+    const Eigen::Vector3d d =
+        e.offset_body_uT - s_bad.burst_offset_body_uT[static_cast<std::size_t>(b)];
+    std::printf("  episode %.2f-%.2f s, %zu windows, offset error %.2f %.2f %.2f uT\n",
+                e.t_begin_s, e.t_end_s, e.windows, d.x(), d.y(), d.z());
+    EXPECT_LT(d.cwiseAbs().maxCoeff(), kEpisodeOffsetTol_uT);
+  }
+  EXPECT_LT(d_ep, kEpisodeMapTol_uT);
+  // Dropped instead, the same bursts move the map there beyond the
+  // tolerance: the test sees the offsets, not luck.
+  EXPECT_GT(d_drop, kEpisodeMapTol_uT);
+}
+
+// A disturbance that is not an offset (an elevator approaching: 20 to 60
+// uT over 2 s) is found as a run of outliers like a burst, but a constant
+// offset leaves its windows far beyond the loss scale: the episode is
+// dropped after all, and the map is the one without those windows.
+constexpr double kRampMapTol_uT = 0.05;  // RMS, against the solve that drops the bursts at once
+
+TEST(MapSolverTest, ADisturbanceThatIsNotAnOffsetIsDroppedAfterAll) {
+  SynthOptions bad;
+  bad.lane_spacing_m = 2.0;
+  bad.lanes = 5;
+  bad.outlier_fraction = 0.1;
+  bad.outlier_uT = 40.0;
+  bad.burst_s = 2.0;
+  test::SynthSurvey s = MakeSynthSurvey(bad);
+  // Each burst's offset o becomes a ramp from o / 2 to 3 o / 2.
+  for (Vec3Sample& m : s.log.mag_uT)
+    for (std::size_t b = 0; b < s.burst_start_s.size(); ++b) {
+      const double u = (m.t_s - s.burst_start_s[b]) / bad.burst_s;
+      if (u >= 0.0 && u < 1.0) m.v += (u - 0.5) * s.burst_offset_body_uT[b];
+    }
+  SurveyTrack track = BuildSurveyTrack(s.log, TrackOptions{}, nullptr);
+  track.id = 1;
+  const GridSpec g = SynthGrid();
+  MapSolverOptions without;
+  without.episode_offsets = false;
+  const MapSolution with_ep = SolveSurveyMap({track}, {{0, 0.0, g}}, bad.earth_enu_uT);
+  const MapSolution drop = SolveSurveyMap({track}, {{0, 0.0, g}}, bad.earth_enu_uT, without);
+  ASSERT_TRUE(with_ep.summary.success) << with_ep.summary.message;
+  double q = 0.0;
+  std::size_t n = 0;
+  const std::vector<double>& cov = drop.map.floors.front().FindLayer(layer::kCoverage)->values;
+  for (std::size_t k = 0; k < g.NodeCount(); ++k) {
+    if (!(cov[k] <= 1.0)) continue;
+    for (const char* name : {layer::kFieldEast, layer::kFieldNorth, layer::kFieldUp}) {
+      const double d = with_ep.map.floors.front().FindLayer(name)->values[k] -
+                       drop.map.floors.front().FindLayer(name)->values[k];
+      q += d * d;
+    }
+    ++n;
+  }
+  const double rms = std::sqrt(q / static_cast<double>(n));
+  std::printf("ramps: %zu episodes kept, %zu windows dropped (%zu without episodes); map minus "
+              "the dropping solve's RMS %.4f uT over %zu nodes\n",
+              with_ep.summary.episodes, with_ep.summary.dropped_windows,
+              drop.summary.dropped_windows, rms, n);
+  EXPECT_EQ(with_ep.summary.episodes, 0u);
+  EXPECT_EQ(with_ep.summary.episode_windows, 0u);
+  EXPECT_GT(with_ep.summary.dropped_windows, drop.summary.dropped_windows / 2);
+  EXPECT_LT(rms, kRampMapTol_uT);
 }
 
 // The direction-of-travel sigma is a guess of the track builder; the

@@ -65,6 +65,8 @@ struct SynthSurvey {
   SensorLog log;
   std::vector<Eigen::Vector2d> path;  // truth positions at the magnetometer times
   double duration_s = 0.0;
+  std::vector<double> burst_start_s;  // the outlier bursts, each SynthOptions::burst_s long
+  std::vector<Eigen::Vector3d> burst_offset_body_uT;  // and their offsets
 };
 
 // The walk: lanes along east from (0, 0), `lane_spacing_m` apart to the
@@ -117,6 +119,8 @@ inline SynthSurvey MakeSynthSurvey(const SynthOptions& o) {
     for (int b = 0; b < count; ++b) {
       Eigen::Vector3d dir(n01(rng), n01(rng), n01(rng));
       bursts.push_back({ut(rng), o.outlier_uT * dir.normalized()});
+      out.burst_start_s.push_back(bursts.back().first);
+      out.burst_offset_body_uT.push_back(bursts.back().second);
     }
   }
   double prev_az = 0.0;

@@ -338,7 +338,9 @@ std::vector<Measurement> DemoMeasurements(const BenchContext& ctx, bool with_pro
                        rel(b.field_median_uT, a.field_median_uT), "%", 10.0));
     m.push_back(Info("5 % corrupted: robust-loss outlier share", 100.0 * b.outlier_share, "%"));
     // The same 5 % taken out instead: the part of the change that is the
-    // data loss, not the corruption (the robust loss can do no better).
+    // data loss, not the corruption (the best that dropping the bursts can
+    // do; the episode offsets, MapSolverOptions::episode_offsets, keep
+    // their windows and do better).
     const DemoResult c = RunDemo(dur, 0.05, with_profile, opt, true);
     m.push_back(Info("5 % removed instead (oracle): change of the navigation median error",
                      rel(c.nav_median_deg, a.nav_median_deg), "%"));

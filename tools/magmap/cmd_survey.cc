@@ -182,6 +182,8 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
       {"soft_iron_sigma", &s.soft_iron_sigma},
       {"loss_scale", &s.loss_scale},
       {"drop_outlier_scales", &s.drop_outlier_scales},
+      {"episode_offset_sigma_uT", &s.episode_offset_sigma_uT},
+      {"episode_min_s", &s.episode_min_s},
       {"function_tolerance", &s.function_tolerance},
       {"resolution_gain", &s.uncertainty.resolution_gain},
       {"window_max_s", &t.window_max_s},
@@ -206,7 +208,7 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
       "soft_iron_scale_sigma", "heading_sigma_factor_min", "heading_sigma_factor_max",
       "gyro_bias_rw_radps_per_sqrt_s", "gyro_bias_sigma_radps", "hard_iron_sigma_uT",
       "known_hard_iron_sigma_uT", "soft_iron_sigma", "mounting_offset_sigma_rad",
-      "mag_noise_uT", "roughness_holdout_block_s"};
+      "mag_noise_uT", "roughness_holdout_block_s", "episode_offset_sigma_uT"};
   std::size_t factor_line = 0;  // where a heading sigma factor was last set, and which
   std::string factor_key = "heading_sigma_factor_max";
   for (const auto& kv : root) {
@@ -245,6 +247,8 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
         s.field_first = v.as<bool>();
       } else if (key == "select_roughness") {
         s.select_roughness = v.as<bool>();
+      } else if (key == "episode_offsets") {
+        s.episode_offsets = v.as<bool>();
       } else if (key == "loss") {
         if (!ParseRobustLoss(v.as<std::string>(), &s.loss))
           throw InputError(path, line, key, "expected none, huber or cauchy");
@@ -303,6 +307,9 @@ nlohmann::json SettingsJson(const SolveConfig& c) {
           {"loss_scale", s.loss_scale},
           {"drop_outlier_scales", s.drop_outlier_scales},
           {"drop_outlier_iterations", s.drop_outlier_iterations},
+          {"episode_offsets", s.episode_offsets},
+          {"episode_min_s", s.episode_min_s},
+          {"episode_offset_sigma_uT", s.episode_offset_sigma_uT},
           {"max_iterations", s.max_iterations},
           {"start_iterations", s.start_iterations},
           {"linear_solver", LinearSolverName(s.linear_solver)},
@@ -338,6 +345,14 @@ nlohmann::json ReportJson(const MapSolveSummary& s) {
       nlohmann::json S = nlohmann::json::array();
       for (int r = 0; r < 3; ++r) S.push_back({t.soft_iron(r, 0), t.soft_iron(r, 1), t.soft_iron(r, 2)});
       j["soft_iron"] = S;
+      nlohmann::json episodes = nlohmann::json::array();
+      for (const EpisodeSolution& e : t.episodes)
+        episodes.push_back({{"t_begin_s", e.t_begin_s},
+                            {"t_end_s", e.t_end_s},
+                            {"windows", e.windows},
+                            {"offset_body_uT",
+                             {e.offset_body_uT.x(), e.offset_body_uT.y(), e.offset_body_uT.z()}}});
+      j["episodes"] = episodes;
     }
     tracks.push_back(j);
   }
@@ -351,6 +366,8 @@ nlohmann::json ReportJson(const MapSolveSummary& s) {
           {"rms_after_uT", Num(s.rms_after_uT)},
           {"outlier_share", s.outlier_share},
           {"dropped_windows", s.dropped_windows},
+          {"episodes", s.episodes},
+          {"episode_windows", s.episode_windows},
           {"curvature_roughness_uT_per_m", Num(s.curvature_roughness_uT_per_m)},
           {"roughness_candidates_uT_per_m", s.roughness_candidates_uT_per_m},
           {"roughness_holdout_scores", s.roughness_holdout_scores},
@@ -544,8 +561,9 @@ void PrintReport(const MapSolveSummary& s, std::int64_t version) {
   fmt::print("map version {}: {} nodes, {} windows ({} samples), {} iterations, {:.2f} s\n",
              version, s.nodes, s.windows, s.samples, s.iterations, s.total_time_s);
   fmt::print("  residual RMS {:.3f} -> {:.3f} uT per axis; robust-loss outliers {:.1f} %, "
-             "{} windows dropped\n",
-             s.rms_before_uT, s.rms_after_uT, 100.0 * s.outlier_share, s.dropped_windows);
+             "{} windows dropped, {} kept in {} disturbance episodes\n",
+             s.rms_before_uT, s.rms_after_uT, 100.0 * s.outlier_share, s.dropped_windows,
+             s.episode_windows, s.episodes);
   fmt::print("  solver {}: {}\n", s.linear_solver, s.message);
   if (!s.roughness_candidates_uT_per_m.empty())
     fmt::print("  curvature roughness {:.3g} uT/m by hold-out ({} candidates from {:.3g} to "

@@ -19,8 +19,10 @@
 // track from the walk; priors on the iron (and on the isotropic scale of
 // S). Windows of body tracks that the robust solution puts far beyond the
 // loss scale (bursts of corrupted samples) are dropped and the solve goes
-// on a few iterations. Sparse normal Cholesky (SuiteSparse) for the
-// normal equations, CGNR with a Jacobi preconditioner for very large grids.
+// on a few iterations; runs of them lasting a second or more (disturbance
+// episodes) then go back in, each with its own additive offset. Sparse
+// normal Cholesky (SuiteSparse) for the normal equations, CGNR with a
+// Jacobi preconditioner for very large grids.
 //
 // The result is a SiteMap with the field layers and every derived layer
 // (map_layers.h) and a summary. No I/O: the caller stores it.
@@ -172,6 +174,32 @@ struct MapSolverOptions {
   // DropOutlierWindows); 0 keeps them under the loss.
   double drop_outlier_scales = 10.0;
   int drop_outlier_iterations = 3;
+  // Disturbance episodes (map_solver.cc, FormEpisodes). After the outlier
+  // windows are dropped and the solve has gone on without them, the
+  // outliers are found again at that solution, and each run of them in
+  // time lasting episode_min_s or more (an elevator passing, a phone call:
+  // an additive field nearly constant over its seconds) goes back into the
+  // fit with its own offset o_e (3, body frame, uT; m = S M^T Rz^T F + h +
+  // o_e), estimated with the map: the field's variation inside the episode
+  // still informs the map, and the map's continuity along the lane and the
+  // lanes beside it fix o_e. The partly corrupted windows at an episode's
+  // ends stay dropped; an episode whose median window is still beyond 3 loss
+  // scales with its offset fitted is dropped after all (noise, not an
+  // offset), and so is any of its windows beyond drop_outlier_scales.
+  // episode_offset_sigma_uT: a weak prior on o_e toward 0 (conditioning
+  // only). Needs drop_outlier_scales > 0; body tracks on the joint solve
+  // (the tiled path keeps all windows under the loss). Demo survey, 5 %
+  // corrupted in 2-s bursts of 20-60 uT (bench "Survey map solve"): the
+  // change of the navigation-route median error 17.7 % -> 3.1 % (seed 11;
+  // worst of seeds 11-13 4.7 %), node deviation 4.0 -> 0.5 %, node field
+  // 2.1 -> 0.4 %; the clean survey forms no episode (figures unchanged);
+  // docs/ARCHITECTURE.md, "Survey mode", episodes. episode_min_s: shorter
+  // runs stay dropped (on the clean 20-minute speed survey the only runs
+  // are of 0.55-0.65 s, next to steel: field the grid cannot resolve, which
+  // an offset would take out of the map).
+  bool episode_offsets = true;
+  double episode_min_s = 1.0;
+  double episode_offset_sigma_uT = 100.0;
 
   // Solver.
   int max_iterations = 12;
@@ -200,6 +228,15 @@ struct MapSolverOptions {
   std::function<void(const SolveIteration&)> progress;
 };
 
+// A disturbance episode kept in the fit with its offset
+// (MapSolverOptions::episode_offsets).
+struct EpisodeSolution {
+  double t_begin_s = 0.0;  // first and last window of the episode (log time)
+  double t_end_s = 0.0;
+  std::size_t windows = 0;
+  Eigen::Vector3d offset_body_uT = Eigen::Vector3d::Zero();
+};
+
 // What the solve found for one track.
 struct TrackSolution {
   std::int64_t id = 0;
@@ -221,6 +258,7 @@ struct TrackSolution {
   double rms_before_uT = NAN;  // magnetometer residual RMS, per axis
   double rms_after_uT = NAN;
   double outlier_share = 0.0;
+  std::vector<EpisodeSolution> episodes;  // body tracks, in time order
 };
 
 struct MapSolveSummary {
@@ -234,6 +272,10 @@ struct MapSolveSummary {
   double rms_after_uT = NAN;
   double outlier_share = 0.0;  // windows beyond 3 loss scales (weight < 0.1)
   std::size_t dropped_windows = 0;  // taken out at the robust solution (body tracks)
+  // Outlier runs kept in the fit with an offset each, and their windows
+  // (MapSolverOptions::episode_offsets; not counted in dropped_windows).
+  std::size_t episodes = 0;
+  std::size_t episode_windows = 0;
   // The curvature roughness of the map (the option's, or the selected one),
   // and with select_roughness the candidates tried and their hold-out
   // scores (sum of the robust loss of the left-out windows, whitened).
