@@ -26,6 +26,7 @@ step_length:
   side_factor: 0.5            # side steps (left/right; about half)
   stairs_run_per_rise: 1.75   # stairs: horizontal length = this x the barometer's rise over the step (0: off)
   stairs_min_vertical_speed_mps: 0.15  # ... for a step taken while the height changes this fast
+  stairs_min_rise_m: 0.12     # ... and that rises this much (a riser is 0.15-0.19 m; a ramp less)
 noise:
   gyro_arw_deg_sqrt_s: 0.2
   gyro_bias_rw_deg_s_sqrt_s: 0.00573   # 1e-4 rad/s/sqrt(s): a phone MEMS gyro warming (0.34 deg/s per sqrt(hour))

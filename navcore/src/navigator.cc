@@ -163,14 +163,17 @@ class SlopeWindow {
     const double x = t - t0_;
     q_.push_back({x, h});
     Accumulate(x, h, 1.0);
-    while (!q_.empty() && q_.front().first < x - window_s_) {
+    // At least kMinSamples stay, so a slow barometer (1 Hz: iOS, many
+    // Android phones at their normal rate) gets a longer window, not none.
+    while (q_.size() > kMinSamples && q_.front().first < x - window_s_) {
       Accumulate(q_.front().first, q_.front().second, -1.0);
       q_.pop_front();
     }
   }
-  // NaN with fewer than 5 samples or a window under half its span.
+  // NaN with fewer than kMinSamples samples or samples spanning under half
+  // the window (the start of the log, a gap).
   double Slope() const {
-    if (q_.size() < 5 || q_.back().first - q_.front().first < 0.5 * window_s_) return NAN;
+    if (q_.size() < kMinSamples || q_.back().first - q_.front().first < 0.5 * window_s_) return NAN;
     const double n = static_cast<double>(q_.size());
     const double sxx = st2_ - st_ * st_ / n, sxy = sth_ - st_ * sh_ / n;
     return sxx > 0.0 ? sxy / sxx : NAN;
@@ -183,6 +186,7 @@ class SlopeWindow {
     st2_ += sign * x * x;
     sth_ += sign * x * h;
   }
+  static constexpr std::size_t kMinSamples = 5;
   double window_s_, t0_ = NAN;
   double st_ = 0.0, sh_ = 0.0, st2_ = 0.0, sth_ = 0.0;
   std::deque<std::pair<double, double>> q_;  // (t - t0, h)
@@ -225,17 +229,34 @@ class BaroFloor {
     // long one a stair step (vertical_speed_mps).
     level_rate_.Add(t, h);
     stairs_rate_.Add(t, h);
+    // A NaN slope (too few samples yet) is not taken for level.
     const double v = level_rate_.Slope();
-    const bool level = !std::isfinite(v) || std::abs(v) < kLevelSpeed_mps;
+    const bool level = std::isfinite(v) && std::abs(v) < kLevelSpeed_mps;
     if (!level) level_since_ = NAN;
     else if (std::isnan(level_since_)) level_since_ = t;
     const double d = (h_ - anchor_h_) / floor_height_m_;
     int f = floor_;
-    if (level && t - level_since_ >= kLevelHold_s) {
-      const int n = static_cast<int>(std::lround(d));
-      if (n != 0 || std::abs(d) < 0.25) {
+    // Settled only where the height stays put over the long window too
+    // (|slope over 5 s| under kSettleSpeed_mps): on a ramp, "level" by the
+    // short slope, a settle would set the anchor mid-climb and count a
+    // floor too many.
+    const double v_long = stairs_rate_.Slope();
+    const bool settled = std::isfinite(v_long) && std::abs(v_long) < kSettleSpeed_mps;
+    if (level && settled && t - level_since_ >= kLevelHold_s) {
+      // Settled: a new floor beyond (0.5 + hysteresis) floors (a door's or
+      // the ventilation's pressure step of half a floor is none); within a
+      // quarter floor the anchor follows at drift rates only (a ramp, at
+      // 0.05-0.1 m/s, is left to change the floor).
+      const int n = std::abs(d) > 0.5 + hyst_ ? static_cast<int>(std::lround(d)) : 0;
+      if (n != 0) {
+        // The new floor's own height where it is near n floors away (floors
+        // 3 m apart on the 4-m default: d = 0.75), else n nominal floors (a
+        // settle in the middle of a ramp must not set the anchor there).
         anchor_floor_ += n;
-        anchor_h_ = h_;
+        anchor_h_ = std::abs(d - n) <= 0.3 ? h_ : anchor_h_ + n * floor_height_m_;
+      } else if (std::abs(d) < 0.25) {
+        const double step = kDriftFollow_mps * dt;
+        anchor_h_ += std::clamp(h_ - anchor_h_, -step, step);
       }
       f = anchor_floor_;
     } else if (std::abs(d) > 0.5 + hyst_) {
@@ -267,6 +288,10 @@ class BaroFloor {
   static constexpr double kLevelWindow_s = 2.5;
   static constexpr double kStairsWindow_s = 5.0;
   static constexpr double kLevelSpeed_mps = 0.15;
+  // The anchor's follow rate: barometric drift (weather, 0.3 hPa per
+  // sqrt(hour): 2.5 m in an hour) is well under it, a ramp well over.
+  static constexpr double kDriftFollow_mps = 0.02;
+  static constexpr double kSettleSpeed_mps = 0.05;  // 2 sigma of the 5-s slope's noise (10 Hz)
   static constexpr double kLevelHold_s = 2.0;
   double floor_height_m_, hyst_;
   int floor_, anchor_floor_;
@@ -704,11 +729,14 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
         // stair's run per rise (step_length.h).
         const double v_up = baro.vertical_speed_mps();
         const double since_step_s = t - last_step_t;
+        const double rise_m = std::abs(v_up) * since_step_s;
         if (opt.step_length.stairs_run_per_rise > 0.0 && std::isfinite(v_up) &&
             since_step_s <= opt.steps.max_interval_s &&
-            std::abs(v_up) >= opt.step_length.stairs_min_vertical_speed_mps) {
-          length = std::clamp(opt.step_length.stairs_run_per_rise * std::abs(v_up) * since_step_s,
-                              opt.step_length.min_length_m, length);
+            std::abs(v_up) >= opt.step_length.stairs_min_vertical_speed_mps &&
+            rise_m >= opt.step_length.stairs_min_rise_m) {
+          // At most the level model's (factored) length, even below min_length_m.
+          length = std::min(length, std::max(opt.step_length.min_length_m,
+                                             opt.step_length.stairs_run_per_rise * rise_m));
           ++sum.steps_stairs;
         }
         last_step_model_length_m = length;

@@ -302,7 +302,7 @@ TEST_F(NavigateCliTest, BadInputGivesExitCode2AndOneLine) {
       {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--config", negative},
        negative + ":3: field 'gnss.sigma_scale': must be greater than 0"},
       {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--config", fraction},
-       fraction + ":2: field 'baro.floor_hysteresis_frac': must lie in 0 to 1"},
+       fraction + ":2: field 'baro.floor_hysteresis_frac': must lie in 0 to 0.5"},
       {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--start-lat", "46"},
        "--start-lon"},
       {{"evaluate", *dir_ + "/truth.csv", *dir_ + "/nothing.csv"}, "nothing.csv"},

@@ -454,14 +454,50 @@ TEST(PdrFilterTest, FloorsAreCountedFromTheLastLevelStretch) {
   }
   EXPECT_EQ(r.summary.floor_changes, 2);
 
-  // A level walk whose barometer drifts by 6 m of height (0.72 hPa).
+  // The same walk with a 1-Hz barometer (iOS, many Android phones): the
+  // slope's window holds at least 5 samples, so the count is the same.
+  test::WalkConfig slow = c;
+  slow.baro_rate_hz = 1.0;
+  test::WalkTruth slow_truth;
+  const NavResult r1 = Navigate(test::SimulateWalk(segs, slow, &slow_truth), o);
+  EXPECT_EQ(r1.points.back().floor, -2);
+  EXPECT_EQ(r1.summary.floor_changes, 2);
+
+  // A level walk whose barometer drifts by 0.5 m of height (0.06 hPa, a
+  // weather front's pace) changes no floor.
   test::WalkTruth level_truth;
   SensorLog level = test::SimulateWalk(Square(40), c, &level_truth);
   const double t_end = level.pressure.back().t_s;
-  for (PressureSample& q : level.pressure) q.pressure_hPa -= 0.72 * q.t_s / t_end;
+  for (PressureSample& q : level.pressure) q.pressure_hPa -= 0.06 * q.t_s / t_end;
   const NavResult drift = Navigate(level, o);
   EXPECT_EQ(drift.summary.floor_changes, 0);
   EXPECT_EQ(drift.points.back().floor, 0);
+}
+
+// A ramp climbing 8 m (two 4-m floors) at 0.07 m/s, a 1:18 ramp walked at
+// 1.3 m/s: its steps keep their level length (a 0.04-m rise per step is no
+// riser), and the floor changes twice although no stretch of it is faster
+// than the level threshold (the anchor follows at drift rates only).
+TEST(PdrFilterTest, ARampChangesTheFloorButIsNoStairs) {
+  test::WalkConfig c = BaseConfig();
+  c.baro_rate_hz = 10.0;
+  c.baro_noise_hPa = 0.03;
+  c.step_length_m = 0.75;  // the level model's length at 1.8 Hz
+  test::WalkSegment ramp{0.0, 205};
+  ramp.rise_per_step_m = 8.0 / 205;
+  const std::vector<test::WalkSegment> segs = {{0.0, 20}, ramp, {0.0, 20}};
+  test::WalkTruth truth;
+  const SensorLog log = test::SimulateWalk(segs, c, &truth);
+  NavigatorOptions o = BaseOptions();
+  o.use_gnss = false;
+  o.start_lat_deg = c.lat0_deg;
+  o.start_lon_deg = c.lon0_deg;
+  o.start_azimuth_deg = 0.0;
+  const NavResult r = Navigate(log, o);
+  EXPECT_LE(r.summary.steps_stairs, 5);
+  const TrajectoryPoint& p = r.points.back();
+  EXPECT_LT(std::hypot(p.east_m - truth.east_m.back(), p.north_m - truth.north_m.back()), 2.0);
+  EXPECT_EQ(p.floor, 2);
 }
 
 }  // namespace

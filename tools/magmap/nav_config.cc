@@ -53,6 +53,7 @@ std::map<std::string, std::function<void(double, NavigatorOptions*)>> NumericKey
   m["step_length.side_factor"] = [](double v, NavigatorOptions* o) { o->step_length.side_factor = v; };
   m["step_length.stairs_run_per_rise"] = [](double v, NavigatorOptions* o) { o->step_length.stairs_run_per_rise = v; };
   m["step_length.stairs_min_vertical_speed_mps"] = [](double v, NavigatorOptions* o) { o->step_length.stairs_min_vertical_speed_mps = v; };
+  m["step_length.stairs_min_rise_m"] = [](double v, NavigatorOptions* o) { o->step_length.stairs_min_rise_m = v; };
   m["noise.gyro_arw_deg_sqrt_s"] = [](double v, NavigatorOptions* o) { o->noise.gyro_arw_rad_sqrt_s = DegToRad(v); };
   m["noise.gyro_bias_rw_deg_s_sqrt_s"] = [](double v, NavigatorOptions* o) { o->noise.gyro_bias_rw_rad_s_sqrt_s = DegToRad(v); };
   m["noise.step_scale_rw_per_sqrt_s"] = [](double v, NavigatorOptions* o) { o->noise.step_scale_rw_per_sqrt_s = v; };
@@ -125,7 +126,8 @@ std::string RangeProblem(const std::string& key, double v) {
   static const std::set<std::string> kPositive = {
       "attitude.gravity_tau_s",  "steps.cutoff_hz",          "steps.min_interval_s",
       "steps.max_interval_s",    "step_length.weinberg_k",   "step_length.backward_factor",
-      "step_length.side_factor", "noise.gnss_error_tau_s",   "compass.sigma_deg",
+      "step_length.side_factor", "step_length.stairs_min_vertical_speed_mps",
+      "noise.gnss_error_tau_s",   "compass.sigma_deg",
       "compass.gate_chi2",       "compass.local_field_tau_s", "compass.field_fit_block_s",
       "compass.field_fit_block_sigma_uT", "gnss.min_sigma_m", "gnss.sigma_scale",
       "gnss.max_accuracy_m",     "gnss.gate_chi2",           "baro.floor_height_m",
@@ -135,6 +137,8 @@ std::string RangeProblem(const std::string& key, double v) {
   if (!std::isfinite(v)) return "must be a finite number";
   if (kSigned.count(key) != 0) return "";
   if (kPositive.count(key) != 0) return v > 0.0 ? "" : "must be greater than 0";
+  if (key == "baro.floor_hysteresis_frac")  // 0.5 or more: no level below it settles back
+    return v >= 0.0 && v < 0.5 ? "" : "must lie in 0 to 0.5 (exclusive)";
   if (kFraction.count(key) != 0) return v >= 0.0 && v <= 1.0 ? "" : "must lie in 0 to 1";
   return v >= 0.0 ? "" : "must not be negative";
 }

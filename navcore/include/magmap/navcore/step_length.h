@@ -57,6 +57,10 @@ struct StepLengthModel {
   // 1.94). 0: off.
   double stairs_run_per_rise = 1.75;
   double stairs_min_vertical_speed_mps = 0.15;
+  // ... and that rises at least this much over the step (v_up dt): a riser
+  // is 0.15-0.19 m, while a ramp or a steep street rises 0.04-0.12 m per
+  // 0.7-m step at the same vertical speed and keeps the level length.
+  double stairs_min_rise_m = 0.12;
 
   double Length(const StepEvent& step) const;
 };
