@@ -175,6 +175,29 @@ TEST_F(NavigateCliTest, StepsAreSpreadOverTheirDurationUnlessStepsOnly) {
   EXPECT_NEAR(ahead_sum / between, 0.35, 0.1);
 }
 
+// The step model a calibration writes (step_model.linear, as
+// `magmap calibrate` stores it) is the one navigate walks with.
+TEST_F(NavigateCliTest, TheProfilesCalibratedStepModelIsApplied) {
+  const std::string prof = *dir_ + "/step_profile.json";
+  std::ofstream(prof) << R"({"format": "magmap-device-profile", "mag_alignment": null,
+      "step_model": {"linear": {"a_m": 0.0, "b_m_per_hz": 0.2, "c_m_per_var": null,
+                                "slope_observed": true}, "weinberg_k": null}})";
+  const auto distance = [&](bool with_profile) {
+    std::vector<std::string> args = {"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/step.csv",
+                                     "--no-gnss", "--start-lat", "46.5191", "--start-lon", "6.5668",
+                                     "--json"};
+    if (with_profile) {
+      args.push_back("--device");
+      args.push_back(prof);
+    }
+    const RunResult r = RunMagmap(args);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return nlohmann::json::parse(r.out).at("distance_m").get<double>();
+  };
+  // 0.2 m/Hz x 1.8 Hz = 0.36 m per step against the default 0.30 + 0.25 x 1.8 = 0.75 m.
+  EXPECT_NEAR(distance(true) / distance(false), 0.36 / 0.75, 0.03);
+}
+
 TEST_F(NavigateCliTest, OtherTrajectoryFormats) {
   for (const char* f : {"geojson", "gpx", "kml"}) {
     const std::string out = *dir_ + "/traj." + f;

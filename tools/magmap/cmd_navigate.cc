@@ -203,7 +203,7 @@ void RunNavigate(const NavigateArgs& a) {
       compass_windows > 0 ? static_cast<double>(map_used) / compass_windows : 0.0;
   // Between two steps the walker moves on while the filter holds: spread
   // each step over its duration (navigator.h, InterpolateBetweenSteps).
-  if (!a.steps_only) InterpolateBetweenSteps(&r.points);
+  if (!a.steps_only) InterpolateBetweenSteps(&r.points, o.steps.max_interval_s);
   std::fprintf(stderr, "[3/3] writing %s\n", a.out_path.c_str());
   WriteTrajectory(r.points, out_format, a.out_path, log.start_unix_s);
   const NavSummary& s = r.summary;

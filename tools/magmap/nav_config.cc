@@ -220,8 +220,10 @@ void ApplyDeviceProfile(const std::string& path, NavigatorOptions* o, bool use_g
   const bool gyro_keys = j.contains("gyro") && j["gyro"].is_object() &&
                          (j["gyro"].contains("bias_radps") || j["gyro"].contains("scale"));
   if (!gyro_keys && std::none_of(std::begin(kProfileKeys), std::end(kProfileKeys),
-                                 [&j](const char* k) { return j.contains(k); }))
-    throw InputError(path, 0, "", "not a device profile: none of hard_iron_uT, soft_iron, gyro, step_model");
+                                 [&j](const char* k) { return j.contains(k) && !j[k].is_null(); }))
+    throw InputError(path, 0, "",
+                     "not a device profile: none of hard_iron_uT, soft_iron, mag_alignment, gyro, "
+                     "gyro_bias_radps, mounting_offset_deg, step_model");
   if (j.contains("hard_iron_uT")) o->mag_hard_iron_uT = Vec3(j["hard_iron_uT"], path, "hard_iron_uT");
   if (j.contains("soft_iron")) {
     const auto& s = j["soft_iron"];
@@ -273,10 +275,22 @@ void ApplyDeviceProfile(const std::string& path, NavigatorOptions* o, bool use_g
     if (s.contains("kind") && s["kind"].is_string() &&
         !ParseStepLengthModel(s["kind"].get<std::string>(), &o->step_length.kind))
       throw InputError(path, 0, "step_model.kind", "expected linear or weinberg");
-    if (s.contains("a_m")) o->step_length.a_m = s["a_m"].get<double>();
-    if (s.contains("b_m_per_hz")) o->step_length.b_m_per_hz = s["b_m_per_hz"].get<double>();
-    if (s.contains("c_m_per_var")) o->step_length.c_m_per_var = s["c_m_per_var"].get<double>();
-    if (s.contains("weinberg_k")) o->step_length.weinberg_k = s["weinberg_k"].get<double>();
+    // `magmap calibrate` writes the linear model's coefficients under
+    // "linear" (calib/device_profile.cc); flat keys are read as well. A
+    // coefficient the calibration could not observe is null: the default
+    // stays.
+    const auto number = [&](const nlohmann::json& obj, const char* key, const std::string& field,
+                            double* out) {
+      if (!obj.contains(key) || obj[key].is_null()) return;
+      if (!obj[key].is_number()) throw InputError(path, 0, field, "expected a number");
+      *out = obj[key].get<double>();
+    };
+    const nlohmann::json& lin = s.contains("linear") && s["linear"].is_object() ? s["linear"] : s;
+    const std::string pre = &lin == &s ? "step_model." : "step_model.linear.";
+    number(lin, "a_m", pre + "a_m", &o->step_length.a_m);
+    number(lin, "b_m_per_hz", pre + "b_m_per_hz", &o->step_length.b_m_per_hz);
+    number(lin, "c_m_per_var", pre + "c_m_per_var", &o->step_length.c_m_per_var);
+    number(s, "weinberg_k", "step_model.weinberg_k", &o->step_length.weinberg_k);
   }
 }
 
