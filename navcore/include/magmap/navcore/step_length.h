@@ -36,8 +36,9 @@ struct StepLengthModel {
   // cadence (about 30-40 % shorter backward, about half sideways, in gait
   // studies; the simulator's walker takes 0.6 and 0.5); the model's length
   // is scaled by these for them. The demo walk (7 backward, 10 side steps
-  // in 170 m), DR without the map, mean error 1.46 m at 1 / 1, 0.53 m at
-  // 0.6 / 0.5 (each step spread over its duration, InterpolateBetweenSteps).
+  // in 170 m; the "Map matching" bench), DR without the map, each step
+  // spread over its duration (InterpolateBetweenSteps): mean error 1.46 m
+  // at 1 / 1, 0.53 m at 0.6 / 0.5 (1.39 m as a staircase at 1 / 1).
   double backward_factor = 0.6;
   double side_factor = 0.5;
   // Stairs: a step taken while the barometer's height changes at
