@@ -388,6 +388,20 @@ TEST(MapSolverTest, BurstsOfCorruptedSamplesAreDroppedBeforeTheIronSettles) {
   // the tolerance (0.15 deg): the test sees the dropping, not luck.
   EXPECT_GT(std::abs(k.heading_offset_deg - r.heading_offset_deg), kBurstOffsetTol_deg);
   EXPECT_LT(dropped.horizontal_median_uT, 1.1 * ref.horizontal_median_uT + 0.02);
+  // The drop alone (episodes off): the bursts' windows are all dropped, and
+  // the iron and heading hold as well.
+  MapSolverOptions drop_only = base;
+  drop_only.episode_offsets = false;
+  const SynthErrors only = SolveSynth(bad, drop_only);
+  ASSERT_TRUE(only.solution.summary.success) << only.solution.summary.message;
+  const TrackSolution& o = only.solution.summary.tracks.front();
+  EXPECT_EQ(only.solution.summary.episode_windows, 0u);
+  EXPECT_NEAR(static_cast<double>(only.solution.summary.dropped_windows) /
+                  static_cast<double>(only.solution.summary.windows),
+              bad.outlier_fraction, 0.02);
+  EXPECT_LT((o.hard_iron_uT - r.hard_iron_uT).head<2>().norm(), kBurstIronTol_uT);
+  EXPECT_LT(soft_diff(o, r), kBurstSoftIronTol);
+  EXPECT_LT(std::abs(o.heading_offset_deg - r.heading_offset_deg), kBurstOffsetTol_deg);
 }
 
 // Disturbance episodes (MapSolverOptions::episode_offsets): bursts of a
