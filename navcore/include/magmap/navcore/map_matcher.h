@@ -272,10 +272,18 @@ struct MapMatcherOptions {
   // least reliable part of it: the class may be wrong and the step-length
   // model is fitted to forward walking. For them each particle keeps the
   // DR's direction with this probability, else turns it by +-90 or 180
-  // degrees, and scales the length by exp(N(0, sigma^2)).
-  double nonforward_keep_probability = 0.5;
+  // degrees, and scales the length by exp(N(0, sigma^2)). Sized first
+  // (0.5, 0.4) for a DR whose non-forward steps took the forward length;
+  // with the navigator's backward/side factors (step_length.h) the DR's
+  // class and length are mostly right. "Map matching" bench, keep / sigma
+  // 0.5 / 0.4 -> 0.8 / 0.2 (-> 1 / 0, the hypotheses off): demo seeds 1-5
+  // average 0.496 -> 0.474 (0.453) m, IPIN T3 score with matching Trial01
+  // 5.91 -> 5.86 (5.86) m, Trial21 0.746 -> 0.774 (0.845) m, Trial51
+  // 18.54 -> 17.08 (16.27) m: the real logs' misclassified steps keep a
+  // use for them.
+  double nonforward_keep_probability = 0.8;
   double nonforward_switch_probability = 0.2;  // per step, within a stretch
-  double nonforward_length_sigma = 0.4;
+  double nonforward_length_sigma = 0.2;
   // Stair steps: a step over which the DR's height changes by at least
   // stairs_min_rise_m keeps its direction, but each particle scales the
   // flight's steps by one factor exp(N(0, stairs_length_sigma^2)) (the
