@@ -563,51 +563,44 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
   ceres::Problem problem(popt);
   auto loss = std::make_unique<ceres::LossFunctionWrapper>(nullptr, ceres::TAKE_OWNERSHIP);
 
+  // A window's residual block: a body-frame window against the headings
+  // and the iron (with its episode's offset when it has one,
+  // Window::episode), a world-frame one against the field alone.
   std::vector<ceres::ResidualBlockId> window_blocks(windows.size());
-  for (std::size_t wi = 0; wi < windows.size(); ++wi) {
+  const auto add_window = [&](std::size_t wi) {
     const Window& w = windows[wi];
     TrackState& st = states[static_cast<std::size_t>(w.track)];
     const TrackSample& s = st.track->samples[w.sample];
     FloorState& fl = floors[static_cast<std::size_t>(w.floor)];
-    double* n0 = fl.Node(w.w.node[0]);
-    double* n1 = fl.Node(w.w.node[1]);
-    double* n2 = fl.Node(w.w.node[2]);
-    double* n3 = fl.Node(w.w.node[3]);
-    if (st.body) {
-      window_blocks[wi] = problem.AddResidualBlock(
-          BodyFieldSampleCost::Create(w.w.w.data(), w.u, s.R_lvl_body, s.mag_uT, w.sigma_uT),
-          loss.get(), {n0, n1, n2, n3, &st.theta[static_cast<std::size_t>(w.knot)],
-                       &st.theta[static_cast<std::size_t>(w.knot) + 1], st.h, st.s});
-    } else {
+    std::vector<double*> blocks = {fl.Node(w.w.node[0]), fl.Node(w.w.node[1]),
+                                   fl.Node(w.w.node[2]), fl.Node(w.w.node[3])};
+    if (!st.body) {
       window_blocks[wi] = problem.AddResidualBlock(
           new LinearCombinationCost({w.w.w[0], w.w.w[1], w.w.w[2], w.w.w[3]}, 3,
                                     {s.mag_uT.x(), s.mag_uT.y(), s.mag_uT.z()}, w.sigma_uT),
-          loss.get(), {n0, n1, n2, n3});
+          loss.get(), blocks);
+      return;
     }
-  }
-
-  // A window's block built again for its episode (Window::episode; -1: the
-  // plain window), in place of the one it has when `in_problem`.
-  const auto rebuild_window = [&](std::size_t wi, bool in_problem) {
-    const Window& w = windows[wi];
-    TrackState& st = states[static_cast<std::size_t>(w.track)];
-    FloorState& fl = floors[static_cast<std::size_t>(w.floor)];
-    const TrackSample& smp = st.track->samples[w.sample];
-    std::vector<double*> blocks = {fl.Node(w.w.node[0]), fl.Node(w.w.node[1]),
-                                   fl.Node(w.w.node[2]), fl.Node(w.w.node[3]),
-                                   &st.theta[static_cast<std::size_t>(w.knot)],
-                                   &st.theta[static_cast<std::size_t>(w.knot) + 1], st.h, st.s};
-    if (in_problem) problem.RemoveResidualBlock(window_blocks[wi]);
+    blocks.insert(blocks.end(), {&st.theta[static_cast<std::size_t>(w.knot)],
+                                 &st.theta[static_cast<std::size_t>(w.knot) + 1], st.h, st.s});
     if (w.episode >= 0) {
       blocks.push_back(st.episodes[static_cast<std::size_t>(w.episode)].offset_uT);
       window_blocks[wi] = problem.AddResidualBlock(
-          BodyFieldEpisodeCost::Create(w.w.w.data(), w.u, smp.R_lvl_body, smp.mag_uT, w.sigma_uT),
+          BodyFieldEpisodeCost::Create(w.w.w.data(), w.u, s.R_lvl_body, s.mag_uT, w.sigma_uT),
           loss.get(), blocks);
     } else {
       window_blocks[wi] = problem.AddResidualBlock(
-          BodyFieldSampleCost::Create(w.w.w.data(), w.u, smp.R_lvl_body, smp.mag_uT, w.sigma_uT),
+          BodyFieldSampleCost::Create(w.w.w.data(), w.u, s.R_lvl_body, s.mag_uT, w.sigma_uT),
           loss.get(), blocks);
     }
+  };
+  for (std::size_t wi = 0; wi < windows.size(); ++wi) add_window(wi);
+
+  // A window's block built again (for its episode, or back in after a
+  // drop), in place of the one it has when `in_problem`.
+  const auto rebuild_window = [&](std::size_t wi, bool in_problem) {
+    if (in_problem) problem.RemoveResidualBlock(window_blocks[wi]);
+    add_window(wi);
   };
 
   // Smoothness and the prior, per floor. The thin-plate terms share one
