@@ -418,13 +418,20 @@ TEST(MapSolverTest, BurstsOfCorruptedSamplesAreDroppedBeforeTheIronSettles) {
 constexpr double kEpisodeMapTol_uT = 0.25;    // RMS of corrupted minus clean map there
 constexpr double kEpisodeOffsetTol_uT = 0.5;  // per component, of a 40-uT offset
 
+// The survey of the episode tests: five lanes 2 m apart, 10 % of the time
+// in 2-s bursts of 40 uT.
+SynthOptions EpisodeBurstSurvey() {
+  SynthOptions so;
+  so.lane_spacing_m = 2.0;
+  so.lanes = 5;
+  so.outlier_fraction = 0.1;
+  so.outlier_uT = 40.0;
+  so.burst_s = 2.0;
+  return so;
+}
+
 TEST(MapSolverTest, BurstsFittedWithAnOffsetEachGiveTheCleanMap) {
-  SynthOptions bad;
-  bad.lane_spacing_m = 2.0;
-  bad.lanes = 5;
-  bad.outlier_fraction = 0.1;
-  bad.outlier_uT = 40.0;
-  bad.burst_s = 2.0;
+  const SynthOptions bad = EpisodeBurstSurvey();
   const test::SynthSurvey s_bad = MakeSynthSurvey(bad);
   SensorLog clean_log = s_bad.log;
   const auto burst_of = [&](double t) {
@@ -507,12 +514,7 @@ TEST(MapSolverTest, BurstsFittedWithAnOffsetEachGiveTheCleanMap) {
 constexpr double kRampMapTol_uT = 0.05;  // RMS, against the solve that drops the bursts at once
 
 TEST(MapSolverTest, ADisturbanceThatIsNotAnOffsetIsDroppedAfterAll) {
-  SynthOptions bad;
-  bad.lane_spacing_m = 2.0;
-  bad.lanes = 5;
-  bad.outlier_fraction = 0.1;
-  bad.outlier_uT = 40.0;
-  bad.burst_s = 2.0;
+  const SynthOptions bad = EpisodeBurstSurvey();
   test::SynthSurvey s = MakeSynthSurvey(bad);
   // Each burst's offset o becomes a ramp from o / 2 to 3 o / 2.
   for (Vec3Sample& m : s.log.mag_uT)

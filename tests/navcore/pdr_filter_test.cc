@@ -364,6 +364,28 @@ TEST(PdrFilterTest, RefusesALogWithoutAStart) {
 namespace magmap {
 namespace {
 
+// A walk with a phone barometer: 10 Hz, 0.03 hPa (0.25 m) of noise.
+test::WalkConfig BarometerConfig() {
+  test::WalkConfig c = BaseConfig();
+  c.baro_rate_hz = 10.0;
+  c.baro_noise_hPa = 0.03;
+  return c;
+}
+
+// Indoors: no GNSS, the start given at the walk's origin.
+NavigatorOptions IndoorOptions(const test::WalkConfig& c) {
+  NavigatorOptions o = BaseOptions();
+  o.use_gnss = false;
+  o.start_lat_deg = c.lat0_deg;
+  o.start_lon_deg = c.lon0_deg;
+  return o;
+}
+
+double FinalErrorM(const NavResult& r, const test::WalkTruth& truth) {
+  const TrajectoryPoint& p = r.points.back();
+  return std::hypot(p.east_m - truth.east_m.back(), p.north_m - truth.north_m.back());
+}
+
 // Stairs: a flight of 18 steps climbing 0.17 m each over 0.30 m of tread,
 // between two level stretches, with a phone barometer (10 Hz, 0.03 hPa of
 // noise, 0.25 m). The level model takes the stair cadence for a walking
@@ -372,9 +394,7 @@ namespace {
 // stairs_run_per_rise, 1.75 for 0.30 / 0.17 = 1.76) the flight is 5.4 m.
 // Final error: 7.98 m without the stair lengths, 0.18 m with them.
 TEST(PdrFilterTest, StairStepsTakeTheirLengthFromTheBarometersRise) {
-  test::WalkConfig c = BaseConfig();
-  c.baro_rate_hz = 10.0;
-  c.baro_noise_hPa = 0.03;
+  test::WalkConfig c = BarometerConfig();
   c.step_length_m = 0.75;  // the level model's length at 1.8 Hz: the stairs are the only error
   std::vector<test::WalkSegment> segs = {{0.0, 25}};
   test::WalkSegment flight{0.0, 18};
@@ -385,15 +405,8 @@ TEST(PdrFilterTest, StairStepsTakeTheirLengthFromTheBarometersRise) {
   segs.push_back({90.0, 25});
   test::WalkTruth truth;
   const SensorLog log = test::SimulateWalk(segs, c, &truth);
-  NavigatorOptions o = BaseOptions();
-  o.use_gnss = false;
-  o.start_lat_deg = c.lat0_deg;
-  o.start_lon_deg = c.lon0_deg;
+  NavigatorOptions o = IndoorOptions(c);
   o.start_azimuth_deg = 0.0;
-  const auto final_error_m = [&](const NavResult& r) {
-    const TrajectoryPoint& p = r.points.back();
-    return std::hypot(p.east_m - truth.east_m.back(), p.north_m - truth.north_m.back());
-  };
   const NavResult with_stairs = Navigate(log, o);
   NavigatorOptions level = o;
   level.step_length.stairs_run_per_rise = 0.0;
@@ -402,15 +415,13 @@ TEST(PdrFilterTest, StairStepsTakeTheirLengthFromTheBarometersRise) {
   // about two of the 18 each way.
   EXPECT_NEAR(with_stairs.summary.steps_stairs, 18, 4);
   EXPECT_EQ(without.summary.steps_stairs, 0);
-  EXPECT_GT(final_error_m(without), 6.0);
-  EXPECT_LT(final_error_m(with_stairs), 1.5);
+  EXPECT_GT(FinalErrorM(without, truth), 6.0);
+  EXPECT_LT(FinalErrorM(with_stairs, truth), 1.5);
 }
 
 // Level walking with the same noisy barometer: no step is a stair step.
 TEST(PdrFilterTest, LevelWalkingWithANoisyBarometerHasNoStairSteps) {
-  test::WalkConfig c = BaseConfig();
-  c.baro_rate_hz = 10.0;
-  c.baro_noise_hPa = 0.03;
+  test::WalkConfig c = BarometerConfig();
   c.gnss_sigma_m = 2.0;
   test::WalkTruth truth;
   const SensorLog log = test::SimulateWalk(Square(60, 2), c, &truth);  // 480 steps
@@ -422,22 +433,17 @@ TEST(PdrFilterTest, LevelWalkingWithANoisyBarometerHasNoStairSteps) {
 // down with a level stretch between (IPIN 2023 T3 Trial51's building: 0,
 // -3.2, -6.0 m; counting from the start stopped at -1 on the -2 floor).
 // The count starts from the last level stretch, so each flight of 3 m is
-// one floor; and a barometer drift of 6 m (1.5 floors) over a level walk
-// changes no floor.
+// one floor; the same with a 1-Hz barometer; and a barometer drift of
+// 0.5 m over a level walk changes no floor.
 TEST(PdrFilterTest, FloorsAreCountedFromTheLastLevelStretch) {
-  test::WalkConfig c = BaseConfig();
-  c.baro_rate_hz = 10.0;
-  c.baro_noise_hPa = 0.03;
+  test::WalkConfig c = BarometerConfig();
   test::WalkSegment down{180.0, 18};
   down.step_length_m = 0.30;
   down.rise_per_step_m = -3.0 / 18;
   const std::vector<test::WalkSegment> segs = {{0.0, 20}, down, {90.0, 20}, {180.0, 1}, down, {270.0, 20}};
   test::WalkTruth truth;
   const SensorLog log = test::SimulateWalk(segs, c, &truth);
-  NavigatorOptions o = BaseOptions();
-  o.use_gnss = false;
-  o.start_lat_deg = c.lat0_deg;
-  o.start_lon_deg = c.lon0_deg;
+  NavigatorOptions o = IndoorOptions(c);
   ASSERT_DOUBLE_EQ(o.floor_height_m, 4.0);
   const NavResult r = Navigate(log, o);
   // The walk's three level stretches, by time: 20 steps each at 1.8 Hz.
@@ -479,25 +485,19 @@ TEST(PdrFilterTest, FloorsAreCountedFromTheLastLevelStretch) {
 // riser), and the floor changes twice although no stretch of it is faster
 // than the level threshold (the anchor follows at drift rates only).
 TEST(PdrFilterTest, ARampChangesTheFloorButIsNoStairs) {
-  test::WalkConfig c = BaseConfig();
-  c.baro_rate_hz = 10.0;
-  c.baro_noise_hPa = 0.03;
+  test::WalkConfig c = BarometerConfig();
   c.step_length_m = 0.75;  // the level model's length at 1.8 Hz
   test::WalkSegment ramp{0.0, 205};
   ramp.rise_per_step_m = 8.0 / 205;
   const std::vector<test::WalkSegment> segs = {{0.0, 20}, ramp, {0.0, 20}};
   test::WalkTruth truth;
   const SensorLog log = test::SimulateWalk(segs, c, &truth);
-  NavigatorOptions o = BaseOptions();
-  o.use_gnss = false;
-  o.start_lat_deg = c.lat0_deg;
-  o.start_lon_deg = c.lon0_deg;
+  NavigatorOptions o = IndoorOptions(c);
   o.start_azimuth_deg = 0.0;
   const NavResult r = Navigate(log, o);
   EXPECT_LE(r.summary.steps_stairs, 5);
-  const TrajectoryPoint& p = r.points.back();
-  EXPECT_LT(std::hypot(p.east_m - truth.east_m.back(), p.north_m - truth.north_m.back()), 2.0);
-  EXPECT_EQ(p.floor, 2);
+  EXPECT_LT(FinalErrorM(r, truth), 2.0);
+  EXPECT_EQ(r.points.back().floor, 2);
 }
 
 }  // namespace
