@@ -195,19 +195,14 @@ class SlopeWindow {
 // Barometric height relative to the start, and the floor it implies.
 //   h = 44330.77 (1 - (p / p0)^0.190263)   (international standard
 //   atmosphere, troposphere; ICAO Doc 7488)
-// Floors are counted from where the walker was last level, not from the
-// start: the height of the last level stretch (a window of vertical speed
-// under kLevelSpeed_mps for kLevelHold_s) anchors the count. While the
-// height departs from the anchor by more than (0.5 + hysteresis) floors the
-// floor is the anchor's plus round(dh / floor height); once level again the
-// count is settled by rounding and the anchor moves to the new height. A
-// level stretch within a quarter floor of the anchor moves it along (the
-// barometer's weather and ventilation drift, 0.3 hPa per sqrt(hour), never
-// adds up to a floor), one between a quarter and a half (a stair landing, a
-// mezzanine) leaves it. So a building whose floors are 3 m apart is counted
-// right with the 4-m default (IPIN 2023 T3 Trial51: 0, -3.2, -6.0 m; the
-// start-relative count stopped at -1 on the -2 floor, 4 POSI on a wrong
-// floor), and a drift does not pile up over a long walk.
+// Floors are counted from an anchor, the height of the last level
+// stretch, not from the start. While the height departs from it by more
+// than (0.5 + hysteresis) floors the floor is the anchor's plus round(dh /
+// floor height); a level stretch that holds settles the count (Add says
+// how the anchor moves then). So a building whose floors are 3 m apart is
+// counted right with the 4-m default (IPIN 2023 T3 Trial51: 0, -3.2, -6.0
+// m; the start-relative count stopped at -1 on the -2 floor), and neither a
+// barometer drift nor a ramp is taken for the other.
 class BaroFloor {
  public:
   BaroFloor(double floor_height_m, double hysteresis_frac, int start_floor)
