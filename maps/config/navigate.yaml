@@ -6,6 +6,9 @@ attitude:
   gravity_tau_s: 1.0          # low-pass of the specific force
   gate_acc_mps2: 1.0          # no tilt correction while | |g| - 9.81 | exceeds this
   bias_gain_per_s2: 0.01      # integral gain of the horizontal gyro-bias estimate (0: off)
+  still_window_s: 0.0         # still blocks that set the horizontal gyro bias (0: off; try 1.0)
+  still_gyro_max_deg_s: 1.72  # a still block: |gyro| below this ...
+  still_acc_std_mps2: 0.15    # ... and the accelerometer norm's std below this
 steps:
   cutoff_hz: 3.0              # low-pass of |a| before peak detection
   min_peak_mps2: 0.45         # peak above gravity

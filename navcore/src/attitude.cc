@@ -1,5 +1,6 @@
 #include "magmap/navcore/attitude.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace magmap {
@@ -25,6 +26,54 @@ void AttitudeEstimator::InitializeFromAccel(const Eigen::Vector3d& acc_body_mps2
   bias_body_radps_.setZero();
   initialized_ = true;
   time_since_init_s_ = 0.0;
+  block_s_ = 0.0;
+  block_n_ = 0;
+  block_gyro_sum_.setZero();
+  block_gyro_max_ = block_acc_sum_ = block_acc_sum2_ = 0.0;
+  run_gyro_sum_.setZero();
+  run_n_ = 0;
+  still_run_s_ = 0.0;
+}
+
+void AttitudeEstimator::ObserveStillness(const Eigen::Vector3d& gyro_body_radps, double acc_norm_mps2,
+                                         double dt_s) {
+  if (!(options_.still_window_s > 0.0)) return;
+  block_s_ += dt_s;
+  ++block_n_;
+  block_gyro_sum_ += gyro_body_radps;
+  block_gyro_max_ = std::max(block_gyro_max_, gyro_body_radps.norm());
+  block_acc_sum_ += acc_norm_mps2;
+  block_acc_sum2_ += acc_norm_mps2 * acc_norm_mps2;
+  if (block_s_ < options_.still_window_s) return;
+  bool still = false;
+  if (block_n_ > 5) {
+    const double m = block_acc_sum_ / block_n_;
+    const double sd = std::sqrt(std::max(0.0, block_acc_sum2_ / block_n_ - m * m));
+    still = block_gyro_max_ < options_.still_gyro_max_radps && sd < options_.still_acc_std_mps2;
+  }
+  if (still) {
+    run_gyro_sum_ += block_gyro_sum_;
+    run_n_ += block_n_;
+    still_run_s_ += block_s_;
+    // The run's mean rate is the bias; keep the integral term's vertical
+    // component (the heading filter's business) and replace the rest.
+    const Eigen::Vector3d mean = run_gyro_sum_ / run_n_;
+    const double g_norm = g_body_.norm();
+    if (g_norm > 1e-6) {
+      const Eigen::Vector3d up = g_body_ / g_norm;
+      bias_body_radps_ = bias_body_radps_.dot(up) * up + (mean - mean.dot(up) * up);
+      const double n = bias_body_radps_.norm();
+      if (n > options_.max_gyro_bias_radps) bias_body_radps_ *= options_.max_gyro_bias_radps / n;
+    }
+  } else {
+    run_gyro_sum_.setZero();
+    run_n_ = 0;
+    still_run_s_ = 0.0;
+  }
+  block_s_ = 0.0;
+  block_n_ = 0;
+  block_gyro_sum_.setZero();
+  block_gyro_max_ = block_acc_sum_ = block_acc_sum2_ = 0.0;
 }
 
 void AttitudeEstimator::Update(const Eigen::Vector3d& gyro_body_radps,
@@ -33,6 +82,7 @@ void AttitudeEstimator::Update(const Eigen::Vector3d& gyro_body_radps,
     InitializeFromAccel(acc_body_mps2);
     return;
   }
+  ObserveStillness(gyro_body_radps, acc_body_mps2.norm(), dt_s);
   // Low-passed specific force, carried along with the body's rotation.
   const Eigen::Vector3d rate = gyro_body_radps - bias_body_radps_;
   const double rot = rate.norm() * dt_s;

@@ -293,6 +293,7 @@ TEST(AttitudeTest, IntegralTermRemovesTheTiltErrorOfAHorizontalGyroBias) {
   const auto tilt_error_after = [&](double k_i, double seconds, Eigen::Vector3d* bias) {
     AttitudeOptions o;
     o.bias_gain_per_s2 = k_i;
+    o.still_window_s = 0.0;  // the integral term alone (stillness has its own test)
     AttitudeEstimator att(o);
     att.InitializeFromAccel(up_body * kStandardGravity_mps2);
     for (int i = 0; i < static_cast<int>(seconds * 100); ++i)
@@ -309,6 +310,43 @@ TEST(AttitudeTest, IntegralTermRemovesTheTiltErrorOfAHorizontalGyroBias) {
   constexpr double kBiasTol_radps = DegToRad(0.02);
   EXPECT_LT(with, kTiltTol_deg);
   EXPECT_NEAR(b.x(), bias_radps, kBiasTol_radps);
+}
+
+TEST(AttitudeTest, StandingStillGivesTheHorizontalGyroBiasAtOnce) {
+  // At rest, tilted 10 degrees, a bias of 0.5 deg/s about body x
+  // (horizontal) and 0.3 deg/s about the body's vertical. The integral
+  // term is off: only the still blocks can learn the bias. They take the
+  // horizontal part and leave the vertical one to the heading filter.
+  const Eigen::Vector3d up_body =
+      Eigen::AngleAxisd(DegToRad(10.0), Eigen::Vector3d::UnitY()).toRotationMatrix().transpose() *
+      Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d bias = DegToRad(0.5) * Eigen::Vector3d::UnitX() + DegToRad(0.3) * up_body;
+  const auto run = [&](double still_window_s, double shake_mps2, Eigen::Vector3d* b) {
+    AttitudeOptions o;
+    o.bias_gain_per_s2 = 0.0;
+    o.still_window_s = still_window_s;
+    AttitudeEstimator att(o);
+    att.InitializeFromAccel(up_body * kStandardGravity_mps2);
+    for (int i = 0; i < 1000; ++i) {  // 10 s at 100 Hz
+      const double shake = shake_mps2 * std::sin(2.0 * kPi * 2.0 * i * 0.01);  // 2 Hz bounce
+      att.Update(bias, up_body * (kStandardGravity_mps2 + shake), 0.01);
+    }
+    *b = att.gyro_bias_body_radps();
+    const Eigen::Vector3d up_est = att.R_lvl_body().transpose() * Eigen::Vector3d::UnitZ();
+    return RadToDeg(std::acos(std::min(1.0, up_est.dot(up_body))));
+  };
+  Eigen::Vector3d b;
+  const double off = run(0.0, 0.0, &b);
+  EXPECT_GT(off, 1.0);  // what the bias does to the tilt without the still blocks
+  const double still = run(1.0, 0.0, &b);
+  constexpr double kBiasTol_radps = DegToRad(0.01);  // 10 s of 0.002 rad/s-free samples
+  EXPECT_LT(still, 0.15);  // the tilt recovers within a few 1/k_p = 2 s after the first block
+  const Eigen::Vector3d horizontal = bias - bias.dot(up_body) * up_body;
+  EXPECT_LT((b - horizontal).norm(), kBiasTol_radps);
+  EXPECT_LT(std::abs(b.dot(up_body)), kBiasTol_radps);  // the vertical part is not taken
+  // A bounce of 1 m/s^2 (walking in place) is no stillness: nothing learnt.
+  run(1.0, 1.0, &b);
+  EXPECT_LT(b.norm(), kBiasTol_radps);
 }
 
 TEST(MotionDirectionTest, ClassifiesStepsWhoseHorizontalAccelerationIsInQuadrature) {

@@ -36,6 +36,11 @@ std::map<std::string, std::function<void(double, NavigatorOptions*)>> NumericKey
   m["attitude.gravity_tau_s"] = [](double v, NavigatorOptions* o) { o->attitude.gravity_tau_s = v; };
   m["attitude.gate_acc_mps2"] = [](double v, NavigatorOptions* o) { o->attitude.gate_acc_mps2 = v; };
   m["attitude.bias_gain_per_s2"] = [](double v, NavigatorOptions* o) { o->attitude.bias_gain_per_s2 = v; };
+  m["attitude.still_window_s"] = [](double v, NavigatorOptions* o) { o->attitude.still_window_s = v; };
+  m["attitude.still_gyro_max_deg_s"] = [](double v, NavigatorOptions* o) {
+    o->attitude.still_gyro_max_radps = DegToRad(v);
+  };
+  m["attitude.still_acc_std_mps2"] = [](double v, NavigatorOptions* o) { o->attitude.still_acc_std_mps2 = v; };
   m["steps.cutoff_hz"] = [](double v, NavigatorOptions* o) { o->steps.cutoff_hz = v; };
   m["steps.min_peak_mps2"] = [](double v, NavigatorOptions* o) { o->steps.min_peak_mps2 = v; };
   m["steps.min_swing_mps2"] = [](double v, NavigatorOptions* o) { o->steps.min_swing_mps2 = v; };

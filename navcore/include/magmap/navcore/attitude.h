@@ -34,6 +34,34 @@
 // while | |g_body| - g | exceeds a threshold (a sustained acceleration).
 // The first accelerometer sample sets the initial tilt.
 //
+// Standing still gives the horizontal gyro bias directly: the integral
+// term above learns it only with its slow pole (~50 s), and meanwhile a
+// bias b_h holds the tilt off by b_h (1/k_p + tau_g). The simulated
+// campus walker's 0.45 deg/s (x axis) tilted the level frame by 1-2
+// degrees for the first minute, 3-5 degrees of compass error walking
+// east, which the heading filter learnt as a compass bias and carried into
+// the next building. So the filter also watches for stillness in blocks
+// of `still_window_s`: a block is still when the gyro's norm stays under
+// `still_gyro_max_radps` and the accelerometer norm's standard deviation
+// under `still_acc_std_mps2` (the navigator's zero-rate test). Over a run
+// of consecutive still blocks the mean gyro rate is the bias (plus the
+// earth's rate, 0.004 deg/s); its part perpendicular to the vertical
+// replaces the integral term's estimate. The vertical part is left to the
+// heading filter, as before, so the gyro-referenced yaw is unchanged.
+//
+// It is off by default (still_window_s = 0), because on the benches it
+// does not win overall. With it on (navigation only; the survey's replay
+// kept the default): campus tour heading RMS 2.84 -> 2.06 deg, matched
+// mean 1.18 -> 0.96 m; but the mapped floor's matched error 1.04 -> 1.10 m,
+// the demo's 0.462 -> 0.497 m, dr-loop's worst closure 0.141 -> 0.152 %,
+// and the demo route without a map (seed 1) 0.62 -> 2.32 m. What remains
+// of the tilt error is then the accelerometer's bias (the simulator's
+// 0.05 m/s^2 per axis, 0.3 degrees; 0.4 on that demo seed), which the
+// slow integral estimate had partly offset on those runs by chance, and
+// the 1-2 degrees of compass error it makes taught the heading filter a
+// wrong gyro bias while the building's disturbance rejected the compass.
+// An accelerometer bias from the device calibration would be the next step.
+//
 // Any device orientation works (waist unit, phone held in front, upright):
 // the filter has no preferred body axis.
 #pragma once
@@ -62,6 +90,11 @@ struct AttitudeOptions {
   // it off. It does not run during the initial alignment.
   double bias_gain_per_s2 = 0.01;
   double max_gyro_bias_radps = 0.1;   // |b| bound: beyond any MEMS gyro's bias
+  // Still blocks that set the horizontal gyro bias (see above); a
+  // still_window_s of 0 (the default) turns them off, 1 s is the tested value.
+  double still_window_s = 0.0;
+  double still_gyro_max_radps = 0.03;
+  double still_acc_std_mps2 = 0.15;
 };
 
 class AttitudeEstimator {
@@ -93,6 +126,8 @@ class AttitudeEstimator {
   // The integral term's gyro-bias estimate (body frame, rad/s; its
   // components are perpendicular to the vertical the filter has seen).
   const Eigen::Vector3d& gyro_bias_body_radps() const { return bias_body_radps_; }
+  // Seconds of the latest run of still blocks (0 while moving).
+  double still_run_s() const { return still_run_s_; }
 
  private:
   AttitudeOptions options_;
@@ -101,6 +136,15 @@ class AttitudeEstimator {
   Eigen::Vector3d bias_body_radps_ = Eigen::Vector3d::Zero();
   bool initialized_ = false;
   double time_since_init_s_ = 0.0;
+  // The current still block and run (raw gyro sums; accelerometer norm sums).
+  void ObserveStillness(const Eigen::Vector3d& gyro_body_radps, double acc_norm_mps2, double dt_s);
+  double block_s_ = 0.0;
+  int block_n_ = 0;
+  Eigen::Vector3d block_gyro_sum_ = Eigen::Vector3d::Zero();
+  double block_gyro_max_ = 0.0, block_acc_sum_ = 0.0, block_acc_sum2_ = 0.0;
+  Eigen::Vector3d run_gyro_sum_ = Eigen::Vector3d::Zero();
+  int run_n_ = 0;
+  double still_run_s_ = 0.0;
 };
 
 // An AttitudeEstimator run over a recorded log, one gyro sample at a time,
