@@ -1,10 +1,10 @@
-// InterpolateBetweenSteps (navigator.h): the output stage that spreads each
+// InterpolateBetweenSteps (step_interpolation.h): the output stage that spreads each
 // step's displacement over the step's duration, so that a written or judged
 // trajectory follows the walker between the filter's step events.
 #include <cstddef>
 #include <vector>
 
-#include "magmap/navcore/navigator.h"
+#include "magmap/navcore/step_interpolation.h"
 
 namespace magmap {
 

@@ -1,4 +1,4 @@
-// InterpolateBetweenSteps (navigator.h): the output stage that spreads each
+// InterpolateBetweenSteps (step_interpolation.h): the output stage that spreads each
 // step's displacement over the step's duration. A trajectory built as the
 // navigator holds it (moved at the step events only) against the walker's
 // continuous motion.
@@ -7,7 +7,7 @@
 
 #include <gtest/gtest.h>
 
-#include "magmap/navcore/navigator.h"
+#include "magmap/navcore/step_interpolation.h"
 
 namespace magmap {
 namespace {

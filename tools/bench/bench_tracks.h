@@ -8,6 +8,7 @@
 
 #include "magmap/navcore/accuracy.h"
 #include "magmap/navcore/sensor_log.h"
+#include "magmap/navcore/step_interpolation.h"
 #include "magmap/navcore/trajectory_io.h"
 #include "magmap/sim/simulator.h"
 

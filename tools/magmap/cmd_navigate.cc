@@ -18,6 +18,7 @@
 #include "magmap/navcore/map_field_reference.h"
 #include "magmap/navcore/map_matcher.h"
 #include "magmap/navcore/navigator.h"
+#include "magmap/navcore/step_interpolation.h"
 #include "magmap/navcore/trajectory_io.h"
 #include "magmap/store/site_database.h"
 #include "nav_config.h"
@@ -202,7 +203,7 @@ void RunNavigate(const NavigateArgs& a) {
   const double map_share =
       compass_windows > 0 ? static_cast<double>(map_used) / compass_windows : 0.0;
   // Between two steps the walker moves on while the filter holds: spread
-  // each step over its duration (navigator.h, InterpolateBetweenSteps).
+  // each step over its duration (step_interpolation.h).
   if (!a.steps_only) InterpolateBetweenSteps(&r.points, o.steps.max_interval_s);
   std::fprintf(stderr, "[3/3] writing %s\n", a.out_path.c_str());
   WriteTrajectory(r.points, out_format, a.out_path, log.start_unix_s);

@@ -50,8 +50,8 @@
 // heading filter, as before, so the gyro-referenced yaw is unchanged.
 //
 // It is off by default (still_window_s = 0), because on the benches it
-// does not win overall. With it on (navigation only; the survey's replay
-// kept the default): campus tour heading RMS 2.84 -> 2.06 deg, matched
+// does not win overall. With it on (the default then, so the survey
+// tracks' attitude replay had it too): campus tour heading RMS 2.84 -> 2.06 deg, matched
 // mean 1.18 -> 0.96 m; but the mapped floor's matched error 1.04 -> 1.10 m,
 // the demo's 0.462 -> 0.497 m, dr-loop's worst closure 0.141 -> 0.152 %,
 // and the demo route without a map (seed 1) 0.62 -> 2.32 m. What remains
