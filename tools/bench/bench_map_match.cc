@@ -266,6 +266,9 @@ Measurement Info(const std::string& metric, double v, const std::string& unit) {
 struct CaseRuns {
   NavResult dr, dr_map;
   MapMatchResult pf, pf_causal, pf_plain, pf_truth, pf_no_jumps, pf_independent;
+  // The navigator with the attitude's still blocks (attitude.h; off by default).
+  NavResult dr_still;
+  MapMatchResult pf_still;
   double pf_s = 0.0;
   double worst_seed_mean_m = 0.0;
   // Against `scope_truth` (the mapped floor; the whole walk when none):
@@ -309,6 +312,10 @@ CaseRuns RunCase(const MatchWorld& w, const Track& truth, const Track* scope_tru
   independent.rerun_with_map_variance_scale = false;
   independent.smoothing_lag_m = 10.0;
   r.pf_independent = MatchToMap(w.nav.log, r.dr_map, w.map, aided, independent);
+  NavigatorOptions still = plain, still_aided = aided;
+  still.attitude.still_window_s = still_aided.attitude.still_window_s = 1.0;
+  r.dr_still = Navigate(w.nav.log, still);
+  r.pf_still = MatchToMap(w.nav.log, Navigate(w.nav.log, still_aided), w.map, still_aided, defaults);
   // The seed's influence: the same run with seeds 2-5.
   r.worst_seed_mean_m = Judge(r.pf.points, truth).mean_m;
   const Track& scope = scope_truth != nullptr ? *scope_truth : truth;
@@ -352,6 +359,8 @@ void ErrorRows(const CaseRuns& r, const Track& truth, const std::string& scope, 
       {"particle filter without the non-forward step hypotheses", &r.pf_no_jumps.points, false},
       {"particle filter, map errors independent between updates, one pass, 10 m lag (the earlier model)",
        &r.pf_independent.points, false},
+      {"DR alone, with the attitude's still blocks (attitude.still_window_s 1 s, off by default)", &r.dr_still.points, true},
+      {"DR + map heading + particle filter, with the attitude's still blocks", &r.pf_still.points, true},
   };
   constexpr std::size_t kMain = 2;  // the targets judge this run
   std::vector<AccuracyReport> acc;

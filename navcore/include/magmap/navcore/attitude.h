@@ -50,12 +50,13 @@
 // heading filter, as before, so the gyro-referenced yaw is unchanged.
 //
 // It is off by default (still_window_s = 0), because on the benches it
-// does not win overall. With it on (the default then, so the survey
-// tracks' attitude replay had it too): campus tour heading RMS 2.84 -> 2.06 deg, matched
-// mean 1.18 -> 0.96 m; but the mapped floor's matched error 1.04 -> 1.10 m,
-// the demo's 0.462 -> 0.497 m, dr-loop's worst closure 0.141 -> 0.152 %,
-// and the demo route without a map (seed 1) 0.62 -> 2.32 m. What remains
-// of the tilt error is then the accelerometer's bias (the simulator's
+// does not win overall. With it on in the navigator (the Map matching
+// bench's "still blocks" rows): campus tour heading RMS 2.84 -> 2.05 deg,
+// matched mean 1.18 -> 0.96 m, demo matched 0.462 -> 0.458 m (heading
+// 1.39 -> 1.19 deg); but campus mapped-floor matched 1.04 -> 1.10 m, the
+// demo's DR 0.53 -> 0.58 m, dr-loop's worst closure 0.141 -> 0.152 %, and
+// the demo route without a map (seed 1) 0.62 -> 2.32 m. What remains of
+// the tilt error is then the accelerometer's bias (the simulator's
 // 0.05 m/s^2 per axis, 0.3 degrees; 0.4 on that demo seed), which the
 // slow integral estimate had partly offset on those runs by chance, and
 // the 1-2 degrees of compass error it makes taught the heading filter a
