@@ -154,8 +154,10 @@ MatchWorld BuildWorld(const WorldSpec& spec, bool quick) {
 }
 
 const WorldSpec kDemoSpec{"demo-building.yaml", "survey", "navigation", 0, 0.0};
-// Building B's first floor: the survey lanes (72..98, 13.25..38) and 3 m
-// more. B's columns stand in rows every 7.5 m from y = 14.5; the lanes run
+// Building B's first floor: the survey lanes (72..98, 13.25..38.25) and
+// about 3 m more. Until session 8 the lanes stopped at y = 35.75 and the
+// tour's north corridor (y = 38) lay 2.5 m outside the survey: the mapped
+// floor's matched error was 1.04 m there, 0.45 m with the corridor's lane. B's columns stand in rows every 7.5 m from y = 14.5; the lanes run
 // every 2.5 m from y = 13.25, so each passes 1.25 m from the column rows, as
 // in demo-building (lanes through the columns, as the scenario first had
 // them, see up to 148 uT and left the solve's residual at 3.2 uT).
@@ -468,7 +470,7 @@ MAGMAP_BENCH_CASE({"Map matching", "demo building, navigation route, no GNSS aft
                    "updates, 30 m smoothing lag, seed 1)",
                    BenchDemoRoute});
 MAGMAP_BENCH_CASE({"Map matching", "campus tour, map of building B floor 1",
-                   "maps/campus.yaml: the survey-b lanes (off the column rows; truth reference with its floor, device profile) solved into a 0.5 m map "
+                   "maps/campus.yaml: the survey-b lanes (2.5 m apart, off the column rows, y = 13.25..38.25 up to the north corridor; truth reference with its floor, device profile) solved into a 0.5 m map "
                    "of B's first floor (69..101 x 9..41 m, floor 1 only); the tour (three "
                    "buildings, two floors each) navigated with GNSS outdoors (lost inside the "
                    "outlines): errors over the tour and on the mapped floor",
