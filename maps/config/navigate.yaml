@@ -93,4 +93,5 @@ init:
   sigma_azimuth_deg: 20.0
   sigma_gyro_bias_deg_s: 0.57
   sigma_step_scale: 0.15
-  sigma_compass_bias_deg: 8.6
+  sigma_compass_bias_deg: 8.6  # magnetometer not calibrated for this device
+  sigma_compass_bias_calibrated_deg: 1.0  # with a device profile's magnetometer calibration

@@ -646,8 +646,9 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       sum.zero_rate_updates += static_cast<int>(std::lround(pre_still_T / opt.still_window_s));
     }
     P(Slot::kStepScale, Slot::kStepScale) = opt.init_sigma_step_scale * opt.init_sigma_step_scale;
-    P(Slot::kCompassBias, Slot::kCompassBias) =
-        opt.init_sigma_compass_bias_rad * opt.init_sigma_compass_bias_rad;
+    const double sigma_cb =
+        opt.mag_calibration_known ? opt.init_sigma_compass_bias_calibrated_rad : opt.init_sigma_compass_bias_rad;
+    P(Slot::kCompassBias, Slot::kCompassBias) = sigma_cb * sigma_cb;
     // The correlated GNSS error: stationary variance; a start on a fix z
     // (p = z - e - w) correlates p with e by -sigma_e^2.
     const double var_e = noise.gnss_error_sigma_m * noise.gnss_error_sigma_m;

@@ -188,6 +188,39 @@ TEST(PdrFilterTest, CompassGateRejectsAnInjectedDisturbance) {
   EXPECT_GT(rg.summary.compass_fused, 50);
 }
 
+TEST(PdrFilterTest, ACalibratedMagnetometerKeepsTheCompassBiasFromLearningADisturbance) {
+  // 60 m east with GNSS along a street whose field is bent by 5 degrees
+  // (steady: no gate sees it), then 90 m more without GNSS where the field
+  // is clean. With the loose prior of an uncalibrated magnetometer the
+  // filter reads the bend against the GNSS azimuths as a compass bias and
+  // carries it on, a heading error of that size once the compass is right
+  // again; a calibrated one's 1-degree prior keeps the state near zero.
+  test::WalkConfig c = BaseConfig();
+  c.disturb_deg = 5.0;
+  c.disturb_from_m = 0.0;
+  c.disturb_to_m = 60.0;
+  c.gnss_sigma_m = 1.5;
+  c.gnss_until_s = 60.0 / (c.step_length_m * c.step_hz);  // GNSS ends with the bend
+  test::WalkTruth truth;
+  const SensorLog log = test::SimulateWalk({{90.0, 210}}, c, &truth);
+  const double t_clean = (70.0 / c.step_length_m) / c.step_hz;  // 10 m past the bend
+  const auto run = [&](bool calibrated, double* final_bias_deg) {
+    NavigatorOptions o = BaseOptions();
+    o.mag_calibration_known = calibrated;
+    const NavResult r = Navigate(log, o);
+    *final_bias_deg = RadToDeg(r.points.back().compass_bias_rad);
+    return Evaluate(r, truth, c.rate_hz, t_clean).heading_rms_deg;
+  };
+  double bias_loose = 0.0, bias_tight = 0.0;
+  const double loose = run(false, &bias_loose);
+  const double tight = run(true, &bias_tight);
+  // Loose: the 5-degree bend becomes the bias (-4.9) and the heading after
+  // it is 4.9 degrees RMS off; calibrated: a third of it (1.6), 2.2 degrees.
+  EXPECT_GT(std::abs(bias_loose), 4.0);  // the failure the calibrated prior exists for
+  EXPECT_LT(std::abs(bias_tight), 2.0) << "loose: " << bias_loose;
+  EXPECT_LT(tight, 0.5 * loose) << tight << " vs " << loose;
+}
+
 // The square walk of the field-fit tests, pure DR from a known start, with
 // the fit and without it. ~1000 m of pure DR: without the fit the loop
 // drifts by about |h| / 2H of the distance (~1.7 %); with it the closure is

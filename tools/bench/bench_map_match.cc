@@ -187,6 +187,7 @@ NavigatorOptions NavOptions(const MatchWorld& w) {
   o.model = &Model();
   o.mag_soft_iron = w.nav.device.mag_soft_iron;
   o.mag_hard_iron_uT = w.nav.device.mag_hard_iron_uT;
+  o.mag_calibration_known = true;  // the device profile's part: the truth calibration
   o.use_gnss = w.spec.nav_gnss;
   o.start_lat_deg = w.nav.truth.front().geo.lat_deg;
   o.start_lon_deg = w.nav.truth.front().geo.lon_deg;

@@ -123,6 +123,7 @@ NavRun RunScenario(const std::string& name, const std::string& route, std::uint6
   o.model = &model;
   o.mag_soft_iron = rs.device.mag_soft_iron;
   o.mag_hard_iron_uT = rs.device.mag_hard_iron_uT;
+  o.mag_calibration_known = true;  // a calibrated device: the truth calibration
   o.use_gnss = use_gnss && !rs.log.gnss.empty();
   o.smooth = smooth;
   if (!o.use_gnss) {

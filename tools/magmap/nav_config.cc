@@ -112,6 +112,9 @@ std::map<std::string, std::function<void(double, NavigatorOptions*)>> NumericKey
   m["init.sigma_gyro_bias_deg_s"] = [](double v, NavigatorOptions* o) { o->init_sigma_gyro_bias_radps = DegToRad(v); };
   m["init.sigma_step_scale"] = [](double v, NavigatorOptions* o) { o->init_sigma_step_scale = v; };
   m["init.sigma_compass_bias_deg"] = [](double v, NavigatorOptions* o) { o->init_sigma_compass_bias_rad = DegToRad(v); };
+  m["init.sigma_compass_bias_calibrated_deg"] = [](double v, NavigatorOptions* o) {
+    o->init_sigma_compass_bias_calibrated_rad = DegToRad(v);
+  };
   return k;
 }
 
@@ -229,13 +232,19 @@ void ApplyDeviceProfile(const std::string& path, NavigatorOptions* o, bool use_g
     throw InputError(path, 0, "",
                      "not a device profile: none of hard_iron_uT, soft_iron, mag_alignment, gyro, "
                      "gyro_bias_radps, mounting_offset_deg, step_model");
-  if (j.contains("hard_iron_uT")) o->mag_hard_iron_uT = Vec3(j["hard_iron_uT"], path, "hard_iron_uT");
+  // A profile's magnetometer calibration (calib/device_profile.cc writes
+  // hard_iron_uT and soft_iron together) sets NavigatorOptions::mag_calibration_known.
+  if (j.contains("hard_iron_uT")) {
+    o->mag_hard_iron_uT = Vec3(j["hard_iron_uT"], path, "hard_iron_uT");
+    o->mag_calibration_known = true;
+  }
   if (j.contains("soft_iron")) {
     const auto& s = j["soft_iron"];
     if (!s.is_array() || s.size() != 3) throw InputError(path, 0, "soft_iron", "expected a 3x3 array");
     for (int r = 0; r < 3; ++r) o->mag_soft_iron.row(r) = Vec3(s[r], path, "soft_iron").transpose();
     if (std::abs(o->mag_soft_iron.determinant()) < 1e-6)
       throw InputError(path, 0, "soft_iron", "the soft-iron matrix is singular");
+    o->mag_calibration_known = true;
   }
   // The magnetometer-to-IMU alignment (calibrate --align-gyro):
   // mag_body = R S^-1 (mag_raw - h) = (S R^T)^-1 (mag_raw - h), so it folds

@@ -61,6 +61,9 @@ struct NavigatorOptions {
   // Device magnetometer calibration: mag = S^-1 (mag_raw - h).
   Eigen::Matrix3d mag_soft_iron = Eigen::Matrix3d::Identity();
   Eigen::Vector3d mag_hard_iron_uT = Eigen::Vector3d::Zero();
+  // Whether S and h above are this device's calibration (a device profile):
+  // the compass-bias state then starts at init_sigma_compass_bias_calibrated_rad.
+  bool mag_calibration_known = false;
   // Gyro bias known from calibration (body frame, rad/s).
   Eigen::Vector3d gyro_bias_body_radps = Eigen::Vector3d::Zero();
 
@@ -173,7 +176,19 @@ struct NavigatorOptions {
   double init_sigma_azimuth_rad = 0.35;
   double init_sigma_gyro_bias_radps = 0.01;
   double init_sigma_step_scale = 0.15;
+  // The compass bias: the device's residual heading error after its
+  // calibration plus the declination model's error. Without a calibration
+  // of this device's magnetometer it can be several degrees (8.6). With one
+  // it is about the calibration's residual hard iron over the horizontal
+  // field (0.2 uT / 21 uT: 0.5 degrees) plus WMM's declination error (0.3-0.5
+  // degrees): 1 degree. The loose prior let the campus tour's compass-bias
+  // state learn -4 degrees in the first 40 s of GNSS walking, from a tilt
+  // error (the horizontal gyro bias not yet learnt, attitude.h) and the
+  // GNSS azimuths, and carry it into building A: heading RMS 2.84 degrees
+  // over the tour, 1.88-1.91 with the calibrated prior (the dr-loop,
+  // residential and athletic runs within their noise).
   double init_sigma_compass_bias_rad = 0.15;
+  double init_sigma_compass_bias_calibrated_rad = 0.017453292519943295;  // 1 degree
 };
 
 // One epoch of the output trajectory.
