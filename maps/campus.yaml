@@ -120,6 +120,6 @@ routes:
     floor: 1
     speed_mps: 1.0
     # 1.25 m from B's column rows (y = 14.5 + 7.5 k), not through them,
-    # on both sides of each row, up to the north corridor (y = 38.25; a
-    # bound of 38 had cut that lane off and left the corridor unsurveyed).
+    # on both sides of each row, up to the lane at y = 38.25 beside the
+    # tour's north corridor (y = 38; a bound of 38 had cut that lane off).
     lanes: {from_m: [72, 13.25], to_m: [98, 38.5], spacing_m: 2.5, along: east}

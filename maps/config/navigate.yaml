@@ -8,7 +8,8 @@ attitude:
   bias_gain_per_s2: 0.01      # integral gain of the horizontal gyro-bias estimate (0: off)
   still_window_s: 0.0         # still blocks that set the horizontal gyro bias (0: off; try 1.0)
   still_gyro_max_deg_s: 1.72  # a still block: |gyro| below this ...
-  still_acc_std_mps2: 0.15    # ... and the accelerometer norm's std below this
+  still_acc_std_mps2: 0.15    # ... and the accelerometer norm's std below this ...
+  still_tilt_change_max_deg: 0.1  # ... and its mean direction within this of the last block's
 steps:
   cutoff_hz: 3.0              # low-pass of |a| before peak detection
   min_peak_mps2: 0.45         # peak above gravity

@@ -30,27 +30,43 @@ void AttitudeEstimator::InitializeFromAccel(const Eigen::Vector3d& acc_body_mps2
   block_n_ = 0;
   block_gyro_sum_.setZero();
   block_gyro_max_ = block_acc_sum_ = block_acc_sum2_ = 0.0;
+  block_acc_vec_sum_.setZero();
+  have_prev_block_dir_ = false;
   run_gyro_sum_.setZero();
   run_n_ = 0;
   still_run_s_ = 0.0;
 }
 
-void AttitudeEstimator::ObserveStillness(const Eigen::Vector3d& gyro_body_radps, double acc_norm_mps2,
-                                         double dt_s) {
+void AttitudeEstimator::ObserveStillness(const Eigen::Vector3d& gyro_body_radps,
+                                         const Eigen::Vector3d& acc_body_mps2, double dt_s) {
   if (!(options_.still_window_s > 0.0)) return;
+  const double acc_norm_mps2 = acc_body_mps2.norm();
   block_s_ += dt_s;
   ++block_n_;
   block_gyro_sum_ += gyro_body_radps;
   block_gyro_max_ = std::max(block_gyro_max_, gyro_body_radps.norm());
   block_acc_sum_ += acc_norm_mps2;
   block_acc_sum2_ += acc_norm_mps2 * acc_norm_mps2;
+  block_acc_vec_sum_ += acc_body_mps2;
   if (block_s_ < options_.still_window_s) return;
-  bool still = false;
+  // Quiet gyro and accelerometer norm. A handful of samples (a window
+  // shorter than the sample interval times 6) cannot tell a still block.
+  bool quiet = false;
   if (block_n_ > 5) {
     const double m = block_acc_sum_ / block_n_;
     const double sd = std::sqrt(std::max(0.0, block_acc_sum2_ / block_n_ - m * m));
-    still = block_gyro_max_ < options_.still_gyro_max_radps && sd < options_.still_acc_std_mps2;
+    quiet = block_gyro_max_ < options_.still_gyro_max_radps && sd < options_.still_acc_std_mps2;
   }
+  // A slow rotation about a horizontal axis keeps both quiet (|a| does not
+  // change) but turns the specific force: a block is still only when its
+  // mean direction stays within still_tilt_change_max_rad of the previous
+  // quiet block's, so a run starts with its second block.
+  const Eigen::Vector3d dir = block_acc_vec_sum_.normalized();
+  const bool still = quiet && have_prev_block_dir_ &&
+                     std::acos(std::clamp(dir.dot(prev_block_dir_), -1.0, 1.0)) <=
+                         options_.still_tilt_change_max_rad;
+  have_prev_block_dir_ = quiet && block_acc_vec_sum_.norm() > 0.0;
+  prev_block_dir_ = dir;
   if (still) {
     run_gyro_sum_ += block_gyro_sum_;
     run_n_ += block_n_;
@@ -73,6 +89,7 @@ void AttitudeEstimator::ObserveStillness(const Eigen::Vector3d& gyro_body_radps,
   block_s_ = 0.0;
   block_n_ = 0;
   block_gyro_sum_.setZero();
+  block_acc_vec_sum_.setZero();
   block_gyro_max_ = block_acc_sum_ = block_acc_sum2_ = 0.0;
 }
 
@@ -82,7 +99,7 @@ void AttitudeEstimator::Update(const Eigen::Vector3d& gyro_body_radps,
     InitializeFromAccel(acc_body_mps2);
     return;
   }
-  ObserveStillness(gyro_body_radps, acc_body_mps2.norm(), dt_s);
+  ObserveStillness(gyro_body_radps, acc_body_mps2, dt_s);
   // Low-passed specific force, carried along with the body's rotation.
   const Eigen::Vector3d rate = gyro_body_radps - bias_body_radps_;
   const double rot = rate.norm() * dt_s;

@@ -317,36 +317,70 @@ TEST(AttitudeTest, StandingStillGivesTheHorizontalGyroBiasAtOnce) {
   // (horizontal) and 0.3 deg/s about the body's vertical. The integral
   // term is off: only the still blocks can learn the bias. They take the
   // horizontal part and leave the vertical one to the heading filter.
-  const Eigen::Vector3d up_body =
-      Eigen::AngleAxisd(DegToRad(10.0), Eigen::Vector3d::UnitY()).toRotationMatrix().transpose() *
-      Eigen::Vector3d::UnitZ();
+  const Eigen::Matrix3d R0 =
+      Eigen::AngleAxisd(DegToRad(10.0), Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const Eigen::Vector3d up_body = R0.transpose() * Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d bias = DegToRad(0.5) * Eigen::Vector3d::UnitX() + DegToRad(0.3) * up_body;
-  const auto run = [&](double still_window_s, double shake_mps2, Eigen::Vector3d* b) {
+  const Eigen::Vector3d horizontal = bias - bias.dot(up_body) * up_body;
+  // 10 s at 100 Hz; `shake`: a 2 Hz bounce of that amplitude; `pitch`: from
+  // 2 to 4 s the device pitches at that rate about the level east axis
+  // (|a| and the gyro norm stay quiet: only the turning specific force
+  // tells it from stillness).
+  const auto run = [&](double still_window_s, double k_i, double shake_mps2, double pitch_radps,
+                       Eigen::Vector3d* b, double* still_run_s, double tilt_change_max_rad = NAN) {
     AttitudeOptions o;
-    o.bias_gain_per_s2 = 0.0;
+    o.bias_gain_per_s2 = k_i;
     o.still_window_s = still_window_s;
+    if (std::isfinite(tilt_change_max_rad)) o.still_tilt_change_max_rad = tilt_change_max_rad;
     AttitudeEstimator att(o);
-    att.InitializeFromAccel(up_body * kStandardGravity_mps2);
-    for (int i = 0; i < 1000; ++i) {  // 10 s at 100 Hz
-      const double shake = shake_mps2 * std::sin(2.0 * kPi * 2.0 * i * 0.01);  // 2 Hz bounce
-      att.Update(bias, up_body * (kStandardGravity_mps2 + shake), 0.01);
+    Eigen::Matrix3d R = R0;  // body to level
+    att.InitializeFromAccel(R.transpose() * Eigen::Vector3d::UnitZ() * kStandardGravity_mps2);
+    for (int i = 0; i < 1000; ++i) {
+      const double t = i * 0.01;
+      const double w = t >= 2.0 && t < 4.0 ? pitch_radps : 0.0;
+      const Eigen::Vector3d w_body = R.transpose() * Eigen::Vector3d(w, 0.0, 0.0);
+      R = Eigen::AngleAxisd(w * 0.01, Eigen::Vector3d::UnitX()).toRotationMatrix() * R;
+      const double shake = shake_mps2 * std::sin(2.0 * kPi * 2.0 * t);
+      att.Update(w_body + bias, R.transpose() * Eigen::Vector3d::UnitZ() * (kStandardGravity_mps2 + shake),
+                 0.01);
     }
     *b = att.gyro_bias_body_radps();
+    *still_run_s = att.still_run_s();
+    const Eigen::Vector3d up_true = R.transpose() * Eigen::Vector3d::UnitZ();
     const Eigen::Vector3d up_est = att.R_lvl_body().transpose() * Eigen::Vector3d::UnitZ();
-    return RadToDeg(std::acos(std::min(1.0, up_est.dot(up_body))));
+    return RadToDeg(std::acos(std::min(1.0, up_est.dot(up_true))));
   };
+  // The samples are noise-free: what is left of the bias is the low-pass
+  // lag of the gravity estimate while the tilt converges (~0.003 deg/s).
+  constexpr double kBiasTol_radps = DegToRad(0.01);
   Eigen::Vector3d b;
-  const double off = run(0.0, 0.0, &b);
+  double run_s = 0.0;
+  const double off = run(0.0, 0.0, 0.0, 0.0, &b, &run_s);
   EXPECT_GT(off, 1.0);  // what the bias does to the tilt without the still blocks
-  const double still = run(1.0, 0.0, &b);
-  constexpr double kBiasTol_radps = DegToRad(0.01);  // 10 s of 0.002 rad/s-free samples
-  EXPECT_LT(still, 0.15);  // the tilt recovers within a few 1/k_p = 2 s after the first block
-  const Eigen::Vector3d horizontal = bias - bias.dot(up_body) * up_body;
+  const double still = run(1.0, 0.0, 0.0, 0.0, &b, &run_s);
+  EXPECT_LT(still, 0.15);  // the tilt recovers within a few 1/k_p = 2 s of the run's start
   EXPECT_LT((b - horizontal).norm(), kBiasTol_radps);
   EXPECT_LT(std::abs(b.dot(up_body)), kBiasTol_radps);  // the vertical part is not taken
+  EXPECT_NEAR(run_s, 9.0, 0.05);  // every block but the first (it has no predecessor)
+  // With the integral term on as well (the combination a user runs).
+  run(1.0, AttitudeOptions{}.bias_gain_per_s2, 0.0, 0.0, &b, &run_s);
+  EXPECT_LT((b - horizontal).norm(), kBiasTol_radps);
   // A bounce of 1 m/s^2 (walking in place) is no stillness: nothing learnt.
-  run(1.0, 1.0, &b);
+  run(1.0, 0.0, 1.0, 0.0, &b, &run_s);
   EXPECT_LT(b.norm(), kBiasTol_radps);
+  EXPECT_EQ(run_s, 0.0);
+  // A slow pitch at 1 deg/s (with the bias still under the gyro threshold) breaks the run;
+  // the run after it learns the bias again, free of the pitch's rate
+  // (taken into the run it reads about 0.2 deg/s more).
+  // The tolerance is wider here: the up direction that splits off the
+  // vertical 0.3 deg/s still lags the pitch a little (0.011 deg/s left).
+  constexpr double kPitchedBiasTol_radps = DegToRad(0.02);
+  const double pitched = run(1.0, 0.0, 0.0, DegToRad(1.0), &b, &run_s);
+  EXPECT_LT((b - horizontal).norm(), kPitchedBiasTol_radps);
+  EXPECT_LT(pitched, 0.15);
+  EXPECT_LT(run_s, 6.0 + 0.05);  // the run started after the pitch
+  run(1.0, 0.0, 0.0, DegToRad(1.0), &b, &run_s, kPi);  // without the direction test
+  EXPECT_GT((b - horizontal).norm(), 3.0 * kPitchedBiasTol_radps);
 }
 
 TEST(MotionDirectionTest, ClassifiesStepsWhoseHorizontalAccelerationIsInQuadrature) {

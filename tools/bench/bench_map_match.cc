@@ -156,8 +156,9 @@ MatchWorld BuildWorld(const WorldSpec& spec, bool quick) {
 const WorldSpec kDemoSpec{"demo-building.yaml", "survey", "navigation", 0, 0.0};
 // Building B's first floor: the survey lanes (72..98, 13.25..38.25) and
 // about 3 m more. Until session 8 the lanes stopped at y = 35.75 and the
-// tour's north corridor (y = 38) lay 2.5 m outside the survey: the mapped
-// floor's matched error was 1.04 m there, 0.45 m with the corridor's lane. B's columns stand in rows every 7.5 m from y = 14.5; the lanes run
+// tour's north corridor (y = 38) lay 2.25 m beyond the last lane: the
+// mapped floor's matched error was 1.04 m, 0.45 m with the corridor's lane.
+// B's columns stand in rows every 7.5 m from y = 14.5; the lanes run
 // every 2.5 m from y = 13.25, so each passes 1.25 m from the column rows, as
 // in demo-building (lanes through the columns, as the scenario first had
 // them, see up to 148 uT and left the solve's residual at 3.2 uT).
@@ -362,7 +363,8 @@ void ErrorRows(const CaseRuns& r, const Track& truth, const std::string& scope, 
       {"particle filter without the non-forward step hypotheses", &r.pf_no_jumps.points, false},
       {"particle filter, map errors independent between updates, one pass, 10 m lag (the earlier model)",
        &r.pf_independent.points, false},
-      {"DR alone, with the attitude's still blocks (attitude.still_window_s 1 s, off by default)", &r.dr_still.points, true},
+      {"DR alone, with the attitude's still blocks (attitude.still_window_s 1 s, off by default)",
+       &r.dr_still.points, true},
       {"DR + map heading + particle filter, with the attitude's still blocks", &r.pf_still.points, true},
   };
   constexpr std::size_t kMain = 2;  // the issue's targets judge this run
@@ -471,7 +473,9 @@ MAGMAP_BENCH_CASE({"Map matching", "demo building, navigation route, no GNSS aft
                    "updates, 30 m smoothing lag, seed 1)",
                    BenchDemoRoute});
 MAGMAP_BENCH_CASE({"Map matching", "campus tour, map of building B floor 1",
-                   "maps/campus.yaml: the survey-b lanes (2.5 m apart, off the column rows, y = 13.25..38.25 up to the north corridor; truth reference with its floor, device profile) solved into a 0.5 m map "
+                   "maps/campus.yaml: the survey-b lanes (2.5 m apart, off the column rows, "
+                   "y = 13.25..38.25 up to the north corridor; truth reference with its floor, "
+                   "device profile) solved into a 0.5 m map "
                    "of B's first floor (69..101 x 9..41 m, floor 1 only); the tour (three "
                    "buildings, two floors each) navigated with GNSS outdoors (lost inside the "
                    "outlines): errors over the tour and on the mapped floor",

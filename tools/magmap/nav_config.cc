@@ -41,6 +41,9 @@ std::map<std::string, std::function<void(double, NavigatorOptions*)>> NumericKey
     o->attitude.still_gyro_max_radps = DegToRad(v);
   };
   m["attitude.still_acc_std_mps2"] = [](double v, NavigatorOptions* o) { o->attitude.still_acc_std_mps2 = v; };
+  m["attitude.still_tilt_change_max_deg"] = [](double v, NavigatorOptions* o) {
+    o->attitude.still_tilt_change_max_rad = DegToRad(v);
+  };
   m["steps.cutoff_hz"] = [](double v, NavigatorOptions* o) { o->steps.cutoff_hz = v; };
   m["steps.min_peak_mps2"] = [](double v, NavigatorOptions* o) { o->steps.min_peak_mps2 = v; };
   m["steps.min_swing_mps2"] = [](double v, NavigatorOptions* o) { o->steps.min_swing_mps2 = v; };
@@ -125,8 +128,10 @@ std::map<std::string, std::function<void(double, NavigatorOptions*)>> NumericKey
 // intercept or slope may be negative) and the mounting offset. Strictly
 // positive: what the filter divides by or needs to be open (time
 // constants, windows, the cutoff, sigmas of measurements, gates, scale
-// factors). Fractions of a variance or of a floor lie in [0, 1]. All the
-// others (noise densities, thresholds, tolerances, initial sigmas) are >= 0.
+// factors, the attitude's still-block thresholds, which at 0 would never
+// pass). Fractions of a variance or of a floor lie in [0, 1]. All the
+// others (noise densities, thresholds, tolerances, initial sigmas) are >= 0;
+// so is attitude.still_window_s, a window whose 0 turns the blocks off.
 std::string RangeProblem(const std::string& key, double v) {
   static const std::set<std::string> kSigned = {"step_length.a_m", "step_length.b_m_per_hz",
                                                 "step_length.c_m_per_var",
@@ -139,7 +144,8 @@ std::string RangeProblem(const std::string& key, double v) {
       "compass.gate_chi2",       "compass.local_field_tau_s", "compass.field_fit_block_s",
       "compass.field_fit_block_sigma_uT", "gnss.min_sigma_m", "gnss.sigma_scale",
       "gnss.max_accuracy_m",     "gnss.gate_chi2",           "baro.floor_height_m",
-      "still.window_s"};
+      "still.window_s",          "attitude.still_gyro_max_deg_s", "attitude.still_acc_std_mps2",
+      "attitude.still_tilt_change_max_deg"};
   static const std::set<std::string> kFraction = {"gnss.correlated_var_frac",
                                                   "baro.floor_hysteresis_frac"};
   if (!std::isfinite(v)) return "must be a finite number";
@@ -232,20 +238,18 @@ void ApplyDeviceProfile(const std::string& path, NavigatorOptions* o, bool use_g
     throw InputError(path, 0, "",
                      "not a device profile: none of hard_iron_uT, soft_iron, mag_alignment, gyro, "
                      "gyro_bias_radps, mounting_offset_deg, step_model");
-  // A profile's magnetometer calibration (calib/device_profile.cc writes
-  // hard_iron_uT and soft_iron together) sets NavigatorOptions::mag_calibration_known.
-  if (j.contains("hard_iron_uT")) {
-    o->mag_hard_iron_uT = Vec3(j["hard_iron_uT"], path, "hard_iron_uT");
-    o->mag_calibration_known = true;
-  }
+  if (j.contains("hard_iron_uT")) o->mag_hard_iron_uT = Vec3(j["hard_iron_uT"], path, "hard_iron_uT");
   if (j.contains("soft_iron")) {
     const auto& s = j["soft_iron"];
     if (!s.is_array() || s.size() != 3) throw InputError(path, 0, "soft_iron", "expected a 3x3 array");
     for (int r = 0; r < 3; ++r) o->mag_soft_iron.row(r) = Vec3(s[r], path, "soft_iron").transpose();
     if (std::abs(o->mag_soft_iron.determinant()) < 1e-6)
       throw InputError(path, 0, "soft_iron", "the soft-iron matrix is singular");
-    o->mag_calibration_known = true;
   }
+  // A magnetometer calibration (calib/device_profile.cc writes hard_iron_uT
+  // and soft_iron together, also for an offset-only model, whose S = I:
+  // the hard iron is what biases a heading) tightens the compass-bias prior.
+  o->mag_calibration_known = j.contains("hard_iron_uT") && j.contains("soft_iron");
   // The magnetometer-to-IMU alignment (calibrate --align-gyro):
   // mag_body = R S^-1 (mag_raw - h) = (S R^T)^-1 (mag_raw - h), so it folds
   // into the soft-iron matrix the navigator inverts.

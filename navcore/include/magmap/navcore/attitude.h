@@ -43,7 +43,11 @@
 // the next building. So the filter also watches for stillness in blocks
 // of `still_window_s`: a block is still when the gyro's norm stays under
 // `still_gyro_max_radps` and the accelerometer norm's standard deviation
-// under `still_acc_std_mps2` (the navigator's zero-rate test). Over a run
+// under `still_acc_std_mps2` (the navigator's zero-rate test, navigator.cc
+// StillDetector, which keeps its own keys), and its mean specific force
+// points within `still_tilt_change_max_rad` of the previous block's (a slow
+// pitch at 1.5 deg/s passes the first two tests and was learnt as a
+// 0.75 deg/s bias, 2 degrees of tilt, before this one). Over a run
 // of consecutive still blocks the mean gyro rate is the bias (plus the
 // earth's rate, 0.004 deg/s); its part perpendicular to the vertical
 // replaces the integral term's estimate. The vertical part is left to the
@@ -96,6 +100,7 @@ struct AttitudeOptions {
   double still_window_s = 0.0;
   double still_gyro_max_radps = 0.03;
   double still_acc_std_mps2 = 0.15;
+  double still_tilt_change_max_rad = 0.0017453292519943296;  // 0.1 deg between blocks
 };
 
 class AttitudeEstimator {
@@ -124,24 +129,33 @@ class AttitudeEstimator {
 
   // Tilt only: R_lvl_body with its yaw removed (roll and pitch).
   Eigen::Matrix3d TiltOnly() const;
-  // The integral term's gyro-bias estimate (body frame, rad/s; its
-  // components are perpendicular to the vertical the filter has seen).
+  // The horizontal gyro-bias estimate (body frame, rad/s): the integral
+  // term's, or a still run's mean rate; its components are perpendicular
+  // to the vertical the filter has seen.
   const Eigen::Vector3d& gyro_bias_body_radps() const { return bias_body_radps_; }
   // Seconds of the latest run of still blocks (0 while moving).
   double still_run_s() const { return still_run_s_; }
 
  private:
+  // Accumulates the current still block; at its end decides on it and
+  // sets the horizontal bias from the run (see the file comment).
+  void ObserveStillness(const Eigen::Vector3d& gyro_body_radps, const Eigen::Vector3d& acc_body_mps2,
+                        double dt_s);
+
   AttitudeOptions options_;
   Eigen::Quaterniond q_lvl_body_ = Eigen::Quaterniond::Identity();
   Eigen::Vector3d g_body_ = Eigen::Vector3d::Zero();  // low-passed specific force
   Eigen::Vector3d bias_body_radps_ = Eigen::Vector3d::Zero();
   bool initialized_ = false;
   double time_since_init_s_ = 0.0;
-  // The current still block and run (raw gyro sums; accelerometer norm sums).
-  void ObserveStillness(const Eigen::Vector3d& gyro_body_radps, double acc_norm_mps2, double dt_s);
+  // The current still block and run (raw gyro sums; accelerometer norm
+  // and vector sums; the previous quiet block's mean direction).
   double block_s_ = 0.0;
   int block_n_ = 0;
   Eigen::Vector3d block_gyro_sum_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d block_acc_vec_sum_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d prev_block_dir_ = Eigen::Vector3d::UnitZ();
+  bool have_prev_block_dir_ = false;
   double block_gyro_max_ = 0.0, block_acc_sum_ = 0.0, block_acc_sum2_ = 0.0;
   Eigen::Vector3d run_gyro_sum_ = Eigen::Vector3d::Zero();
   int run_n_ = 0;
