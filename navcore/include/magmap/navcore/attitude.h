@@ -53,18 +53,19 @@
 // replaces the integral term's estimate. The vertical part is left to the
 // heading filter, as before, so the gyro-referenced yaw is unchanged.
 //
-// It is off by default (still_window_s = 0), because on the benches it
-// does not win overall. With it on in the navigator (the Map matching
-// bench's "still blocks" rows): campus tour heading RMS 2.84 -> 2.05 deg,
-// matched mean 1.18 -> 0.96 m, demo matched 0.462 -> 0.458 m (heading
-// 1.39 -> 1.19 deg); but campus mapped-floor matched 1.04 -> 1.10 m, the
-// demo's DR 0.53 -> 0.58 m, dr-loop's worst closure 0.141 -> 0.152 %, and
-// the demo route without a map (seed 1) 0.62 -> 2.32 m. What remains of
-// the tilt error is then the accelerometer's bias (the simulator's
-// 0.05 m/s^2 per axis, 0.3 degrees; 0.4 on that demo seed), which the
-// slow integral estimate had partly offset on those runs by chance, and
-// the 1-2 degrees of compass error it makes taught the heading filter a
-// wrong gyro bias while the building's disturbance rejected the compass.
+// It is off by default (still_window_s = 0): on the benches it does not
+// win overall. Measured at 278bb3d, with it on in the navigator (the Map
+// matching bench's "still blocks" rows): campus tour matched mean 1.25 ->
+// 1.06 m and heading RMS 1.88 -> 1.73 deg, demo DR 0.537 -> 0.491 m; but
+// campus mapped-floor matched 0.405 -> 0.528 m, demo matched 0.455 ->
+// 0.467 m, and (a one-off run with the default flipped) the demo route
+// without a map, seed 1, 0.62 -> 3.07 m (dr-loop's worst closure 0.142 ->
+// 0.144 %, residential max 7.27 -> 7.32 m). What remains of the tilt error
+// is then the accelerometer's bias (the simulator's 0.05 m/s^2 per axis,
+// 0.3 degrees; 0.4 on that demo seed), which the slow integral estimate
+// had partly offset there by chance; the 1-2 degrees of compass error it
+// makes taught the heading filter a wrong gyro bias while the building's
+// disturbance rejected the compass (its heading ran 19 degrees off).
 // An accelerometer bias from the device calibration would be the next step.
 //
 // Any device orientation works (waist unit, phone held in front, upright):

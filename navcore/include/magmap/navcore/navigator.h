@@ -184,8 +184,8 @@ struct NavigatorOptions {
   // degrees): 1 degree. The loose prior let the campus tour's compass-bias
   // state learn -4 degrees in the first 40 s of GNSS walking, from a tilt
   // error (the horizontal gyro bias not yet learnt, attitude.h) and the
-  // GNSS azimuths, and carry it into building A: heading RMS 2.84 degrees
-  // over the tour, 1.88-1.91 with the calibrated prior (the dr-loop,
+  // GNSS azimuths, and carry it into building A: heading RMS 2.78 degrees
+  // over the tour, 1.88 with the calibrated prior (the dr-loop,
   // residential and athletic runs within their noise).
   double init_sigma_compass_bias_rad = 0.15;
   double init_sigma_compass_bias_calibrated_rad = 0.017453292519943295;  // 1 degree
