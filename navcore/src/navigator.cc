@@ -649,6 +649,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
     const double sigma_cb =
         opt.mag_calibration_known ? opt.init_sigma_compass_bias_calibrated_rad : opt.init_sigma_compass_bias_rad;
     P(Slot::kCompassBias, Slot::kCompassBias) = sigma_cb * sigma_cb;
+    sum.compass_bias_prior_deg = RadToDeg(sigma_cb);
     // The correlated GNSS error: stationary variance; a start on a fix z
     // (p = z - e - w) correlates p with e by -sigma_e^2.
     const double var_e = noise.gnss_error_sigma_m * noise.gnss_error_sigma_m;

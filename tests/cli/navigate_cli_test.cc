@@ -15,6 +15,7 @@
 #include "cli/cli_harness.h"
 #include "magmap/navcore/geomag.h"
 #include "magmap/navcore/log_io.h"
+#include "magmap/navcore/navigator.h"
 #include "navcore/synthetic_walk.h"
 #include "test_paths.h"
 
@@ -196,6 +197,35 @@ TEST_F(NavigateCliTest, TheProfilesCalibratedStepModelIsApplied) {
   };
   // 0.2 m/Hz x 1.8 Hz = 0.36 m per step against the default 0.30 + 0.25 x 1.8 = 0.75 m.
   EXPECT_NEAR(distance(true) / distance(false), 0.36 / 0.75, 0.03);
+}
+
+// A profile that calibrates the magnetometer (hard and soft iron) starts
+// the compass-bias state at the calibrated prior; one without them (a
+// step model only), or none, at the loose one; the config sets either.
+TEST_F(NavigateCliTest, TheProfilesMagnetometerCalibrationTightensTheCompassBiasPrior) {
+  const std::string mag = *dir_ + "/mag_profile.json";
+  std::ofstream(mag) << R"({"format": "magmap-device-profile", "hard_iron_uT": [0, 0, 0],
+      "soft_iron": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]})";
+  const std::string step = *dir_ + "/step_only_profile.json";
+  std::ofstream(step) << R"({"format": "magmap-device-profile",
+      "step_model": {"linear": {"a_m": 0.3, "b_m_per_hz": 0.25}}})";
+  const std::string cfg = *dir_ + "/prior.yaml";
+  std::ofstream(cfg) << "init:\n  sigma_compass_bias_calibrated_deg: 2.5\n";
+  const auto prior = [&](const std::vector<std::string>& extra) {
+    std::vector<std::string> args = {"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/prior.csv",
+                                     "--json"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const RunResult r = RunMagmap(args);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return nlohmann::json::parse(r.out).at("compass_bias_prior_deg").get<double>();
+  };
+  constexpr double kTol_deg = 1e-9;  // the options' values, converted twice
+  const NavigatorOptions defaults;
+  EXPECT_NEAR(prior({}), RadToDeg(defaults.init_sigma_compass_bias_rad), kTol_deg);
+  EXPECT_NEAR(prior({"--device", step}), RadToDeg(defaults.init_sigma_compass_bias_rad), kTol_deg);
+  EXPECT_NEAR(prior({"--device", mag}), RadToDeg(defaults.init_sigma_compass_bias_calibrated_rad), kTol_deg);
+  EXPECT_NEAR(prior({"--device", mag, "--config", cfg}), 2.5, kTol_deg);
+  EXPECT_LT(defaults.init_sigma_compass_bias_calibrated_rad, defaults.init_sigma_compass_bias_rad);
 }
 
 TEST_F(NavigateCliTest, OtherTrajectoryFormats) {

@@ -108,6 +108,7 @@ nlohmann::json SummaryJson(const NavSummary& s, std::size_t points) {
           {"final_gyro_bias_deg_s", s.final_gyro_bias_deg_s},
           {"final_step_scale", s.final_step_scale},
           {"final_compass_bias_deg", s.final_compass_bias_deg},
+          {"compass_bias_prior_deg", s.compass_bias_prior_deg},
           {"declination_deg", s.declination_deg},
           {"start_source", s.start_source},
           {"smoothed", s.smoothed},

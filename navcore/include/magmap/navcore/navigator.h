@@ -226,6 +226,9 @@ struct NavSummary {
   double final_gyro_bias_deg_s = 0.0;
   double final_step_scale = 1.0;
   double final_compass_bias_deg = 0.0;
+  // The compass-bias state's initial sigma: the calibrated magnetometer's
+  // or the loose one (NavigatorOptions::mag_calibration_known).
+  double compass_bias_prior_deg = 0.0;
   double origin_lat_deg = 0.0, origin_lon_deg = 0.0;
   double declination_deg = 0.0;
   std::string start_source;           // "gnss", "reference", "option", "local"
