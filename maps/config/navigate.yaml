@@ -85,7 +85,7 @@ baro:
   floor_hysteresis_frac: 0.1
 still:
   window_s: 1.0
-  gyro_max_deg_s: 1.7
+  gyro_max_deg_s: 1.72
   acc_std_max_mps2: 0.15
 device:
   mounting_offset_deg: 0.0    # walking direction minus the device's forward axis
