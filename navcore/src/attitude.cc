@@ -26,54 +26,49 @@ void AttitudeEstimator::InitializeFromAccel(const Eigen::Vector3d& acc_body_mps2
   bias_body_radps_.setZero();
   initialized_ = true;
   time_since_init_s_ = 0.0;
-  block_s_ = 0.0;
-  block_n_ = 0;
-  block_gyro_sum_.setZero();
-  block_gyro_max_ = block_acc_sum_ = block_acc_sum2_ = 0.0;
-  block_acc_vec_sum_.setZero();
+  block_ = {};
+  run_ = {};
   have_prev_block_dir_ = false;
-  run_gyro_sum_.setZero();
-  run_n_ = 0;
-  still_run_s_ = 0.0;
 }
 
 void AttitudeEstimator::ObserveStillness(const Eigen::Vector3d& gyro_body_radps,
                                          const Eigen::Vector3d& acc_body_mps2, double dt_s) {
   if (!(options_.still_window_s > 0.0)) return;
   const double acc_norm_mps2 = acc_body_mps2.norm();
-  block_s_ += dt_s;
-  ++block_n_;
-  block_gyro_sum_ += gyro_body_radps;
-  block_gyro_max_ = std::max(block_gyro_max_, gyro_body_radps.norm());
-  block_acc_sum_ += acc_norm_mps2;
-  block_acc_sum2_ += acc_norm_mps2 * acc_norm_mps2;
-  block_acc_vec_sum_ += acc_body_mps2;
-  if (block_s_ < options_.still_window_s) return;
+  StillBlock& k = block_;
+  k.s += dt_s;
+  ++k.n;
+  k.gyro_sum += gyro_body_radps;
+  k.gyro_max = std::max(k.gyro_max, gyro_body_radps.norm());
+  k.acc_norm_sum += acc_norm_mps2;
+  k.acc_norm_sum2 += acc_norm_mps2 * acc_norm_mps2;
+  k.acc_sum += acc_body_mps2;
+  if (k.s < options_.still_window_s) return;
   // Quiet gyro and accelerometer norm. A handful of samples (a window
   // shorter than the sample interval times 6) cannot tell a still block.
   bool quiet = false;
-  if (block_n_ > 5) {
-    const double m = block_acc_sum_ / block_n_;
-    const double sd = std::sqrt(std::max(0.0, block_acc_sum2_ / block_n_ - m * m));
-    quiet = block_gyro_max_ < options_.still_gyro_max_radps && sd < options_.still_acc_std_mps2;
+  if (k.n > 5) {
+    const double m = k.acc_norm_sum / k.n;
+    const double sd = std::sqrt(std::max(0.0, k.acc_norm_sum2 / k.n - m * m));
+    quiet = k.gyro_max < options_.still_gyro_max_radps && sd < options_.still_acc_std_mps2;
   }
   // A slow rotation about a horizontal axis keeps both quiet (|a| does not
   // change) but turns the specific force: a block is still only when its
   // mean direction stays within still_tilt_change_max_rad of the previous
   // quiet block's, so a run starts with its second block.
-  const Eigen::Vector3d dir = block_acc_vec_sum_.normalized();
+  const Eigen::Vector3d dir = k.acc_sum.normalized();
   const bool still = quiet && have_prev_block_dir_ &&
                      std::acos(std::clamp(dir.dot(prev_block_dir_), -1.0, 1.0)) <=
                          options_.still_tilt_change_max_rad;
-  have_prev_block_dir_ = quiet && block_acc_vec_sum_.norm() > 0.0;
+  have_prev_block_dir_ = quiet && k.acc_sum.norm() > 0.0;
   prev_block_dir_ = dir;
   if (still) {
-    run_gyro_sum_ += block_gyro_sum_;
-    run_n_ += block_n_;
-    still_run_s_ += block_s_;
+    run_.gyro_sum += k.gyro_sum;
+    run_.n += k.n;
+    run_.s += k.s;
     // The run's mean rate is the bias; keep the integral term's vertical
     // component (the heading filter's business) and replace the rest.
-    const Eigen::Vector3d mean = run_gyro_sum_ / run_n_;
+    const Eigen::Vector3d mean = run_.gyro_sum / run_.n;
     const double g_norm = g_body_.norm();
     if (g_norm > 1e-6) {
       const Eigen::Vector3d up = g_body_ / g_norm;
@@ -82,15 +77,9 @@ void AttitudeEstimator::ObserveStillness(const Eigen::Vector3d& gyro_body_radps,
       if (n > options_.max_gyro_bias_radps) bias_body_radps_ *= options_.max_gyro_bias_radps / n;
     }
   } else {
-    run_gyro_sum_.setZero();
-    run_n_ = 0;
-    still_run_s_ = 0.0;
+    run_ = {};
   }
-  block_s_ = 0.0;
-  block_n_ = 0;
-  block_gyro_sum_.setZero();
-  block_acc_vec_sum_.setZero();
-  block_gyro_max_ = block_acc_sum_ = block_acc_sum2_ = 0.0;
+  block_ = {};
 }
 
 void AttitudeEstimator::Update(const Eigen::Vector3d& gyro_body_radps,

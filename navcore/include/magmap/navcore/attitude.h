@@ -135,7 +135,7 @@ class AttitudeEstimator {
   // to the vertical the filter has seen.
   const Eigen::Vector3d& gyro_bias_body_radps() const { return bias_body_radps_; }
   // Seconds of the latest run of still blocks (0 while moving).
-  double still_run_s() const { return still_run_s_; }
+  double still_run_s() const { return run_.s; }
 
  private:
   // Accumulates the current still block; at its end decides on it and
@@ -149,18 +149,24 @@ class AttitudeEstimator {
   Eigen::Vector3d bias_body_radps_ = Eigen::Vector3d::Zero();
   bool initialized_ = false;
   double time_since_init_s_ = 0.0;
-  // The current still block and run (raw gyro sums; accelerometer norm
-  // and vector sums; the previous quiet block's mean direction).
-  double block_s_ = 0.0;
-  int block_n_ = 0;
-  Eigen::Vector3d block_gyro_sum_ = Eigen::Vector3d::Zero();
-  Eigen::Vector3d block_acc_vec_sum_ = Eigen::Vector3d::Zero();
+  // The current still block (raw gyro sum and largest norm; accelerometer
+  // norm and vector sums), the run of still blocks, and the previous quiet
+  // block's mean specific-force direction.
+  struct StillBlock {
+    double s = 0.0;
+    int n = 0;
+    Eigen::Vector3d gyro_sum = Eigen::Vector3d::Zero(), acc_sum = Eigen::Vector3d::Zero();
+    double gyro_max = 0.0, acc_norm_sum = 0.0, acc_norm_sum2 = 0.0;
+  };
+  struct StillRun {
+    double s = 0.0;
+    int n = 0;
+    Eigen::Vector3d gyro_sum = Eigen::Vector3d::Zero();
+  };
+  StillBlock block_;
+  StillRun run_;
   Eigen::Vector3d prev_block_dir_ = Eigen::Vector3d::UnitZ();
   bool have_prev_block_dir_ = false;
-  double block_gyro_max_ = 0.0, block_acc_sum_ = 0.0, block_acc_sum2_ = 0.0;
-  Eigen::Vector3d run_gyro_sum_ = Eigen::Vector3d::Zero();
-  int run_n_ = 0;
-  double still_run_s_ = 0.0;
 };
 
 // An AttitudeEstimator run over a recorded log, one gyro sample at a time,
