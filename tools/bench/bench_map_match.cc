@@ -22,6 +22,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -183,22 +184,35 @@ const MatchWorld& World(const WorldSpec& spec, bool quick) {
   return full;
 }
 
-NavigatorOptions NavOptions(const MatchWorld& w) {
+// The navigator for walk `nav` of world `w` (its device's truth calibration,
+// its start).
+NavigatorOptions NavOptions(const MatchWorld& w, const sim::RouteSimulation& nav) {
   NavigatorOptions o;
   o.model = &Model();
-  o.mag_soft_iron = w.nav.device.mag_soft_iron;
-  o.mag_hard_iron_uT = w.nav.device.mag_hard_iron_uT;
+  o.mag_soft_iron = nav.device.mag_soft_iron;
+  o.mag_hard_iron_uT = nav.device.mag_hard_iron_uT;
   o.mag_calibration_known = true;  // the device profile's part: the truth calibration
   o.use_gnss = w.spec.nav_gnss;
-  o.start_lat_deg = w.nav.truth.front().geo.lat_deg;
-  o.start_lon_deg = w.nav.truth.front().geo.lon_deg;
+  o.start_lat_deg = nav.truth.front().geo.lat_deg;
+  o.start_lon_deg = nav.truth.front().geo.lon_deg;
   o.origin_lat_deg = w.map.origin.lat_deg;
   o.origin_lon_deg = w.map.origin.lon_deg;
   o.origin_height_m = w.map.origin.height_m;
-  o.start_floor = w.nav.truth.front().pose.floor;
+  o.start_floor = nav.truth.front().pose.floor;
   if (w.scenario.site.floors.size() > 1)
     o.floor_height_m = w.scenario.site.floors[1].height_m - w.scenario.site.floors[0].height_m;
   return o;
+}
+
+NavigatorOptions NavOptions(const MatchWorld& w) { return NavOptions(w, w.nav); }
+
+// The compass's map reference of world `w` (the scene's own declination
+// outside the map).
+MapFieldReferenceOptions ReferenceOptions(const MatchWorld& w) {
+  MapFieldReferenceOptions mo;
+  mo.wmm_declination_rad = std::atan2(w.scene->earth().f0_enu_uT.x(), w.scene->earth().f0_enu_uT.y());
+  mo.single_floor_for_all = w.spec.single_floor_for_all;
+  return mo;
 }
 
 AccuracyReport Judge(const std::vector<TrajectoryPoint>& pts, const Track& truth) {
@@ -285,10 +299,7 @@ CaseRuns RunCase(const MatchWorld& w, const Track& truth, const Track* scope_tru
   CaseRuns r;
   const NavigatorOptions plain = NavOptions(w);
   r.dr = Navigate(w.nav.log, plain);
-  MapFieldReferenceOptions mo;
-  mo.wmm_declination_rad = std::atan2(w.scene->earth().f0_enu_uT.x(), w.scene->earth().f0_enu_uT.y());
-  mo.single_floor_for_all = w.spec.single_floor_for_all;
-  const MapFieldReference ref(w.map, mo);
+  const MapFieldReference ref(w.map, ReferenceOptions(w));
   NavigatorOptions aided = plain;
   aided.field_reference = &ref;
   r.dr_map = Navigate(w.nav.log, aided);
@@ -436,6 +447,64 @@ void MapRows(const MatchWorld& w, const CaseRuns& r, std::vector<Measurement>* m
   m->push_back(Info("map solve time (setup, not matched)", w.solve_s, "s"));
 }
 
+// One more walk of the route: the mean errors of the DR alone and of the
+// map (heading + particle filter, matcher seed 1), and of the matcher with
+// the truth field as map.
+struct WalkErrors {
+  double dr_m = 0.0, pf_m = 0.0, pf_truth_m = 0.0;
+};
+
+WalkErrors RunWalk(const MatchWorld& w, const sim::RouteSimulation& nav) {
+  const Track truth = SimTruthTrack(nav);
+  const NavigatorOptions plain = NavOptions(w, nav);
+  const MapFieldReference ref(w.map, ReferenceOptions(w));
+  NavigatorOptions aided = plain;
+  aided.field_reference = &ref;
+  const NavResult dr = Navigate(nav.log, plain), dr_map = Navigate(nav.log, aided);
+  MapMatcherOptions o;
+  o.single_floor_for_all = w.spec.single_floor_for_all;
+  WalkErrors e;
+  e.dr_m = Judge(dr.points, truth).mean_m;
+  e.pf_m = Judge(MatchToMap(nav.log, dr_map, w.map, aided, o).points, truth).mean_m;
+  e.pf_truth_m = Judge(MatchToMap(nav.log, dr_map, w.truth_map, aided, o).points, truth).mean_m;
+  return e;
+}
+
+// The cut's denominator is one walk's DR, and a DR of 0.3 % of the distance
+// moves a lot from walk to walk: the same route walked again with walk seeds
+// 3-7 (the walker's gait and the sensors' noise; seed 2 is the walk above),
+// on the same map.
+void OtherWalkRows(const MatchWorld& w, const CaseRuns& r, const Track& truth, bool quick,
+                   std::vector<Measurement>* m) {
+  std::vector<WalkErrors> walks;
+  WalkErrors first;
+  first.dr_m = Judge(r.dr.points, truth).mean_m;
+  first.pf_m = Judge(r.pf.points, truth).mean_m;
+  first.pf_truth_m = Judge(r.pf_truth.points, truth).mean_m;
+  walks.push_back(first);
+  const sim::RouteSpec& route = Route(w.scenario, w.spec.nav_route);
+  for (std::uint64_t seed = 3; seed <= 7; ++seed)
+    walks.push_back(RunWalk(w, sim::SimulateScenarioRoute(w.scenario, *w.scene, route, seed,
+                                                           quick ? w.spec.quick_nav_s : 0.0)));
+  double dr = 0.0, pf = 0.0, pf_truth = 0.0;
+  double min_cut = std::numeric_limits<double>::infinity(), max_cut = 0.0;
+  for (const WalkErrors& e : walks) {
+    dr += e.dr_m;
+    pf += e.pf_m;
+    pf_truth += e.pf_truth_m;
+    min_cut = std::min(min_cut, e.dr_m / e.pf_m);
+    max_cut = std::max(max_cut, e.dr_m / e.pf_m);
+  }
+  const double n = static_cast<double>(walks.size());
+  const std::string p = "walks 2-7 (walk seeds; 2 is the walk above): ";
+  m->push_back(Info(p + "DR alone, average mean error", dr / n, "m"));
+  m->push_back(Info(p + "DR + map heading + particle filter, average mean error", pf / n, "m"));
+  m->push_back(Info(p + "mean error cut (average DR / average with the map)", dr / pf, "x"));
+  m->push_back(Info(p + "smallest cut of one walk", min_cut, "x"));
+  m->push_back(Info(p + "largest cut of one walk", max_cut, "x"));
+  m->push_back(Info(p + "mean error cut with the truth field as map", dr / pf_truth, "x"));
+}
+
 std::vector<Measurement> BenchDemoRoute(const BenchContext& ctx) {
   const MatchWorld& w = World(kDemoSpec, ctx.quick);
   const Track truth = SimTruthTrack(w.nav);
@@ -444,6 +513,7 @@ std::vector<Measurement> BenchDemoRoute(const BenchContext& ctx) {
   ErrorRows(r, truth, "", {true, true, true}, &m);
   m.push_back(Info("particle filter, seeds 1-5: worst mean error", r.worst_seed_mean_m, "m"));
   m.push_back(Info("particle filter, seeds 1-5: average mean error", r.scope_avg_seed_mean_m / 5.0, "m"));
+  OtherWalkRows(w, r, truth, ctx.quick, &m);
   MapRows(w, r, &m);
   return m;
 }
