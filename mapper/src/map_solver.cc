@@ -15,6 +15,7 @@
 #include <memory>
 #include <numeric>
 #include <string>
+#include <utility>
 
 #include <ceres/ceres.h>
 
@@ -1209,11 +1210,69 @@ bool ParseIronEstimation(const std::string& text, IronEstimation* out) {
   return false;
 }
 
+std::string MapSolverOptions::Validate() const {
+  const std::pair<const char*, double> positive[] = {
+      {"curvature_roughness_uT_per_m", curvature_roughness_uT_per_m},
+      {"gradient_roughness_uT", gradient_roughness_uT},
+      {"roughness_holdout_block_s", roughness_holdout_block_s},
+      {"wmm_prior_sigma_uT", wmm_prior_sigma_uT},
+      {"wmm_prior_sigma_up_uT", wmm_prior_sigma_up_uT},
+      {"knot_interval_s", knot_interval_s},
+      {"gyro_bias_rw_radps_per_sqrt_s", gyro_bias_rw_radps_per_sqrt_s},
+      {"gyro_bias_sigma_radps", gyro_bias_sigma_radps},
+      {"heading_sigma_factor_min", heading_sigma_factor_min},
+      {"heading_sigma_factor_max", heading_sigma_factor_max},
+      {"mounting_offset_sigma_rad", mounting_offset_sigma_rad},
+      {"hard_iron_sigma_uT", hard_iron_sigma_uT},
+      {"known_hard_iron_sigma_uT", known_hard_iron_sigma_uT},
+      {"soft_iron_sigma", soft_iron_sigma},
+      {"soft_iron_scale_sigma", soft_iron_scale_sigma},
+      {"loss_scale", loss_scale},
+      {"episode_offset_sigma_uT", episode_offset_sigma_uT}};
+  for (const auto& [name, v] : positive)
+    if (!(v > 0.0 && std::isfinite(v))) return std::string(name) + ": must be > 0";
+  const std::pair<const char*, double> non_negative[] = {
+      {"start_curvature_roughness_uT_per_m", start_curvature_roughness_uT_per_m},
+      {"roughness_factor_max", roughness_factor_max},
+      {"curl_sigma_uT", curl_sigma_uT},
+      {"model_sigma_uT", model_sigma_uT},
+      {"position_gradient_uT_per_m", position_gradient_uT_per_m},
+      {"soft_iron_axis_scale_sigma", soft_iron_axis_scale_sigma},
+      {"drop_outlier_scales", drop_outlier_scales},
+      {"episode_min_s", episode_min_s},
+      {"function_tolerance", function_tolerance},
+      {"resolution_gain", uncertainty.resolution_gain}};
+  for (const auto& [name, v] : non_negative)
+    if (!(v >= 0.0 && std::isfinite(v))) return std::string(name) + ": must be >= 0";
+  const std::pair<const char*, int> counts[] = {{"max_iterations", max_iterations},
+                                                {"start_iterations", start_iterations},
+                                                {"drop_outlier_iterations", drop_outlier_iterations},
+                                                {"patch_radius", uncertainty.patch_radius},
+                                                {"tile_overlap_nodes", tile_overlap_nodes}};
+  for (const auto& [name, v] : counts)
+    if (v < 0) return std::string(name) + ": must be >= 0";
+  // 0 switches the dropping off; below one loss scale it would drop good
+  // windows (beyond one a window's neighbours already go with it).
+  if (drop_outlier_scales > 0.0 && drop_outlier_scales < 1.0)
+    return "drop_outlier_scales: must be 0 (off) or >= 1 (loss scales)";
+  // A factor: the candidates lie within [rho / f, rho f].
+  if (roughness_factor_max < 1.0) return "roughness_factor_max: must be >= 1 (2 or more to select)";
+  if (heading_sigma_factor_max < heading_sigma_factor_min)
+    return "heading_sigma_factor_max: must be >= heading_sigma_factor_min";
+  if (tile_core_nodes < 8) return "tile_core_nodes: must be >= 8";
+  if (num_threads < 1) return "num_threads: must be >= 1";
+  return "";
+}
+
 MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
                            const std::vector<FloorGridSpec>& floor_specs,
                            const Eigen::Vector3d& wmm_field_enu_uT,
                            const MapSolverOptions& options) {
   const Clock::time_point t_start = Clock::now();
+  if (const std::string bad = options.Validate(); !bad.empty()) {
+    const std::size_t colon = bad.find(':');
+    throw InputError("", 0, bad.substr(0, colon), bad.substr(colon + 2));
+  }
   MapSolution out;
   MapSolveSummary& sum = out.summary;
   sum.curvature_roughness_uT_per_m = options.curvature_roughness_uT_per_m;

@@ -629,6 +629,46 @@ TEST(MapSolverTest, RejectsGridsAndSurveysThatCannotBeSolved) {
   EXPECT_THROW(SolveSurveyMap({track}, {{0, 0.0, one}}, Eigen::Vector3d(1, 22, -42)), InputError);
 }
 
+// The options' own check names the first unusable option, and the solve
+// refuses such options with an InputError naming it (before any work).
+TEST(MapSolverTest, OptionsThatCannotBeSolvedWithAreNamed) {
+  EXPECT_EQ(MapSolverOptions{}.Validate(), "");
+  const auto bad = [](auto&& set) {
+    MapSolverOptions o;
+    set(o);
+    return o.Validate();
+  };
+  EXPECT_EQ(bad([](MapSolverOptions& o) { o.loss_scale = 0.0; }), "loss_scale: must be > 0");
+  EXPECT_EQ(bad([](MapSolverOptions& o) { o.curvature_roughness_uT_per_m = NAN; }),
+            "curvature_roughness_uT_per_m: must be > 0");
+  EXPECT_EQ(bad([](MapSolverOptions& o) { o.model_sigma_uT = -0.1; }), "model_sigma_uT: must be >= 0");
+  EXPECT_EQ(bad([](MapSolverOptions& o) { o.drop_outlier_scales = 0.5; }),
+            "drop_outlier_scales: must be 0 (off) or >= 1 (loss scales)");
+  EXPECT_EQ(bad([](MapSolverOptions& o) { o.heading_sigma_factor_min = 5.0; }),
+            "heading_sigma_factor_max: must be >= heading_sigma_factor_min");
+  EXPECT_EQ(bad([](MapSolverOptions& o) { o.tile_core_nodes = 4; }), "tile_core_nodes: must be >= 8");
+  EXPECT_EQ(bad([](MapSolverOptions& o) { o.num_threads = 0; }), "num_threads: must be >= 1");
+  EXPECT_EQ(bad([](MapSolverOptions& o) { o.max_iterations = -1; }), "max_iterations: must be >= 0");
+  // Off switches stay valid.
+  EXPECT_EQ(bad([](MapSolverOptions& o) {
+              o.curl_sigma_uT = 0.0;
+              o.drop_outlier_scales = 0.0;
+              o.start_curvature_roughness_uT_per_m = 0.0;
+            }),
+            "");
+
+  const test::SynthSurvey s = MakeSynthSurvey(SynthOptions{});
+  const SurveyTrack track = BuildSurveyTrack(s.log, TrackOptions{}, nullptr);
+  MapSolverOptions o;
+  o.knot_interval_s = 0.0;  // would divide the track into infinitely many knots
+  try {
+    SolveSurveyMap({track}, {{0, 0.0, SynthGrid()}}, Eigen::Vector3d(1, 22, -42), o);
+    ADD_FAILURE() << "no InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("knot_interval_s"), std::string::npos) << e.what();
+  }
+}
+
 TEST(ReferenceTrajectoryTest, CheckpointsWithoutStepsAreJoinedInTime) {
   // Checkpoints at the lane ends of the synthetic walk (a level device with
   // a flat accelerometer: no steps, so straight lines in time).

@@ -154,6 +154,17 @@ TEST_F(SurveyCliTest, FailedSolveLeavesThePreviousMapIntact) {
   r = RunMagmap({"map", "solve", db, "--config", cfg});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(":2: field 'heading_sigma_factor_max'"), std::string::npos) << r.err;
+  // A minimum factor above the default maximum: the key the file set.
+  std::ofstream(cfg) << "loss: cauchy\nheading_sigma_factor_min: 5\n";
+  r = RunMagmap({"map", "solve", db, "--config", cfg});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":2: field 'heading_sigma_factor_min'"), std::string::npos) << r.err;
+  // The solver's rule for the tiles, at the line of the option.
+  std::ofstream(cfg) << "tile_core_nodes: 4\n";
+  r = RunMagmap({"map", "solve", db, "--config", cfg});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":1: field 'tile_core_nodes': must be >= 8"), std::string::npos) << r.err;
+  EXPECT_EQ(CountLines(r.err), 1) << r.err;
 
   r = RunMagmap({"map", "list", db, "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;

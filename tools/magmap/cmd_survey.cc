@@ -19,7 +19,6 @@
 #include <fstream>
 #include <map>
 #include <memory>
-#include <set>
 #include <sstream>
 #include <string>
 #include <sys/stat.h>
@@ -201,39 +200,21 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
                                       {"drop_outlier_iterations", &s.drop_outlier_iterations},
                                       {"num_threads", &s.num_threads},
                                       {"patch_radius", &s.uncertainty.patch_radius}};
-  // What the solve divides by or needs open must be > 0; the rest >= 0.
-  const std::set<std::string> positive = {
-      "loss_scale",         "knot_interval_s",          "curvature_roughness_uT_per_m",
-      "gradient_roughness_uT", "wmm_prior_sigma_uT",    "wmm_prior_sigma_up_uT",
-      "soft_iron_scale_sigma", "heading_sigma_factor_min", "heading_sigma_factor_max",
-      "gyro_bias_rw_radps_per_sqrt_s", "gyro_bias_sigma_radps", "hard_iron_sigma_uT",
-      "known_hard_iron_sigma_uT", "soft_iron_sigma", "mounting_offset_sigma_rad",
-      "mag_noise_uT", "roughness_holdout_block_s", "episode_offset_sigma_uT"};
-  std::size_t factor_line = 0;  // where a heading sigma factor was last set, and which
-  std::string factor_key = "heading_sigma_factor_max";
+  // The solver's own rules (MapSolverOptions::Validate) are judged once the
+  // whole file is read, at the line of the option they name; here every
+  // number must be finite and >= 0, and the magnetometer noise > 0.
+  std::map<std::string, std::size_t> key_line;
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();
     const std::size_t line = static_cast<std::size_t>(kv.first.Mark().line + 1);
     const YAML::Node& v = kv.second;
+    key_line[key] = line;
     try {
       if (num.count(key) != 0) {
         const double x = v.as<double>();
-        if (positive.count(key) != 0) {
-          if (!std::isfinite(x) || x <= 0.0) throw InputError(path, line, key, "must be > 0");
-        } else if (!std::isfinite(x) || x < 0.0) {
-          throw InputError(path, line, key, "must be >= 0");
-        }
-        // 0 switches the dropping off; below one loss scale it would drop
-        // good windows (beyond one a window's neighbours already go with it).
-        if (key == "drop_outlier_scales" && x > 0.0 && x < 1.0)
-          throw InputError(path, line, key, "must be 0 (off) or >= 1 (loss scales)");
-        // A factor: the candidates lie within [rho / f, rho f].
-        if (key == "roughness_factor_max" && x < 1.0)
-          throw InputError(path, line, key, "must be >= 1 (2 or more to select)");
-        if (key.rfind("heading_sigma_factor_", 0) == 0) {
-          factor_line = line;
-          factor_key = key;
-        }
+        if (key == "mag_noise_uT" && !(std::isfinite(x) && x > 0.0))
+          throw InputError(path, line, key, "must be > 0");
+        if (!std::isfinite(x) || x < 0.0) throw InputError(path, line, key, "must be >= 0");
         *num[key] = x;
       } else if (ints.count(key) != 0) {
         const int x = v.as<int>();
@@ -263,10 +244,7 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
       } else if (key == "tile_above_nodes") {
         s.tile_above_nodes = v.as<std::size_t>();
       } else if (key == "tile_core_nodes" || key == "tile_overlap_nodes") {
-        const int n = v.as<int>();
-        if (n < (key == "tile_core_nodes" ? 8 : 0))
-          throw InputError(path, line, key, "expected a node count (core >= 8, overlap >= 0)");
-        (key == "tile_core_nodes" ? s.tile_core_nodes : s.tile_overlap_nodes) = n;
+        (key == "tile_core_nodes" ? s.tile_core_nodes : s.tile_overlap_nodes) = v.as<int>();
       } else {
         throw InputError(path, line, key, "unknown option");
       }
@@ -274,9 +252,14 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
       throw InputError(path, line, key, "bad value");
     }
   }
-  if (s.heading_sigma_factor_max < s.heading_sigma_factor_min)
-    throw InputError(path, factor_line, factor_key,
-                     "heading_sigma_factor_max must be >= heading_sigma_factor_min");
+  if (const std::string bad = s.Validate(); !bad.empty()) {
+    const std::size_t colon = bad.find(':');
+    std::string key = bad.substr(0, colon);
+    // A pair's rule broken by the one of them the file set.
+    if (key == "heading_sigma_factor_max" && key_line.count(key) == 0) key = "heading_sigma_factor_min";
+    const auto at = key_line.find(key);
+    throw InputError(path, at == key_line.end() ? 0 : at->second, key, bad.substr(colon + 2));
+  }
 }
 
 nlohmann::json SettingsJson(const SolveConfig& c) {

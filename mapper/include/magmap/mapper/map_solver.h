@@ -226,6 +226,15 @@ struct MapSolverOptions {
   UncertaintyOptions uncertainty;
   // Called after every solver iteration (stderr progress at the edge).
   std::function<void(const SolveIteration&)> progress;
+
+  // "" when every option is usable, else "<option>: <what is wrong>" for
+  // the first that is not: what the solve divides by (the sigmas, the
+  // roughnesses, the loss scale, the knot interval) must be > 0, the other
+  // numbers >= 0 and finite, drop_outlier_scales 0 (off) or >= 1,
+  // roughness_factor_max >= 1, heading_sigma_factor_max >= _min, the tiles
+  // at least 8 core nodes, num_threads >= 1. SolveSurveyMap throws
+  // InputError (field: the option) when it is not "".
+  std::string Validate() const;
 };
 
 // A disturbance episode kept in the fit with its offset
