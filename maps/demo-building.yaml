@@ -9,7 +9,10 @@
 #               for the device calibration (`magmap demo` runs it first);
 #   survey      lanes 2.5 m apart along east, checkpoints at every lane end;
 #   navigation  a walk near (between) the survey lanes, with a pause,
-#               backward and side steps.
+#               backward and side steps. Its legs at y = 15.75 and 30.75
+#               run along desk rows, over steel no lane passes nearer than
+#               1.25 m (not walkable as placed; the map is 2.2 uT off in
+#               |F| there: docs/ARCHITECTURE.md, Map matching, session 9).
 # Coordinates: metres east/north/up of the site origin (the building's SW
 # corner). Columns sit between survey lanes (y = 3.25 + 7.5 k, lanes at
 # y = 2 + 2.5 k) so no lane runs through steel.
