@@ -8,7 +8,7 @@
 #               30 m south-west of the building (no source within 45 m),
 #               for the device calibration (`magmap demo` runs it first);
 #   survey      lanes 2.5 m apart along east, checkpoints at every lane end;
-#   navigation  a walk near (between) the survey lanes, with a pause,
+#   navigation  a walk midway between survey lanes, with a pause,
 #               backward and side steps. Its legs at y = 15.75 and 30.75
 #               run along desk rows, over steel no lane passes nearer than
 #               1.25 m (not walkable as placed; the map is 2.2 uT off in

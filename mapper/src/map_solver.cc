@@ -1248,7 +1248,8 @@ std::string MapSolverOptions::Validate() const {
                                                 {"start_iterations", start_iterations},
                                                 {"drop_outlier_iterations", drop_outlier_iterations},
                                                 {"patch_radius", uncertainty.patch_radius},
-                                                {"tile_overlap_nodes", tile_overlap_nodes}};
+                                                {"tile_overlap_nodes", tile_overlap_nodes},
+                                                {"num_threads", num_threads}};  // 0: one
   for (const auto& [name, v] : counts)
     if (v < 0) return std::string(name) + ": must be >= 0";
   // 0 switches the dropping off; below one loss scale it would drop good
@@ -1260,7 +1261,6 @@ std::string MapSolverOptions::Validate() const {
   if (heading_sigma_factor_max < heading_sigma_factor_min)
     return "heading_sigma_factor_max: must be >= heading_sigma_factor_min";
   if (tile_core_nodes < 8) return "tile_core_nodes: must be >= 8";
-  if (num_threads < 1) return "num_threads: must be >= 1";
   return "";
 }
 
@@ -1270,7 +1270,8 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
                            const MapSolverOptions& options) {
   const Clock::time_point t_start = Clock::now();
   if (const std::string bad = options.Validate(); !bad.empty()) {
-    const std::size_t colon = bad.find(':');
+    const std::size_t colon = bad.find(": ");
+    if (colon == std::string::npos) throw InputError("", 0, "", bad);
     throw InputError("", 0, bad.substr(0, colon), bad.substr(colon + 2));
   }
   MapSolution out;

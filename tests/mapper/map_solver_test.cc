@@ -647,13 +647,14 @@ TEST(MapSolverTest, OptionsThatCannotBeSolvedWithAreNamed) {
   EXPECT_EQ(bad([](MapSolverOptions& o) { o.heading_sigma_factor_min = 5.0; }),
             "heading_sigma_factor_max: must be >= heading_sigma_factor_min");
   EXPECT_EQ(bad([](MapSolverOptions& o) { o.tile_core_nodes = 4; }), "tile_core_nodes: must be >= 8");
-  EXPECT_EQ(bad([](MapSolverOptions& o) { o.num_threads = 0; }), "num_threads: must be >= 1");
+  EXPECT_EQ(bad([](MapSolverOptions& o) { o.num_threads = -1; }), "num_threads: must be >= 0");
   EXPECT_EQ(bad([](MapSolverOptions& o) { o.max_iterations = -1; }), "max_iterations: must be >= 0");
   // Off switches stay valid.
   EXPECT_EQ(bad([](MapSolverOptions& o) {
               o.curl_sigma_uT = 0.0;
               o.drop_outlier_scales = 0.0;
               o.start_curvature_roughness_uT_per_m = 0.0;
+              o.num_threads = 0;  // one thread
             }),
             "");
 

@@ -158,7 +158,14 @@ TEST_F(SurveyCliTest, FailedSolveLeavesThePreviousMapIntact) {
   std::ofstream(cfg) << "loss: cauchy\nheading_sigma_factor_min: 5\n";
   r = RunMagmap({"map", "solve", db, "--config", cfg});
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find(":2: field 'heading_sigma_factor_min'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(":2: field 'heading_sigma_factor_min': must be <= heading_sigma_factor_max (4)"),
+            std::string::npos)
+      << r.err;
+  // A negative sigma: the rule it breaks (> 0), not only the sign.
+  std::ofstream(cfg) << "loss_scale: -1\n";
+  r = RunMagmap({"map", "solve", db, "--config", cfg});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":1: field 'loss_scale': must be > 0"), std::string::npos) << r.err;
   // The solver's rule for the tiles, at the line of the option.
   std::ofstream(cfg) << "tile_core_nodes: 4\n";
   r = RunMagmap({"map", "solve", db, "--config", cfg});

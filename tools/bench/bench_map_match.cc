@@ -470,7 +470,7 @@ WalkErrors RunWalk(const MatchWorld& w, const sim::RouteSimulation& nav) {
   return e;
 }
 
-// The cut's denominator is one walk's DR, and a DR of 0.3 % of the distance
+// The cut's numerator is one walk's DR, and a DR of 0.3 % of the distance
 // moves a lot from walk to walk: the same route walked again with walk seeds
 // 3-7 (the walker's gait and the sensors' noise; seed 2 is the walk above),
 // on the same map.
@@ -502,7 +502,7 @@ void OtherWalkRows(const MatchWorld& w, const CaseRuns& r, const Track& truth, b
   m->push_back(Info(p + "mean error cut (average DR / average with the map)", dr / pf, "x"));
   m->push_back(Info(p + "smallest cut of one walk", min_cut, "x"));
   m->push_back(Info(p + "largest cut of one walk", max_cut, "x"));
-  m->push_back(Info(p + "mean error cut with the truth field as map", dr / pf_truth, "x"));
+  m->push_back(Info(p + "mean error cut with the truth field as map (average DR / average with it)", dr / pf_truth, "x"));
 }
 
 std::vector<Measurement> BenchDemoRoute(const BenchContext& ctx) {

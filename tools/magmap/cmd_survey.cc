@@ -158,6 +158,8 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
   if (!root.IsMap()) throw InputError(path, 1, "", "the config must be a mapping of options");
   MapSolverOptions& s = c->solver;
   TrackOptions& t = c->track;
+  // Numbers of the solver (its rules: MapSolverOptions::Validate) and of the
+  // track building (>= 0; the magnetometer noise > 0).
   std::map<std::string, double*> num = {
       {"curvature_roughness_uT_per_m", &s.curvature_roughness_uT_per_m},
       {"start_curvature_roughness_uT_per_m", &s.start_curvature_roughness_uT_per_m},
@@ -185,6 +187,8 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
       {"episode_min_s", &s.episode_min_s},
       {"function_tolerance", &s.function_tolerance},
       {"resolution_gain", &s.uncertainty.resolution_gain},
+  };
+  std::map<std::string, double*> track_num = {
       {"window_max_s", &t.window_max_s},
       {"window_max_move_m", &t.window_max_move_m},
       {"spike_threshold_uT", &t.spike_threshold_uT},
@@ -193,16 +197,15 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
       {"heading_sigma_rad", &t.heading_sigma_rad},
       {"trajectory_sigma_m", &t.reference_options.trajectory_sigma_m},
       {"checkpoint_sigma_m", &t.reference_options.checkpoint_sigma_m},
-      {"checkpoint_drift_frac", &t.reference_options.checkpoint_drift_frac},
   };
+
   std::map<std::string, int*> ints = {{"max_iterations", &s.max_iterations},
                                       {"start_iterations", &s.start_iterations},
                                       {"drop_outlier_iterations", &s.drop_outlier_iterations},
                                       {"num_threads", &s.num_threads},
                                       {"patch_radius", &s.uncertainty.patch_radius}};
   // The solver's own rules (MapSolverOptions::Validate) are judged once the
-  // whole file is read, at the line of the option they name; here every
-  // number must be finite and >= 0, and the magnetometer noise > 0.
+  // whole file is read, at the line of the option they name.
   std::map<std::string, std::size_t> key_line;
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();
@@ -211,15 +214,15 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
     key_line[key] = line;
     try {
       if (num.count(key) != 0) {
+        *num[key] = v.as<double>();
+      } else if (track_num.count(key) != 0) {
         const double x = v.as<double>();
         if (key == "mag_noise_uT" && !(std::isfinite(x) && x > 0.0))
           throw InputError(path, line, key, "must be > 0");
         if (!std::isfinite(x) || x < 0.0) throw InputError(path, line, key, "must be >= 0");
-        *num[key] = x;
+        *track_num[key] = x;
       } else if (ints.count(key) != 0) {
-        const int x = v.as<int>();
-        if (x < 0) throw InputError(path, line, key, "must be >= 0");
-        *ints[key] = x;
+        *ints[key] = v.as<int>();
       } else if (key == "estimate_mounting_offset") {
         s.estimate_mounting_offset = v.as<bool>();
       } else if (key == "estimate_heading_sigma") {
@@ -253,12 +256,16 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
     }
   }
   if (const std::string bad = s.Validate(); !bad.empty()) {
-    const std::size_t colon = bad.find(':');
-    std::string key = bad.substr(0, colon);
-    // A pair's rule broken by the one of them the file set.
-    if (key == "heading_sigma_factor_max" && key_line.count(key) == 0) key = "heading_sigma_factor_min";
+    const std::size_t colon = bad.find(": ");
+    if (colon == std::string::npos) throw InputError(path, 0, "", bad);
+    std::string key = bad.substr(0, colon), message = bad.substr(colon + 2);
+    // The pair's rule broken by the minimum alone (the maximum the default).
+    if (key == "heading_sigma_factor_max" && key_line.count(key) == 0) {
+      key = "heading_sigma_factor_min";
+      message = fmt::format("must be <= heading_sigma_factor_max ({:g})", s.heading_sigma_factor_max);
+    }
     const auto at = key_line.find(key);
-    throw InputError(path, at == key_line.end() ? 0 : at->second, key, bad.substr(colon + 2));
+    throw InputError(path, at == key_line.end() ? 0 : at->second, key, message);
   }
 }
 

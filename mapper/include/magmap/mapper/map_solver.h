@@ -228,12 +228,14 @@ struct MapSolverOptions {
   std::function<void(const SolveIteration&)> progress;
 
   // "" when every option is usable, else "<option>: <what is wrong>" for
-  // the first that is not: what the solve divides by (the sigmas, the
-  // roughnesses, the loss scale, the knot interval) must be > 0, the other
-  // numbers >= 0 and finite, drop_outlier_scales 0 (off) or >= 1,
-  // roughness_factor_max >= 1, heading_sigma_factor_max >= _min, the tiles
-  // at least 8 core nodes, num_threads >= 1. SolveSurveyMap throws
-  // InputError (field: the option) when it is not "".
+  // the first that is not: what the solve divides by (the prior and
+  // heading sigmas, the roughnesses, the loss scale, the knot interval)
+  // must be > 0; the other numbers >= 0 and finite (curl_sigma_uT,
+  // model_sigma_uT and soft_iron_axis_scale_sigma among them: 0 leaves
+  // their term out; num_threads 0 is one thread); drop_outlier_scales 0
+  // (off) or >= 1, roughness_factor_max >= 1, heading_sigma_factor_max >=
+  // heading_sigma_factor_min, at least 8 tile core nodes. SolveSurveyMap
+  // throws InputError (field: the option) when it is not "".
   std::string Validate() const;
 };
 
@@ -312,8 +314,9 @@ struct MapSolution {
 
 // Solves the map. `wmm_field_enu_uT` is the main field at the site (the
 // prior, and the reference of the deviation, anomaly and inclination
-// layers). Throws InputError when a floor grid is smaller than 2 x 2 or no
-// track has a window on any of the floors; RuntimeError when the solver
+// layers). Throws InputError when `options.Validate()` is not "" (field:
+// the option), a floor grid is smaller than 2 x 2 or no track has a window
+// on any of the floors; RuntimeError when the solver
 // fails (non-finite cost, no usable step).
 MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
                            const std::vector<FloorGridSpec>& floors,
