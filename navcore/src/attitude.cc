@@ -34,24 +34,17 @@ void AttitudeEstimator::InitializeFromAccel(const Eigen::Vector3d& acc_body_mps2
 void AttitudeEstimator::ObserveStillness(const Eigen::Vector3d& gyro_body_radps,
                                          const Eigen::Vector3d& acc_body_mps2, double dt_s) {
   if (!(options_.still_window_s > 0.0)) return;
-  const double acc_norm_mps2 = acc_body_mps2.norm();
   StillBlock& k = block_;
   k.s += dt_s;
   ++k.n;
   k.gyro_sum += gyro_body_radps;
-  k.gyro_max = std::max(k.gyro_max, gyro_body_radps.norm());
-  k.acc_norm_sum += acc_norm_mps2;
-  k.acc_norm_sum2 += acc_norm_mps2 * acc_norm_mps2;
   k.acc_sum += acc_body_mps2;
+  k.quiet.AddGyroNorm(gyro_body_radps.norm());
+  k.quiet.AddAccNorm(acc_body_mps2.norm());
   if (k.s < options_.still_window_s) return;
-  // Quiet gyro and accelerometer norm. A handful of samples (a window
-  // shorter than the sample interval times 6) cannot tell a still block.
-  bool quiet = false;
-  if (k.n > 5) {
-    const double m = k.acc_norm_sum / k.n;
-    const double sd = std::sqrt(std::max(0.0, k.acc_norm_sum2 / k.n - m * m));
-    quiet = k.gyro_max < options_.still_gyro_max_radps && sd < options_.still_acc_std_mps2;
-  }
+  // Quiet gyro and accelerometer norm (QuietWindow; a block shorter than
+  // the sample interval times 6 cannot tell).
+  const bool quiet = k.quiet.Quiet(options_.still_gyro_max_radps, options_.still_acc_std_mps2);
   // A slow rotation about a horizontal axis keeps both quiet (|a| does not
   // change) but turns the specific force: a block is still only when its
   // mean direction stays within still_tilt_change_max_rad of the previous

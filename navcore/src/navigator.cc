@@ -8,6 +8,7 @@
 #include "magmap/navcore/errors.h"
 #include "magmap/navcore/field_fit.h"
 #include "magmap/navcore/frames.h"
+#include "magmap/navcore/quiet_window.h"
 #include "magmap/navcore/time.h"
 
 namespace magmap {
@@ -110,46 +111,39 @@ class AccWindow {
   std::deque<Entry> buf_;
 };
 
-// Detects still intervals from gyro and accelerometer norms over a window.
+// Detects still intervals from gyro and accelerometer norms over a window
+// (QuietWindow), and the mean vertical rate over each.
 class StillDetector {
  public:
   StillDetector(double window_s, double gyro_max, double acc_std_max)
       : window_s_(window_s), gyro_max_(gyro_max), acc_std_max_(acc_std_max) {}
   void AddGyro(double t, double norm, double rate_az) {
     if (t0_ < 0.0) t0_ = t;
-    gyro_max_seen_ = std::max(gyro_max_seen_, norm);
+    quiet_.AddGyroNorm(norm);
     up_sum_ += rate_az;
-    ++n_gyro_;
   }
-  void AddAcc(double a) {
-    acc_sum_ += a;
-    acc_sum2_ += a * a;
-    ++n_acc_;
-  }
-  // At the end of a window: true when still; *mean_rate_az the mean
-  // vertical rate, *T the window length. Resets for the next window.
+  void AddAcc(double a) { quiet_.AddAccNorm(a); }
+  // At the end of a window: true when still (QuietWindow); *mean_rate_az
+  // the mean vertical rate, *T the window length, both set whenever the
+  // window had enough samples. Resets for the next window.
   bool Check(double t, double* mean_rate_az, double* T) {
     if (t0_ < 0.0 || t - t0_ < window_s_) return false;
-    bool still = false;
-    if (n_gyro_ > 5 && n_acc_ > 5) {
-      const double m = acc_sum_ / n_acc_;
-      const double sd = std::sqrt(std::max(0.0, acc_sum2_ / n_acc_ - m * m));
-      still = gyro_max_seen_ < gyro_max_ && sd < acc_std_max_;
-      *mean_rate_az = up_sum_ / n_gyro_;
+    const bool still = quiet_.Quiet(gyro_max_, acc_std_max_);
+    if (quiet_.gyro_samples > 5 && quiet_.acc_samples > 5) {
+      *mean_rate_az = up_sum_ / quiet_.gyro_samples;
       *T = t - t0_;
     }
     t0_ = t;
-    gyro_max_seen_ = 0.0;
-    up_sum_ = acc_sum_ = acc_sum2_ = 0.0;
-    n_gyro_ = n_acc_ = 0;
+    quiet_ = {};
+    up_sum_ = 0.0;
     return still;
   }
 
  private:
   double window_s_, gyro_max_, acc_std_max_;
   double t0_ = -1.0;
-  double gyro_max_seen_ = 0.0, up_sum_ = 0.0, acc_sum_ = 0.0, acc_sum2_ = 0.0;
-  int n_gyro_ = 0, n_acc_ = 0;
+  QuietWindow quiet_;
+  double up_sum_ = 0.0;
 };
 
 // The least-squares slope of (t, h) samples over the last `window_s`, in

@@ -43,9 +43,10 @@
 // the next building. So the filter also watches for stillness in blocks
 // of `still_window_s`: a block is still when the gyro's norm stays under
 // `still_gyro_max_radps` and the accelerometer norm's standard deviation
-// under `still_acc_std_mps2` (the navigator's zero-rate test, navigator.cc
-// StillDetector, which keeps its own keys), and its mean specific force
-// points within `still_tilt_change_max_rad` of the previous block's (a slow
+// under `still_acc_std_mps2` (QuietWindow, quiet_window.h: the test the
+// navigator's zero-rate updates use too, with their own keys), and its
+// mean specific force points within `still_tilt_change_max_rad` of the
+// previous block's (a slow
 // pitch at 1.5 deg/s passes the first two tests and was learnt as a
 // 0.75 deg/s bias, 2 degrees of tilt, before this one). Over a run
 // of consecutive still blocks the mean gyro rate is the bias (plus the
@@ -78,6 +79,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "magmap/navcore/quiet_window.h"
 #include "magmap/navcore/sensor_log.h"
 
 namespace magmap {
@@ -149,14 +151,14 @@ class AttitudeEstimator {
   Eigen::Vector3d bias_body_radps_ = Eigen::Vector3d::Zero();
   bool initialized_ = false;
   double time_since_init_s_ = 0.0;
-  // The current still block (raw gyro sum and largest norm; accelerometer
-  // norm and vector sums), the run of still blocks, and the previous quiet
+  // The current still block (raw gyro and specific-force sums, the quiet
+  // test's statistics), the run of still blocks, and the previous quiet
   // block's mean specific-force direction.
   struct StillBlock {
     double s = 0.0;
     int n = 0;
     Eigen::Vector3d gyro_sum = Eigen::Vector3d::Zero(), acc_sum = Eigen::Vector3d::Zero();
-    double gyro_max = 0.0, acc_norm_sum = 0.0, acc_norm_sum2 = 0.0;
+    QuietWindow quiet;
   };
   struct StillRun {
     double s = 0.0;
