@@ -10,6 +10,7 @@
 #include "magmap/navcore/attitude.h"
 #include "magmap/navcore/compass_gate.h"
 #include "magmap/navcore/motion_direction.h"
+#include "magmap/navcore/quiet_window.h"
 #include "magmap/navcore/step_detector.h"
 #include "magmap/navcore/step_length.h"
 #include "navcore/synthetic_walk.h"
@@ -310,6 +311,32 @@ TEST(AttitudeTest, IntegralTermRemovesTheTiltErrorOfAHorizontalGyroBias) {
   constexpr double kBiasTol_radps = DegToRad(0.02);
   EXPECT_LT(with, kTiltTol_deg);
   EXPECT_NEAR(b.x(), bias_radps, kBiasTol_radps);
+}
+
+// A phone on a table: gyro noise of a few mrad/s, |a| at g with 0.02 m/s^2
+// of noise, is quiet; one 0.05 rad/s twitch, a 0.3 m/s^2 bounce or too few
+// samples is not.
+TEST(QuietWindowTest, OnlyAQuietDeviceWithEnoughSamplesIsStill) {
+  constexpr double kGyroMax = 0.03, kAccStdMax = 0.15;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const auto window = [&](int samples, double twitch_radps, double bounce_mps2) {
+    QuietWindow w;
+    for (int i = 0; i < samples; ++i) {
+      w.AddGyroNorm(std::abs(0.004 * n01(rng)) + (i == samples / 2 ? twitch_radps : 0.0));
+      w.AddAccNorm(9.81 + 0.02 * n01(rng) + (i % 2 == 0 ? bounce_mps2 : -bounce_mps2));
+    }
+    return w;
+  };
+  EXPECT_TRUE(window(100, 0.0, 0.0).Quiet(kGyroMax, kAccStdMax));
+  EXPECT_FALSE(window(100, 0.05, 0.0).Quiet(kGyroMax, kAccStdMax));
+  EXPECT_FALSE(window(100, 0.0, 0.3).Quiet(kGyroMax, kAccStdMax));
+  EXPECT_FALSE(window(5, 0.0, 0.0).Quiet(kGyroMax, kAccStdMax));
+  EXPECT_TRUE(window(6, 0.0, 0.0).Quiet(kGyroMax, kAccStdMax));
+  // Gyro samples alone (no accelerometer) cannot tell.
+  QuietWindow gyro_only;
+  for (int i = 0; i < 100; ++i) gyro_only.AddGyroNorm(0.001);
+  EXPECT_FALSE(gyro_only.Quiet(kGyroMax, kAccStdMax));
 }
 
 TEST(AttitudeTest, StandingStillGivesTheHorizontalGyroBiasAtOnce) {
