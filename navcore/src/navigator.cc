@@ -129,7 +129,7 @@ class StillDetector {
   bool Check(double t, double* mean_rate_az, double* T) {
     if (t0_ < 0.0 || t - t0_ < window_s_) return false;
     const bool still = quiet_.Quiet(gyro_max_, acc_std_max_);
-    if (quiet_.gyro_samples > 5 && quiet_.acc_samples > 5) {
+    if (quiet_.Enough()) {
       *mean_rate_az = up_sum_ / quiet_.gyro_samples;
       *T = t - t0_;
     }

@@ -317,7 +317,7 @@ TEST(AttitudeTest, IntegralTermRemovesTheTiltErrorOfAHorizontalGyroBias) {
 // of noise, is quiet; one 0.05 rad/s twitch, a 0.3 m/s^2 bounce or too few
 // samples is not.
 TEST(QuietWindowTest, OnlyAQuietDeviceWithEnoughSamplesIsStill) {
-  constexpr double kGyroMax = 0.03, kAccStdMax = 0.15;
+  constexpr double kGyroMax_radps = 0.03, kAccStdMax_mps2 = 0.15;
   std::mt19937 rng(3);
   std::normal_distribution<double> n01(0.0, 1.0);
   const auto window = [&](int samples, double twitch_radps, double bounce_mps2) {
@@ -328,15 +328,19 @@ TEST(QuietWindowTest, OnlyAQuietDeviceWithEnoughSamplesIsStill) {
     }
     return w;
   };
-  EXPECT_TRUE(window(100, 0.0, 0.0).Quiet(kGyroMax, kAccStdMax));
-  EXPECT_FALSE(window(100, 0.05, 0.0).Quiet(kGyroMax, kAccStdMax));
-  EXPECT_FALSE(window(100, 0.0, 0.3).Quiet(kGyroMax, kAccStdMax));
-  EXPECT_FALSE(window(5, 0.0, 0.0).Quiet(kGyroMax, kAccStdMax));
-  EXPECT_TRUE(window(6, 0.0, 0.0).Quiet(kGyroMax, kAccStdMax));
+  EXPECT_TRUE(window(100, 0.0, 0.0).Quiet(kGyroMax_radps, kAccStdMax_mps2));
+  EXPECT_FALSE(window(100, 0.05, 0.0).Quiet(kGyroMax_radps, kAccStdMax_mps2));
+  EXPECT_FALSE(window(100, 0.0, 0.3).Quiet(kGyroMax_radps, kAccStdMax_mps2));
+  EXPECT_FALSE(window(5, 0.0, 0.0).Quiet(kGyroMax_radps, kAccStdMax_mps2));
+  EXPECT_TRUE(window(6, 0.0, 0.0).Quiet(kGyroMax_radps, kAccStdMax_mps2));
   // Gyro samples alone (no accelerometer) cannot tell.
   QuietWindow gyro_only;
   for (int i = 0; i < 100; ++i) gyro_only.AddGyroNorm(0.001);
-  EXPECT_FALSE(gyro_only.Quiet(kGyroMax, kAccStdMax));
+  EXPECT_FALSE(gyro_only.Quiet(kGyroMax_radps, kAccStdMax_mps2));
+  // Nor can an accelerometer alone (a gyro dropout).
+  QuietWindow acc_only;
+  for (int i = 0; i < 100; ++i) acc_only.AddAccNorm(9.81);
+  EXPECT_FALSE(acc_only.Quiet(kGyroMax_radps, kAccStdMax_mps2));
 }
 
 TEST(AttitudeTest, StandingStillGivesTheHorizontalGyroBiasAtOnce) {

@@ -44,11 +44,11 @@
 // of `still_window_s`: a block is still when the gyro's norm stays under
 // `still_gyro_max_radps` and the accelerometer norm's standard deviation
 // under `still_acc_std_mps2` (QuietWindow, quiet_window.h: the test the
-// navigator's zero-rate updates use too, with their own keys), and its
-// mean specific force points within `still_tilt_change_max_rad` of the
-// previous block's (a slow
-// pitch at 1.5 deg/s passes the first two tests and was learnt as a
-// 0.75 deg/s bias, 2 degrees of tilt, before this one). Over a run
+// navigator's still windows use too, with their own keys), and its mean
+// specific force points within `still_tilt_change_max_rad` of the
+// previous block's (a slow pitch at 1.5 deg/s passes the first two tests
+// and was learnt as a 0.75 deg/s bias, 2 degrees of tilt, before this
+// one). Over a run
 // of consecutive still blocks the mean gyro rate is the bias (plus the
 // earth's rate, 0.004 deg/s); its part perpendicular to the vertical
 // replaces the integral term's estimate. The vertical part is left to the
