@@ -138,40 +138,42 @@ TEST_F(SurveyCliTest, FailedSolveLeavesThePreviousMapIntact) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("no survey"), std::string::npos) << r.err;
   const std::string cfg = dir_->File("bad.yaml");
-  std::ofstream(cfg) << "loss: cauchy\nknot_interval: 20\n";
-  r = RunMagmap({"map", "solve", db, "--config", cfg});
+  const auto solve_with = [&](const char* config) {
+    std::ofstream(cfg) << config;
+    return RunMagmap({"map", "solve", db, "--config", cfg});
+  };
+  r = solve_with("loss: cauchy\nknot_interval: 20\n");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("knot_interval"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find(":2:"), std::string::npos) << "names the line: " << r.err;
   // A zero prior sigma and crossed heading sigma factors: each named with
   // its line and key.
-  std::ofstream(cfg) << "loss: cauchy\nwmm_prior_sigma_uT: 0\n";
-  r = RunMagmap({"map", "solve", db, "--config", cfg});
+  r = solve_with("loss: cauchy\nwmm_prior_sigma_uT: 0\n");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(":2: field 'wmm_prior_sigma_uT': must be > 0"), std::string::npos) << r.err;
   EXPECT_EQ(CountLines(r.err), 1) << r.err;
-  std::ofstream(cfg) << "heading_sigma_factor_min: 2\nheading_sigma_factor_max: 1\n";
-  r = RunMagmap({"map", "solve", db, "--config", cfg});
+  r = solve_with("heading_sigma_factor_min: 2\nheading_sigma_factor_max: 1\n");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(":2: field 'heading_sigma_factor_max'"), std::string::npos) << r.err;
   // A minimum factor above the default maximum: the key the file set.
-  std::ofstream(cfg) << "loss: cauchy\nheading_sigma_factor_min: 5\n";
-  r = RunMagmap({"map", "solve", db, "--config", cfg});
+  r = solve_with("loss: cauchy\nheading_sigma_factor_min: 5\n");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(":2: field 'heading_sigma_factor_min': must be <= heading_sigma_factor_max (4)"),
             std::string::npos)
       << r.err;
   // A negative sigma: the rule it breaks (> 0), not only the sign.
-  std::ofstream(cfg) << "loss_scale: -1\n";
-  r = RunMagmap({"map", "solve", db, "--config", cfg});
+  r = solve_with("loss_scale: -1\n");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(":1: field 'loss_scale': must be > 0"), std::string::npos) << r.err;
   // The solver's rule for the tiles, at the line of the option.
-  std::ofstream(cfg) << "tile_core_nodes: 4\n";
-  r = RunMagmap({"map", "solve", db, "--config", cfg});
+  r = solve_with("tile_core_nodes: 4\n");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(":1: field 'tile_core_nodes': must be >= 8"), std::string::npos) << r.err;
   EXPECT_EQ(CountLines(r.err), 1) << r.err;
+  // A track-building option is known and range-checked at its line too.
+  r = solve_with("checkpoint_drift_frac: -0.1\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":1: field 'checkpoint_drift_frac': must be >= 0"), std::string::npos) << r.err;
 
   r = RunMagmap({"map", "list", db, "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;

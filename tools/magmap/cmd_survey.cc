@@ -197,8 +197,8 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
       {"heading_sigma_rad", &t.heading_sigma_rad},
       {"trajectory_sigma_m", &t.reference_options.trajectory_sigma_m},
       {"checkpoint_sigma_m", &t.reference_options.checkpoint_sigma_m},
+      {"checkpoint_drift_frac", &t.reference_options.checkpoint_drift_frac},
   };
-
   std::map<std::string, int*> ints = {{"max_iterations", &s.max_iterations},
                                       {"start_iterations", &s.start_iterations},
                                       {"drop_outlier_iterations", &s.drop_outlier_iterations},
