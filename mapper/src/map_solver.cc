@@ -1210,7 +1210,7 @@ bool ParseIronEstimation(const std::string& text, IronEstimation* out) {
   return false;
 }
 
-std::string MapSolverOptions::Validate() const {
+MapSolverOptions::Problem MapSolverOptions::Validate() const {
   const std::pair<const char*, double> positive[] = {
       {"curvature_roughness_uT_per_m", curvature_roughness_uT_per_m},
       {"gradient_roughness_uT", gradient_roughness_uT},
@@ -1230,7 +1230,7 @@ std::string MapSolverOptions::Validate() const {
       {"loss_scale", loss_scale},
       {"episode_offset_sigma_uT", episode_offset_sigma_uT}};
   for (const auto& [name, v] : positive)
-    if (!(v > 0.0 && std::isfinite(v))) return std::string(name) + ": must be > 0";
+    if (!(v > 0.0 && std::isfinite(v))) return {name, "must be > 0"};
   const std::pair<const char*, double> non_negative[] = {
       {"start_curvature_roughness_uT_per_m", start_curvature_roughness_uT_per_m},
       {"roughness_factor_max", roughness_factor_max},
@@ -1243,7 +1243,7 @@ std::string MapSolverOptions::Validate() const {
       {"function_tolerance", function_tolerance},
       {"resolution_gain", uncertainty.resolution_gain}};
   for (const auto& [name, v] : non_negative)
-    if (!(v >= 0.0 && std::isfinite(v))) return std::string(name) + ": must be >= 0";
+    if (!(v >= 0.0 && std::isfinite(v))) return {name, "must be >= 0"};
   const std::pair<const char*, int> counts[] = {{"max_iterations", max_iterations},
                                                 {"start_iterations", start_iterations},
                                                 {"drop_outlier_iterations", drop_outlier_iterations},
@@ -1251,17 +1251,17 @@ std::string MapSolverOptions::Validate() const {
                                                 {"tile_overlap_nodes", tile_overlap_nodes},
                                                 {"num_threads", num_threads}};  // 0: one
   for (const auto& [name, v] : counts)
-    if (v < 0) return std::string(name) + ": must be >= 0";
+    if (v < 0) return {name, "must be >= 0"};
   // 0 switches the dropping off; below one loss scale it would drop good
   // windows (beyond one a window's neighbours already go with it).
   if (drop_outlier_scales > 0.0 && drop_outlier_scales < 1.0)
-    return "drop_outlier_scales: must be 0 (off) or >= 1 (loss scales)";
+    return {"drop_outlier_scales", "must be 0 (off) or >= 1 (loss scales)"};
   // A factor: the candidates lie within [rho / f, rho f].
-  if (roughness_factor_max < 1.0) return "roughness_factor_max: must be >= 1 (2 or more to select)";
+  if (roughness_factor_max < 1.0) return {"roughness_factor_max", "must be >= 1 (2 or more to select)"};
   if (heading_sigma_factor_max < heading_sigma_factor_min)
-    return "heading_sigma_factor_max: must be >= heading_sigma_factor_min";
-  if (tile_core_nodes < 8) return "tile_core_nodes: must be >= 8";
-  return "";
+    return {"heading_sigma_factor_max", "must be >= heading_sigma_factor_min"};
+  if (tile_core_nodes < 8) return {"tile_core_nodes", "must be >= 8"};
+  return {};
 }
 
 MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
@@ -1269,11 +1269,8 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
                            const Eigen::Vector3d& wmm_field_enu_uT,
                            const MapSolverOptions& options) {
   const Clock::time_point t_start = Clock::now();
-  if (const std::string bad = options.Validate(); !bad.empty()) {
-    const std::size_t colon = bad.find(": ");
-    if (colon == std::string::npos) throw InputError("", 0, "", bad);
-    throw InputError("", 0, bad.substr(0, colon), bad.substr(colon + 2));
-  }
+  if (const MapSolverOptions::Problem bad = options.Validate(); !bad.empty())
+    throw InputError("", 0, bad.field, bad.message);
   MapSolution out;
   MapSolveSummary& sum = out.summary;
   sum.curvature_roughness_uT_per_m = options.curvature_roughness_uT_per_m;

@@ -632,11 +632,11 @@ TEST(MapSolverTest, RejectsGridsAndSurveysThatCannotBeSolved) {
 // The options' own check names the first unusable option, and the solve
 // refuses such options with an InputError naming it (before any work).
 TEST(MapSolverTest, OptionsThatCannotBeSolvedWithAreNamed) {
-  EXPECT_EQ(MapSolverOptions{}.Validate(), "");
+  EXPECT_TRUE(MapSolverOptions{}.Validate().empty());
   const auto bad = [](auto&& set) {
     MapSolverOptions o;
     set(o);
-    return o.Validate();
+    return o.Validate().Text();
   };
   EXPECT_EQ(bad([](MapSolverOptions& o) { o.loss_scale = 0.0; }), "loss_scale: must be > 0");
   EXPECT_EQ(bad([](MapSolverOptions& o) { o.curvature_roughness_uT_per_m = NAN; }),

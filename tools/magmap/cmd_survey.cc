@@ -255,17 +255,13 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
       throw InputError(path, line, key, "bad value");
     }
   }
-  if (const std::string bad = s.Validate(); !bad.empty()) {
-    const std::size_t colon = bad.find(": ");
-    if (colon == std::string::npos) throw InputError(path, 0, "", bad);
-    std::string key = bad.substr(0, colon), message = bad.substr(colon + 2);
+  if (MapSolverOptions::Problem bad = s.Validate(); !bad.empty()) {
     // The pair's rule broken by the minimum alone (the maximum the default).
-    if (key == "heading_sigma_factor_max" && key_line.count(key) == 0) {
-      key = "heading_sigma_factor_min";
-      message = fmt::format("must be <= heading_sigma_factor_max ({:g})", s.heading_sigma_factor_max);
-    }
-    const auto at = key_line.find(key);
-    throw InputError(path, at == key_line.end() ? 0 : at->second, key, message);
+    if (bad.field == "heading_sigma_factor_max" && key_line.count(bad.field) == 0)
+      bad = {"heading_sigma_factor_min",
+             fmt::format("must be <= heading_sigma_factor_max ({:g})", s.heading_sigma_factor_max)};
+    const auto at = key_line.find(bad.field);
+    throw InputError(path, at == key_line.end() ? 0 : at->second, bad.field, bad.message);
   }
 }
 

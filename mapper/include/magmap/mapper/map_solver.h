@@ -227,16 +227,21 @@ struct MapSolverOptions {
   // Called after every solver iteration (stderr progress at the edge).
   std::function<void(const SolveIteration&)> progress;
 
-  // "" when every option is usable, else "<option>: <what is wrong>" for
-  // the first that is not: what the solve divides by (the prior and
+  // Nothing (empty field) when every option is usable, else the first that
+  // is not and what is wrong with it: what the solve divides by (the prior and
   // heading sigmas, the roughnesses, the loss scale, the knot interval)
   // must be > 0; the other numbers >= 0 and finite (curl_sigma_uT,
   // model_sigma_uT and soft_iron_axis_scale_sigma among them: 0 leaves
   // their term out; num_threads 0 is one thread); drop_outlier_scales 0
   // (off) or >= 1, roughness_factor_max >= 1, heading_sigma_factor_max >=
   // heading_sigma_factor_min, at least 8 tile core nodes. SolveSurveyMap
-  // throws InputError (field: the option) when it is not "".
-  std::string Validate() const;
+  // throws InputError (field: the option) when there is a problem.
+  struct Problem {
+    std::string field, message;  // both empty: none
+    bool empty() const { return field.empty(); }
+    std::string Text() const { return empty() ? "" : field + ": " + message; }
+  };
+  Problem Validate() const;
 };
 
 // A disturbance episode kept in the fit with its offset
@@ -314,8 +319,8 @@ struct MapSolution {
 
 // Solves the map. `wmm_field_enu_uT` is the main field at the site (the
 // prior, and the reference of the deviation, anomaly and inclination
-// layers). Throws InputError when `options.Validate()` is not "" (field:
-// the option), a floor grid is smaller than 2 x 2 or no track has a window
+// layers). Throws InputError when `options.Validate()` finds a problem
+// (field: the option), a floor grid is smaller than 2 x 2 or no track has a window
 // on any of the floors; RuntimeError when the solver
 // fails (non-finite cost, no usable step).
 MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
