@@ -41,6 +41,26 @@ double RobustCostOf(RobustLoss loss, double scale, double s) {
   return s;
 }
 
+bool CellInCurlHole(const GridSpec& g, int i, int j, const std::vector<Eigen::Vector2d>& holes_en_m,
+                    double radius_m) {
+  const Eigen::Vector2d c0 = g.NodePosition(i, j);
+  const Eigen::Vector2d centre = c0 + Eigen::Vector2d(0.5 * g.spacing_m, 0.5 * g.spacing_m);
+  for (const Eigen::Vector2d& h : holes_en_m) {
+    if ((h - centre).norm() <= radius_m) return true;
+    const Eigen::Vector2d d = h - c0;
+    if (d.x() >= 0.0 && d.y() >= 0.0 && d.x() < g.spacing_m && d.y() < g.spacing_m) return true;
+  }
+  return false;
+}
+
+double CellCirculation_uT_m(const GridSpec& g, const std::vector<double>& F, int i, int j) {
+  const auto E = [&](int a, int b) { return F[3 * g.Index(a, b)]; };
+  const auto N = [&](int a, int b) { return F[3 * g.Index(a, b) + 1]; };
+  return 0.5 * g.spacing_m *
+         ((N(i + 1, j) - N(i, j)) + (N(i + 1, j + 1) - N(i, j + 1)) - (E(i, j + 1) - E(i, j)) -
+          (E(i + 1, j + 1) - E(i + 1, j)));
+}
+
 namespace {
 
 using Triplets = std::vector<Eigen::Triplet<double>>;
@@ -93,7 +113,7 @@ void AddPriorTerms(const GridSpec& g, const FieldTerms& t, Triplets* K, Eigen::V
       if (i + 1 < g.nx && j + 1 < g.ny) {
         const std::size_t nd[4] = {c, g.Index(i + 1, j), g.Index(i, j + 1), g.Index(i + 1, j + 1)};
         outer(nd, mixed, 4, w_mixed);
-        if (w_curl > 0.0) {
+        if (w_curl > 0.0 && !CellInCurlHole(g, i, j, t.curl_holes_en_m, t.curl_hole_radius_m)) {
           int col[8];
           double v[8];
           for (int b = 0; b < 4; ++b) {

@@ -49,11 +49,29 @@ struct FieldTerms {
   double wmm_prior_sigma_uT = 25.0;     // E and N
   double wmm_prior_sigma_up_uT = 25.0;  // U
   double curl_sigma_uT = 0.05;  // 0: no curl term
+  // Vertical currents: cells near them have no curl term (CellInCurlHole).
+  std::vector<Eigen::Vector2d> curl_holes_en_m;
+  double curl_hole_radius_m = 1.0;
   Eigen::Vector3d prior_enu_uT = Eigen::Vector3d::Zero();
   RobustLoss loss = RobustLoss::kCauchy;
   double loss_scale = 3.0;
   int robust_iterations = 6;  // reweighted solves after the plain one
 };
+
+// Whether cell (i, j) of g (nodes (i, j) .. (i + 1, j + 1)) has no
+// curl-free term: its centre within radius_m of one of the holes (the
+// vertical currents of MapSolverOptions), or a hole inside it (so a grid
+// coarser than the radius still frees the current's own cell).
+bool CellInCurlHole(const GridSpec& g, int i, int j, const std::vector<Eigen::Vector2d>& holes_en_m,
+                    double radius_m);
+
+// The circulation of the bilinear field F (3 values per node, ENU uT)
+// around cell (i, j), uT m:
+//   s [(N_10 - N_00) + (N_11 - N_01) - (E_01 - E_00) - (E_11 - E_10)] / 2,
+// the cell's mean curl (CurlFreeCost) times its area. Summed over cells it
+// is the circulation around their outline (Stokes): mu0 I around a
+// vertical current I.
+double CellCirculation_uT_m(const GridSpec& g, const std::vector<double>& F, int i, int j);
 
 struct TileOptions {
   int core_nodes = 160;    // core side of a tile (nodes)

@@ -416,11 +416,51 @@ mapper_internal::FieldTerms FieldTermsOf(const MapSolverOptions& options,
   terms.wmm_prior_sigma_uT = options.wmm_prior_sigma_uT;
   terms.wmm_prior_sigma_up_uT = PriorSigmaUp_uT(states, options);
   terms.curl_sigma_uT = options.curl_sigma_uT;
+  terms.curl_hole_radius_m = options.current_radius_m;
   terms.prior_enu_uT = wmm_field_enu_uT;
   terms.loss = options.loss;
   terms.loss_scale = options.loss_scale;
   terms.robust_iterations = std::max(0, options.max_iterations - options.start_iterations);
   return terms;
+}
+
+// mu0 in uT m / A.
+constexpr double kMu0_uT_m_per_A = 4e-7 * kPi * 1e6;
+
+// The declared vertical currents on a floor (MapSolverOptions::vertical_currents).
+std::vector<Eigen::Vector2d> CurlHoles(const FloorState& fl, const MapSolverOptions& options) {
+  std::vector<Eigen::Vector2d> holes;
+  for (const CurrentLocation& c : options.vertical_currents)
+    if (c.floor_index == fl.spec.floor_index) holes.emplace_back(c.east_m, c.north_m);
+  return holes;
+}
+
+// The currents the solved map holds: the circulation around each declared
+// current's cells (everywhere else the curl-free term holds it near 0)
+// over mu0.
+void MeasureVerticalCurrents(const std::vector<FloorState>& floors,
+                             const MapSolverOptions& options, MapSolveSummary* sum) {
+  for (const CurrentLocation& c : options.vertical_currents)
+    for (const FloorState& fl : floors) {
+      if (fl.spec.floor_index != c.floor_index) continue;
+      const GridSpec& g = fl.spec.grid;
+      const std::vector<Eigen::Vector2d> hole = {{c.east_m, c.north_m}};
+      VerticalCurrent v;
+      v.at = c;
+      double gamma = 0.0;
+      const Eigen::Vector2d gc = g.ToGrid(hole.front());
+      const int r = static_cast<int>(std::ceil(options.current_radius_m / g.spacing_m)) + 1;
+      for (int j = std::max(0, static_cast<int>(gc.y()) - r);
+           j <= std::min(g.ny - 2, static_cast<int>(gc.y()) + r); ++j)
+        for (int i = std::max(0, static_cast<int>(gc.x()) - r);
+             i <= std::min(g.nx - 2, static_cast<int>(gc.x()) + r); ++i)
+          if (mapper_internal::CellInCurlHole(g, i, j, hole, options.current_radius_m)) {
+            gamma += mapper_internal::CellCirculation_uT_m(g, fl.F, i, j);
+            ++v.cells;
+          }
+      v.current_A = gamma / kMu0_uT_m_per_A;
+      sum->currents.push_back(v);
+    }
 }
 
 // Fewer left-out windows than this in a fold: no selection (the score of a
@@ -510,6 +550,7 @@ double SelectRoughness(const std::vector<FloorState>& floors,
     for (std::size_t k = 0; k < 2 * nf; ++k) {
       if (left_out[k].empty()) continue;
       const GridSpec& g = floors[k / 2].spec.grid;
+      terms.curl_holes_en_m = CurlHoles(floors[k / 2], options);
       const std::vector<double> F =
           mapper_internal::SolveFieldDirect(g, fit[k], terms, nullptr, nullptr);
       for (std::size_t wi : left_out[k]) {
@@ -628,6 +669,7 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
   const double sqrt2 = std::sqrt(2.0);
   for (FloorState& fl : floors) {
     const GridSpec& g = fl.spec.grid;
+    const std::vector<Eigen::Vector2d> holes = CurlHoles(fl, options);
     const double s = g.spacing_m;
     const double rho = rho_build;
     const double gamma = options.gradient_roughness_uT;
@@ -657,7 +699,8 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
               curvature_scale.get(),
               {c, fl.Node(g.Index(i + 1, j)), fl.Node(g.Index(i, j + 1)),
                fl.Node(g.Index(i + 1, j + 1))});
-          if (options.curl_sigma_uT > 0.0)
+          if (options.curl_sigma_uT > 0.0 &&
+              !mapper_internal::CellInCurlHole(g, i, j, holes, options.current_radius_m))
             problem.AddResidualBlock(new CurlFreeCost(options.curl_sigma_uT), nullptr,
                                      {c, fl.Node(g.Index(i + 1, j)), fl.Node(g.Index(i, j + 1)),
                                       fl.Node(g.Index(i + 1, j + 1))});
@@ -1033,7 +1076,6 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
   if (!last->IsSolutionUsable() || !std::isfinite(last->final_cost))
     throw RuntimeError("the map solve failed: " + last->message);
   sum.success = true;
-
 }
 
 // The tiled solve for large grids (field_tiles.h): the heading knots, the
@@ -1120,6 +1162,7 @@ void SolveTiled(std::vector<FloorState>& floors, std::vector<TrackState>& states
         (void)count;
         options.progress(it);
       };
+      terms.curl_holes_en_m = CurlHoles(floors[fi], options);
       floors[fi].F = mapper_internal::SolveFieldTiled(floors[fi].spec.grid, lw, terms, topt,
                                                       progress, &ts);
       tiles += ts.tiles;
@@ -1228,7 +1271,8 @@ MapSolverOptions::Problem MapSolverOptions::Validate() const {
       {"soft_iron_sigma", soft_iron_sigma},
       {"soft_iron_scale_sigma", soft_iron_scale_sigma},
       {"loss_scale", loss_scale},
-      {"episode_offset_sigma_uT", episode_offset_sigma_uT}};
+      {"episode_offset_sigma_uT", episode_offset_sigma_uT},
+      {"current_radius_m", current_radius_m}};
   for (const auto& [name, v] : positive)
     if (!(v > 0.0 && std::isfinite(v))) return {name, "must be > 0"};
   const std::pair<const char*, double> non_negative[] = {
@@ -1261,6 +1305,9 @@ MapSolverOptions::Problem MapSolverOptions::Validate() const {
   if (heading_sigma_factor_max < heading_sigma_factor_min)
     return {"heading_sigma_factor_max", "must be >= heading_sigma_factor_min"};
   if (tile_core_nodes < 8) return {"tile_core_nodes", "must be >= 8"};
+  for (const CurrentLocation& c : vertical_currents)
+    if (!std::isfinite(c.east_m) || !std::isfinite(c.north_m))
+      return {"vertical_currents", "a location is not finite"};
   return {};
 }
 
@@ -1289,6 +1336,14 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
       for (int a = 0; a < 3; ++a) s.F[3 * k + static_cast<std::size_t>(a)] = wmm_field_enu_uT[a];
     floors.push_back(std::move(s));
     sum.nodes += f.grid.NodeCount();
+    for (const CurrentLocation& c : options.vertical_currents) {
+      if (c.floor_index == f.floor_index && !f.grid.Contains(Eigen::Vector2d(c.east_m, c.north_m))) {
+        char text[160];
+        std::snprintf(text, sizeof text, "(%g, %g) lies outside the grid of floor %d", c.east_m,
+                      c.north_m, f.floor_index);
+        throw InputError("", 0, "vertical_currents", text);
+      }
+    }
   }
   const auto floor_slot = [&](int index) {
     for (std::size_t k = 0; k < floors.size(); ++k)
@@ -1456,6 +1511,7 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
 
   // ---- Results --------------------------------------------------------------
   const Clock::time_point t_layers = Clock::now();
+  MeasureVerticalCurrents(floors, options, &sum);
   std::vector<double> wsq;
   sum.rms_after_uT = window_residuals(&wsq);
   const double outlier_s = 9.0 * options.loss_scale * options.loss_scale;  // |r| > 3 scales

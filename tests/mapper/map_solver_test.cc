@@ -107,6 +107,65 @@ TEST(MapSolverTest, RecoversKnownFieldHeadingAndGyroBias) {
   EXPECT_LT(s.rms_after_uT, so.mag_noise_uT);
 }
 
+// A riser between two lanes 2.5 m apart: with the curl-free term
+// everywhere, the solve spreads the current's circulation (mu0 I) over the
+// unobserved strip between the lanes; declared, the term is off around it,
+// the strip's field follows the current's and the map holds its current.
+// Declared on a site without one, the map holds none there and is no
+// worse. (Declared 7 m from a real one in the same strip it takes part of
+// its circulation: 3.4 A of 10 here, the strip 5 % worse than undeclared.)
+TEST(MapSolverTest, ADeclaredVerticalCurrentIsKeptOutOfTheCurlTerm) {
+  SynthOptions so;
+  so.lane_spacing_m = 2.5;
+  so.lanes = 4;  // y = 0, 2.5, 5, 7.5
+  SynthOptions none = so;
+  so.currents = {{{8.0, 3.75}, 10.0}};
+  MapSolverOptions declared;
+  declared.vertical_currents = {{0, 8.0, 3.75}};
+  const SynthErrors with = SolveSynth(so, declared);
+  const SynthErrors without = SolveSynth(so, MapSolverOptions{});
+  const SynthErrors none_declared = SolveSynth(none, declared);
+  const SynthErrors none_undeclared = SolveSynth(none, MapSolverOptions{});
+  const MapSolveSummary& s = with.solution.summary;
+  ASSERT_TRUE(s.success) << s.message;
+  ASSERT_EQ(s.currents.size(), 1u);
+  const VerticalCurrent& c = s.currents.front();
+  // Upward: positive; within 20 %.
+  EXPECT_NEAR(c.current_A, 10.0, 2.0);
+  EXPECT_GE(c.cells, 12u);  // the cells within 1 m of it, at 0.5 m
+  EXPECT_TRUE(without.solution.summary.currents.empty());
+  ASSERT_EQ(none_declared.solution.summary.currents.size(), 1u);
+  const double none_A = none_declared.solution.summary.currents.front().current_A;
+  EXPECT_LT(std::abs(none_A), 1.0);
+  // The field in the strip between the lanes at y = 2.5 and 5, more than
+  // 1.5 m from the riser (its own near field the grid cannot follow).
+  const auto strip_rms = [](const SynthOptions& truth, const SynthErrors& e) {
+    const FloorMap& f = e.solution.map.floors.front();
+    const std::vector<double>& fe = f.FindLayer(layer::kFieldEast)->values;
+    const std::vector<double>& fn = f.FindLayer(layer::kFieldNorth)->values;
+    double s2 = 0.0;
+    int n = 0;
+    for (std::size_t k = 0; k < f.grid.NodeCount(); ++k) {
+      const Eigen::Vector2d p = f.grid.NodePosition(k);
+      if (p.y() < 3.0 || p.y() > 4.5 || p.x() < 0.0 || p.x() > 20.0 ||
+          std::hypot(p.x() - 8.0, p.y() - 3.75) < 1.5)
+        continue;
+      const Eigen::Vector3d t = SynthField(truth, Eigen::Vector3d(p.x(), p.y(), 0.0));
+      s2 += std::pow(fe[k] - t.x(), 2) + std::pow(fn[k] - t.y(), 2);
+      ++n;
+    }
+    return std::sqrt(s2 / n);
+  };
+  const double rms_with = strip_rms(so, with), rms_without = strip_rms(so, without);
+  const double rms_none_declared = strip_rms(none, none_declared),
+               rms_none = strip_rms(none, none_undeclared);
+  std::printf("current %.2f A; strip horizontal RMS error %.3f uT declared, %.3f undeclared; "
+              "no current: %.2f A, %.3f uT declared, %.3f undeclared\n",
+              c.current_A, rms_with, rms_without, none_A, rms_none_declared, rms_none);
+  EXPECT_LT(rms_with, 0.5 * rms_without);
+  EXPECT_LT(rms_none_declared, 1.1 * rms_none);
+}
+
 TEST(MapSolverTest, RobustLossResistsBurstsOfCorruptedSamples) {
   SynthOptions clean;
   SynthOptions bad = clean;
@@ -649,6 +708,10 @@ TEST(MapSolverTest, OptionsThatCannotBeSolvedWithAreNamed) {
   EXPECT_EQ(bad([](MapSolverOptions& o) { o.tile_core_nodes = 4; }), "tile_core_nodes: must be >= 8");
   EXPECT_EQ(bad([](MapSolverOptions& o) { o.num_threads = -1; }), "num_threads: must be >= 0");
   EXPECT_EQ(bad([](MapSolverOptions& o) { o.max_iterations = -1; }), "max_iterations: must be >= 0");
+  EXPECT_EQ(bad([](MapSolverOptions& o) { o.current_radius_m = 0.0; }),
+            "current_radius_m: must be > 0");
+  EXPECT_EQ(bad([](MapSolverOptions& o) { o.vertical_currents = {{0, 1.0, NAN}}; }),
+            "vertical_currents: a location is not finite");
   // Off switches stay valid.
   EXPECT_EQ(bad([](MapSolverOptions& o) {
               o.curl_sigma_uT = 0.0;
@@ -668,6 +731,21 @@ TEST(MapSolverTest, OptionsThatCannotBeSolvedWithAreNamed) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("knot_interval_s"), std::string::npos) << e.what();
   }
+  // A current outside the grid of its floor; on a floor not solved it is ignored.
+  o = MapSolverOptions{};
+  o.vertical_currents = {{0, 30.0, 3.0}};
+  try {
+    SolveSurveyMap({track}, {{0, 0.0, SynthGrid()}}, Eigen::Vector3d(1, 22, -42), o);
+    ADD_FAILURE() << "no InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("vertical_currents"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("outside the grid of floor 0"), std::string::npos)
+        << e.what();
+  }
+  o.vertical_currents = {{1, 30.0, 3.0}};
+  EXPECT_TRUE(
+      SolveSurveyMap({track}, {{0, 0.0, SynthGrid()}}, Eigen::Vector3d(1, 22, -42), o)
+          .summary.currents.empty());
 }
 
 TEST(ReferenceTrajectoryTest, CheckpointsWithoutStepsAreJoinedInTime) {

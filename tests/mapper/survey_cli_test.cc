@@ -174,6 +174,33 @@ TEST_F(SurveyCliTest, FailedSolveLeavesThePreviousMapIntact) {
   r = solve_with("checkpoint_drift_frac: -0.1\n");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(":1: field 'checkpoint_drift_frac': must be >= 0"), std::string::npos) << r.err;
+  // Declared vertical currents: an entry without north_m, an unknown key, a
+  // current outside the grid (found by the solve, before any work).
+  r = solve_with("loss: cauchy\nvertical_currents:\n  - {floor: 0, east_m: 10, north_m: 4}\n"
+                 "  - {floor: 0, east_m: 12}\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":4: field 'vertical_currents': each current needs east_m and north_m"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(CountLines(r.err), 1) << r.err;
+  r = solve_with("vertical_currents:\n  - {floor: 0, east_m: 10, north_m: 4, amps: 3}\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":2: field 'vertical_currents': unknown key 'amps'"), std::string::npos)
+      << r.err;
+  r = solve_with("vertical_currents: 3\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":1: field 'vertical_currents': expected a list"), std::string::npos) << r.err;
+  r = solve_with("vertical_currents:\n  - {floor: 0, east_m: 80, north_m: 4}\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":2: field 'vertical_currents': (80, 4) lies outside the grid of floor 0"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(CountLines(r.err), 1) << r.err;
+  r = solve_with("vertical_currents:\n  - {floor: 7, east_m: 10, north_m: 4}\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":2: field 'vertical_currents': floor 7: the site has no such floor"),
+            std::string::npos)
+      << r.err;
 
   r = RunMagmap({"map", "list", db, "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -213,6 +240,21 @@ TEST_F(SurveyCliTest, SolveChoosesTheRoughnessByHoldOutOnRequest) {
   EXPECT_TRUE(plain["roughness_candidates_uT_per_m"].empty());
   EXPECT_NE(plain["roughness_note"].get<std::string>().find("no robust stage"), std::string::npos)
       << plain["roughness_note"];
+  // A declared vertical current: reported with the current the map holds
+  // there (the synthetic survey has none) and kept in the map's settings.
+  std::ofstream(cfg) << "vertical_currents:\n  - {floor: 0, east_m: 20, north_m: 4}\n";
+  r = RunMagmap({"map", "solve", db, "--floor", "0", "--config", cfg, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json cur = nlohmann::json::parse(r.out)["currents"];
+  ASSERT_EQ(cur.size(), 1u) << cur;
+  EXPECT_EQ(cur[0]["floor"], 0);
+  EXPECT_EQ(cur[0]["east_m"], 20.0);
+  EXPECT_GE(cur[0]["cells"].get<int>(), 12);
+  EXPECT_LT(std::abs(cur[0]["current_A"].get<double>()), 2.0);
+  r = RunMagmap({"map", "show", db, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["solver_settings"]["vertical_currents"][0]["north_m"], 4.0)
+      << r.out;
   std::ofstream(cfg) << "select_roughness: true\nroughness_factor_max: 0.5\n";
   r = RunMagmap({"map", "solve", db, "--config", cfg});
   EXPECT_EQ(r.exit_code, 2);

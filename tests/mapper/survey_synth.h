@@ -23,6 +23,13 @@ struct SynthDipole {
   Eigen::Vector3d moment_Am2;
 };
 
+// A vertical line current through the walking plane (a power riser),
+// upward positive.
+struct SynthCurrent {
+  Eigen::Vector2d p_en_m;
+  double current_A = 0.0;
+};
+
 struct SynthOptions {
   Eigen::Vector3d earth_enu_uT = Eigen::Vector3d(1.2, 22.0, -42.6);
   std::vector<SynthDipole> dipoles = {
@@ -30,6 +37,7 @@ struct SynthOptions {
       {{13.0, 6.5, -1.5}, {-60.0, 20.0, -100.0}},
       {{9.0, 1.0, -1.4}, {30.0, 50.0, 60.0}},
       {{17.5, 3.5, -1.3}, {20.0, -50.0, -40.0}}};
+  std::vector<SynthCurrent> currents;
   double lane_length_m = 20.0;
   double lane_spacing_m = 1.0;
   int lanes = 8;
@@ -49,7 +57,9 @@ struct SynthOptions {
 };
 
 // The field (uT, ENU) of a point dipole: B = mu0/(4 pi) (3 (m.r^) r^ - m) / r^3,
-// mu0/(4 pi) = 1e-7 T m/A = 0.1 uT m^3/(A m^2).
+// mu0/(4 pi) = 1e-7 T m/A = 0.1 uT m^3/(A m^2); of an infinite vertical
+// line current (Biot-Savart): B = mu0 I / (2 pi r) around it, counter-
+// clockwise seen from above for an upward I, mu0 / (2 pi) = 0.2 uT m/A.
 inline Eigen::Vector3d SynthField(const SynthOptions& o, const Eigen::Vector3d& p) {
   Eigen::Vector3d f = o.earth_enu_uT;
   for (const SynthDipole& d : o.dipoles) {
@@ -57,6 +67,11 @@ inline Eigen::Vector3d SynthField(const SynthOptions& o, const Eigen::Vector3d& 
     const double n = r.norm();
     const Eigen::Vector3d u = r / n;
     f += 0.1 * (3.0 * d.moment_Am2.dot(u) * u - d.moment_Am2) / (n * n * n);
+  }
+  for (const SynthCurrent& c : o.currents) {
+    const Eigen::Vector2d r = p.head<2>() - c.p_en_m;
+    const double r2 = r.squaredNorm();
+    f.head<2>() += 0.2 * c.current_A * Eigen::Vector2d(-r.y(), r.x()) / r2;
   }
   return f;
 }

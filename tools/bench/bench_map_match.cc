@@ -116,8 +116,10 @@ MatchWorld BuildWorld(const WorldSpec& spec, bool quick) {
   w.survey_samples = track.samples.size();
   MapSolution sol;
   w.solve_s = TimeSeconds([&] {
+    MapSolverOptions opt;
+    opt.vertical_currents = PlanCurrents(w.scenario, spec.floor, spec.floor_height_m);
     sol = SolveSurveyMap({track}, {{spec.floor, spec.floor_height_m, grid}}, w.scene->earth().f0_enu_uT,
-                         MapSolverOptions{});
+                         opt);
   });
   w.map = std::move(sol.map);
   w.solve = std::move(sol.summary);

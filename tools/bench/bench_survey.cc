@@ -173,7 +173,9 @@ DemoResult RunDemo(double duration_s, double corrupt_fraction, bool with_profile
   track.id = 1;
   track.name = "survey";
   const FloorGridSpec floor{0, 0.0, w.grid};
-  const MapSolution sol = SolveSurveyMap({track}, {floor}, w.wmm_enu_uT, opt);
+  MapSolverOptions o = opt;
+  o.vertical_currents = PlanCurrents(w.scenario, 0, 0.0);
+  const MapSolution sol = SolveSurveyMap({track}, {floor}, w.wmm_enu_uT, o);
   const FloorMap& fm = sol.map.floors.front();
   DemoResult r;
   r.solve_s = sol.summary.total_time_s;

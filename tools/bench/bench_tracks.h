@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "magmap/mapper/map_solver.h"
 #include "magmap/navcore/accuracy.h"
 #include "magmap/navcore/sensor_log.h"
 #include "magmap/navcore/step_interpolation.h"
@@ -19,6 +20,18 @@ inline const sim::RouteSpec& Route(const sim::Scenario& sc, const std::string& n
   for (const sim::RouteSpec& r : sc.routes)
     if (r.name == name) return r;
   return sc.routes.front();
+}
+
+// The scenario's risers through a floor (its DC conductors crossing the
+// survey height above the floor, sim::ConductorCrossings), as the site's
+// plans tell the map solve (MapSolverOptions::vertical_currents).
+inline std::vector<CurrentLocation> PlanCurrents(const sim::Scenario& sc, int floor_index,
+                                                 double floor_height_m) {
+  std::vector<CurrentLocation> out;
+  for (const Eigen::Vector2d& p :
+       sim::ConductorCrossings(sc, floor_height_m + sc.site.grid.height_above_floor_m))
+    out.push_back({floor_index, p.x(), p.y()});
+  return out;
 }
 
 // Every 10th truth sample of a simulated route (lat/lon, facing azimuth).

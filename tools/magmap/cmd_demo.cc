@@ -6,7 +6,8 @@
 //   2 calibrate  the phone's magnetometer from the dance -> device.json
 //   3 site       a site database at the scenario's origin and grid -> site.db
 //   4 survey     the survey walk imported with its reference trajectory
-//   5 map solve  the disturbance map (Ceres) stored as map version 1
+//   5 map solve  the disturbance map (Ceres) stored as map version 1, told
+//                of the building's riser (solve.yaml: its plans)
 //   6 navigate   the navigation walk three times: without the map, with
 //                --site --no-map-match (the map corrects the compass only),
 //                and with --site (the map's field also fixes the position)
@@ -266,9 +267,25 @@ void RunDemo(const DemoArgs& a) {
       {"survey", "import", path("site.db"), path("sim/survey/log.csv"), "--device",
        path("device.json"), "--floor", "0", "--reference",
        path("sim/survey/truth_trajectory.csv"), "--name", "survey lanes"});
-  const nlohmann::json solve = demo.RunJson(
-      "map-solve", "solving the disturbance map",
-      with_model({"map", "solve", path("site.db"), "--label", "demo"}));
+  // The building's risers from its plans (the scenario's DC conductors
+  // through the survey height): without them the solve spreads a riser's
+  // circulation over the cells between the lanes (MapSolverOptions::
+  // vertical_currents).
+  std::vector<std::string> solve_args = {"map", "solve", path("site.db"), "--label", "demo"};
+  const double survey_z_m = site.floors.front().height_m + site.grid.height_above_floor_m;
+  const std::vector<Eigen::Vector2d> risers = sim::ConductorCrossings(scenario, survey_z_m);
+  if (!risers.empty()) {
+    std::string yaml = "# The building's risers (from its plans) for the map solve.\nvertical_currents:\n";
+    for (const Eigen::Vector2d& r : risers)
+      yaml += fmt::format("  - {{floor: {}, east_m: {}, north_m: {}}}\n", site.floors.front().id,
+                          r.x(), r.y());
+    std::ofstream f(path("solve.yaml"));
+    f << yaml;
+    if (!f.flush()) throw RuntimeError("cannot write " + path("solve.yaml"));
+    solve_args.insert(solve_args.end(), {"--config", path("solve.yaml")});
+  }
+  const nlohmann::json solve = demo.RunJson("map-solve", "solving the disturbance map",
+                                            with_model(solve_args));
 
   // 6-7. Navigation without and with the map, evaluated against the truth.
   const std::string nav_log = path("sim/navigation/log.csv");
@@ -416,7 +433,7 @@ void RunDemo(const DemoArgs& a) {
              "(heading + matching)\n",
              ratio(ev0["mean_m"].get<double>(), ev1["mean_m"].get<double>()),
              ratio(ev0["mean_m"].get<double>(), ev2["mean_m"].get<double>()));
-  fmt::print("  files in {}: site.db, device.json, nav_*.csv, deviation.png, intensity.png, "
+  fmt::print("  files in {}: site.db, device.json, solve.yaml, nav_*.csv, deviation.png, intensity.png, "
              "logs/ (each step's output)\n",
              a.out_dir);
 }

@@ -141,6 +141,7 @@ std::vector<ReferencePoint> ReadReferenceCsv(const std::string& path) {
 struct SolveConfig {
   MapSolverOptions solver;
   TrackOptions track;
+  std::vector<std::size_t> current_lines;  // of solver.vertical_currents, in the file
 };
 
 // Applies the keys of a flat YAML mapping; InputError (with the line) for
@@ -173,6 +174,7 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
       {"soft_iron_scale_sigma", &s.soft_iron_scale_sigma},
       {"soft_iron_axis_scale_sigma", &s.soft_iron_axis_scale_sigma},
       {"model_sigma_uT", &s.model_sigma_uT},
+      {"current_radius_m", &s.current_radius_m},
       {"position_gradient_uT_per_m", &s.position_gradient_uT_per_m},
       {"knot_interval_s", &s.knot_interval_s},
       {"gyro_bias_rw_radps_per_sqrt_s", &s.gyro_bias_rw_radps_per_sqrt_s},
@@ -246,6 +248,34 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
         s.cgnr_above_nodes = v.as<std::size_t>();
       } else if (key == "tile_above_nodes") {
         s.tile_above_nodes = v.as<std::size_t>();
+      } else if (key == "vertical_currents") {
+        // A list of {floor, east_m, north_m} (floor 0 when left out).
+        if (!v.IsSequence())
+          throw InputError(path, line, key, "expected a list of {floor, east_m, north_m}");
+        s.vertical_currents.clear();
+        c->current_lines.clear();
+        for (const YAML::Node& e : v) {
+          const std::size_t at = static_cast<std::size_t>(e.Mark().line + 1);
+          if (!e.IsMap() || !e["east_m"] || !e["north_m"])
+            throw InputError(path, at, key, "each current needs east_m and north_m");
+          for (const auto& ek : e) {
+            const std::string k = ek.first.as<std::string>();
+            if (k != "floor" && k != "east_m" && k != "north_m")
+              throw InputError(path, at, key, "unknown key '" + k + "' (floor, east_m, north_m)");
+          }
+          CurrentLocation loc;
+          try {
+            loc.floor_index = e["floor"] ? e["floor"].as<int>() : 0;
+            loc.east_m = e["east_m"].as<double>();
+            loc.north_m = e["north_m"].as<double>();
+          } catch (const YAML::Exception&) {
+            throw InputError(path, at, key, "bad value (floor: integer, east_m, north_m: metres)");
+          }
+          if (!std::isfinite(loc.east_m) || !std::isfinite(loc.north_m))
+            throw InputError(path, at, key, "east_m and north_m must be finite");
+          s.vertical_currents.push_back(loc);
+          c->current_lines.push_back(at);
+        }
       } else if (key == "tile_core_nodes" || key == "tile_overlap_nodes") {
         (key == "tile_core_nodes" ? s.tile_core_nodes : s.tile_overlap_nodes) = v.as<int>();
       } else {
@@ -265,6 +295,13 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
   }
 }
 
+nlohmann::json CurrentsJson(const std::vector<CurrentLocation>& currents) {
+  nlohmann::json j = nlohmann::json::array();
+  for (const CurrentLocation& c : currents)
+    j.push_back({{"floor", c.floor_index}, {"east_m", c.east_m}, {"north_m", c.north_m}});
+  return j;
+}
+
 nlohmann::json SettingsJson(const SolveConfig& c) {
   const MapSolverOptions& s = c.solver;
   const TrackOptions& t = c.track;
@@ -277,6 +314,8 @@ nlohmann::json SettingsJson(const SolveConfig& c) {
           {"wmm_prior_sigma_uT", s.wmm_prior_sigma_uT},
           {"wmm_prior_sigma_up_uT", s.wmm_prior_sigma_up_uT},
           {"model_sigma_uT", s.model_sigma_uT},
+          {"current_radius_m", s.current_radius_m},
+          {"vertical_currents", CurrentsJson(s.vertical_currents)},
           {"position_gradient_uT_per_m", s.position_gradient_uT_per_m},
           {"knot_interval_s", s.knot_interval_s},
           {"gyro_bias_rw_radps_per_sqrt_s", s.gyro_bias_rw_radps_per_sqrt_s},
@@ -342,6 +381,13 @@ nlohmann::json ReportJson(const MapSolveSummary& s) {
     }
     tracks.push_back(j);
   }
+  nlohmann::json currents = nlohmann::json::array();
+  for (const VerticalCurrent& c : s.currents)
+    currents.push_back({{"floor", c.at.floor_index},
+                        {"east_m", c.at.east_m},
+                        {"north_m", c.at.north_m},
+                        {"current_A", c.current_A},
+                        {"cells", c.cells}});
   return {{"success", s.success},
           {"message", s.message},
           {"linear_solver", s.linear_solver},
@@ -358,6 +404,7 @@ nlohmann::json ReportJson(const MapSolveSummary& s) {
           {"roughness_candidates_uT_per_m", s.roughness_candidates_uT_per_m},
           {"roughness_holdout_scores", s.roughness_holdout_scores},
           {"roughness_note", s.roughness_note},
+          {"currents", currents},
           {"nodes", s.nodes},
           {"windows", s.windows},
           {"samples", s.samples},
@@ -560,6 +607,11 @@ void PrintReport(const MapSolveSummary& s, std::int64_t version) {
                *std::max_element(s.roughness_candidates_uT_per_m.begin(),
                                  s.roughness_candidates_uT_per_m.end()));
   if (!s.roughness_note.empty()) fmt::print("  roughness by hold-out: {}\n", s.roughness_note);
+  for (const VerticalCurrent& c : s.currents)
+    fmt::print("  vertical current at ({:.2f}, {:.2f}) m on floor {}: the map holds {:.1f} A {} "
+               "({} cells without the curl-free term)\n",
+               c.at.east_m, c.at.north_m, c.at.floor_index, std::abs(c.current_A),
+               c.current_A >= 0.0 ? "up" : "down", c.cells);
   for (const TrackSolution& t : s.tracks) {
     fmt::print("  survey {} '{}' ({}): {} windows, RMS {:.3f} -> {:.3f} uT, outliers {:.1f} %",
                t.id, t.name, MagFrameName(t.frame), t.windows, t.rms_before_uT, t.rms_after_uT,
@@ -585,6 +637,22 @@ void RunSolve(const SolveArgs& a) {
 
   SolveConfig cfg;
   if (!a.config.empty()) ApplyConfig(a.config, &cfg);
+  // The declared currents against the site's floors and the solved grids
+  // (before any survey is loaded).
+  for (std::size_t k = 0; k < cfg.solver.vertical_currents.size(); ++k) {
+    const CurrentLocation& c = cfg.solver.vertical_currents[k];
+    const auto on_site = std::find_if(all_floors.begin(), all_floors.end(),
+                                      [&](const store::FloorInfo& f) { return f.index == c.floor_index; });
+    if (on_site == all_floors.end())
+      throw InputError(a.config, cfg.current_lines[k], "vertical_currents",
+                       fmt::format("floor {}: the site has no such floor", c.floor_index));
+    for (const FloorGridSpec& f : floors) {
+      if (f.floor_index == c.floor_index && !f.grid.Contains(Eigen::Vector2d(c.east_m, c.north_m)))
+        throw InputError(a.config, cfg.current_lines[k], "vertical_currents",
+                         fmt::format("({:g}, {:g}) lies outside the grid of floor {}", c.east_m,
+                                     c.north_m, c.floor_index));
+    }
+  }
   SetFloorHeights(all_floors, &cfg.track);
   for (const FloorGridSpec& f : floors) cfg.track.floors.push_back(f.floor_index);
   // Windows at most a quarter of the finest grid spacing long.

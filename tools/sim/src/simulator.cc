@@ -169,4 +169,19 @@ std::vector<FloorGrid> TruthGrid(const Scenario& sc, const MagneticScene& scene)
   return out;
 }
 
+std::vector<Eigen::Vector2d> ConductorCrossings(const Scenario& s, double z_m) {
+  std::vector<Eigen::Vector2d> out;
+  for (const ConductorSpec& c : s.sources.conductors) {
+    if (c.current_A == 0.0) continue;
+    for (std::size_t k = 0; k + 1 < c.points_m.size(); ++k) {
+      const Eigen::Vector3d& a = c.points_m[k];
+      const Eigen::Vector3d& b = c.points_m[k + 1];
+      if ((a.z() - z_m) * (b.z() - z_m) >= 0.0) continue;  // same side, or in the plane
+      const double u = (z_m - a.z()) / (b.z() - a.z());
+      out.push_back((a + u * (b - a)).head<2>());
+    }
+  }
+  return out;
+}
+
 }  // namespace magmap::sim

@@ -79,6 +79,14 @@ struct SolveIteration {
   double elapsed_s = 0.0;
 };
 
+// A vertical current through a floor's walking plane, site frame
+// (MapSolverOptions::vertical_currents).
+struct CurrentLocation {
+  int floor_index = 0;
+  double east_m = 0.0;
+  double north_m = 0.0;
+};
+
 struct MapSolverOptions {
   // Map prior. Smoothness discretises the energies
   //   int |d2F|^2 dA / rho^2   (thin plate; rho: curvature roughness, uT/m)
@@ -127,6 +135,20 @@ struct MapSolverOptions {
   // The curl-free constraint dF_N/dE = dF_E/dN per cell (map_costs.h), its
   // sigma in uT over a cell; 0 leaves it out.
   double curl_sigma_uT = 0.05;
+  // Vertical currents through the walking plane that the site is known to
+  // have (power risers, cable bundles through the slab: from the building's
+  // plans). There curl F = mu0 J is not 0, and the curl-free term would
+  // spread the current's circulation (mu0 I: 15 uT m for 12 A) over the
+  // unobserved cells between lanes, a ramp of several uT tens of metres
+  // long (demo building: docs/ARCHITECTURE.md, "Vertical currents"). The
+  // term is left out of the cells whose centre lies within
+  // current_radius_m of one (on its floor), where the solve then puts the
+  // circulation; MapSolveSummary::currents gives the current the map holds.
+  // They are not found from the data: a magnetised column between lanes
+  // leaves as much circulation in a fit without the term as a riser of a
+  // few amperes does (the same docs section).
+  std::vector<CurrentLocation> vertical_currents;
+  double current_radius_m = 1.0;
   // Noise of a window beyond the sensor's: what a bilinear grid cannot
   // represent, and the field change across the position uncertainty.
   double model_sigma_uT = 0.3;
@@ -234,8 +256,9 @@ struct MapSolverOptions {
   // model_sigma_uT and soft_iron_axis_scale_sigma among them: 0 leaves
   // their term out; num_threads 0 is one thread); drop_outlier_scales 0
   // (off) or >= 1, roughness_factor_max >= 1, heading_sigma_factor_max >=
-  // heading_sigma_factor_min, at least 8 tile core nodes. SolveSurveyMap
-  // throws InputError (field: the option) when there is a problem.
+  // heading_sigma_factor_min, at least 8 tile core nodes, current
+  // locations finite. SolveSurveyMap throws InputError (field: the option)
+  // when there is a problem.
   struct Problem {
     std::string field, message;  // both empty: none
     bool empty() const { return field.empty(); }
@@ -277,6 +300,17 @@ struct TrackSolution {
   std::vector<EpisodeSolution> episodes;  // body tracks, in time order
 };
 
+// A vertical current of MapSolverOptions::vertical_currents as the map
+// holds it.
+struct VerticalCurrent {
+  CurrentLocation at;
+  // The circulation of the map's field around the current's cells over
+  // mu0, upward positive (the field turns counter-clockwise seen from
+  // above).
+  double current_A = 0.0;
+  std::size_t cells = 0;  // cells without the curl-free term
+};
+
 struct MapSolveSummary {
   bool success = false;
   std::string message;       // Ceres' termination text or the failure
@@ -300,6 +334,7 @@ struct MapSolveSummary {
   std::vector<double> roughness_holdout_scores;
   // With select_roughness, why no selection was made (empty when it was).
   std::string roughness_note;
+  std::vector<VerticalCurrent> currents;  // MapSolverOptions::vertical_currents on the solved floors
   std::size_t nodes = 0;
   std::size_t windows = 0;
   std::size_t samples = 0;
@@ -320,7 +355,8 @@ struct MapSolution {
 // Solves the map. `wmm_field_enu_uT` is the main field at the site (the
 // prior, and the reference of the deviation, anomaly and inclination
 // layers). Throws InputError when `options.Validate()` finds a problem
-// (field: the option), a floor grid is smaller than 2 x 2 or no track has a window
+// (field: the option), a floor grid is smaller than 2 x 2, a vertical
+// current of a solved floor lies outside its grid, or no track has a window
 // on any of the floors; RuntimeError when the solver
 // fails (non-finite cost, no usable step).
 MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
