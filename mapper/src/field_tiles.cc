@@ -47,8 +47,12 @@ bool CellInCurlHole(const GridSpec& g, int i, int j, const std::vector<Eigen::Ve
   const Eigen::Vector2d centre = c0 + Eigen::Vector2d(0.5 * g.spacing_m, 0.5 * g.spacing_m);
   for (const Eigen::Vector2d& h : holes_en_m) {
     if ((h - centre).norm() <= radius_m) return true;
+    // Closed (with a margin of rounding): a current on a node or an edge
+    // frees every cell it touches.
     const Eigen::Vector2d d = h - c0;
-    if (d.x() >= 0.0 && d.y() >= 0.0 && d.x() < g.spacing_m && d.y() < g.spacing_m) return true;
+    const double eps = 1e-9 * g.spacing_m;
+    if (d.x() >= -eps && d.y() >= -eps && d.x() <= g.spacing_m + eps && d.y() <= g.spacing_m + eps)
+      return true;
   }
   return false;
 }

@@ -60,8 +60,9 @@ struct FieldTerms {
 
 // Whether cell (i, j) of g (nodes (i, j) .. (i + 1, j + 1)) has no
 // curl-free term: its centre within radius_m of one of the holes (the
-// vertical currents of MapSolverOptions), or a hole inside it (so a grid
-// coarser than the radius still frees the current's own cell).
+// vertical currents of MapSolverOptions), or a hole inside it or on its
+// border (so a grid coarser than the radius still frees the cells around
+// the current).
 bool CellInCurlHole(const GridSpec& g, int i, int j, const std::vector<Eigen::Vector2d>& holes_en_m,
                     double radius_m);
 

@@ -449,7 +449,10 @@ void MeasureVerticalCurrents(const std::vector<FloorState>& floors,
       v.at = c;
       double gamma = 0.0;
       const Eigen::Vector2d gc = g.ToGrid(hole.front());
-      const int r = static_cast<int>(std::ceil(options.current_radius_m / g.spacing_m)) + 1;
+      const int r = static_cast<int>(
+                        std::min(std::ceil(options.current_radius_m / g.spacing_m),
+                                 static_cast<double>(std::max(g.nx, g.ny)))) +
+                    1;
       for (int j = std::max(0, static_cast<int>(gc.y()) - r);
            j <= std::min(g.ny - 2, static_cast<int>(gc.y()) + r); ++j)
         for (int i = std::max(0, static_cast<int>(gc.x()) - r);
@@ -1311,6 +1314,16 @@ MapSolverOptions::Problem MapSolverOptions::Validate() const {
   return {};
 }
 
+int CurrentOutsideItsGrid(const std::vector<CurrentLocation>& currents,
+                          const std::vector<FloorGridSpec>& floors) {
+  for (std::size_t k = 0; k < currents.size(); ++k)
+    for (const FloorGridSpec& f : floors)
+      if (f.floor_index == currents[k].floor_index &&
+          !f.grid.Contains(Eigen::Vector2d(currents[k].east_m, currents[k].north_m)))
+        return static_cast<int>(k);
+  return -1;
+}
+
 MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
                            const std::vector<FloorGridSpec>& floor_specs,
                            const Eigen::Vector3d& wmm_field_enu_uT,
@@ -1336,14 +1349,13 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
       for (int a = 0; a < 3; ++a) s.F[3 * k + static_cast<std::size_t>(a)] = wmm_field_enu_uT[a];
     floors.push_back(std::move(s));
     sum.nodes += f.grid.NodeCount();
-    for (const CurrentLocation& c : options.vertical_currents) {
-      if (c.floor_index == f.floor_index && !f.grid.Contains(Eigen::Vector2d(c.east_m, c.north_m))) {
-        char text[160];
-        std::snprintf(text, sizeof text, "(%g, %g) lies outside the grid of floor %d", c.east_m,
-                      c.north_m, f.floor_index);
-        throw InputError("", 0, "vertical_currents", text);
-      }
-    }
+  }
+  if (const int k = CurrentOutsideItsGrid(options.vertical_currents, floor_specs); k >= 0) {
+    const CurrentLocation& c = options.vertical_currents[static_cast<std::size_t>(k)];
+    char text[160];
+    std::snprintf(text, sizeof text, "(%g, %g) lies outside the grid of floor %d", c.east_m,
+                  c.north_m, c.floor_index);
+    throw InputError("", 0, "vertical_currents", text);
   }
   const auto floor_slot = [&](int index) {
     for (std::size_t k = 0; k < floors.size(); ++k)

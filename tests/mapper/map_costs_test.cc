@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "magmap/navcore/frames.h"
+#include "field_tiles.h"
 #include "map_costs.h"
 
 namespace magmap {
@@ -314,6 +315,58 @@ TEST(MapCostsTest, SoftIronAxisScaleSeesOnlyTheScaleAlongTheAxis) {
   p[0] = tp[0].data();
   ASSERT_TRUE(tilted.Evaluate(p, &r, nullptr));
   EXPECT_NEAR(r, (v.dot(S * v) - 1.0) / sigma, 1e-9);
+}
+
+// The circulation of a cell of the bilinear field (field_tiles.h) summed
+// over a block of cells is the circulation around the block: mu0 I for a
+// vertical line current inside it (its field sampled at the nodes; the
+// trapezoid rule along the block's sides is close, not exact), 0 for a
+// curl-free field (a linear one is exact on the grid), 0 for a block that
+// does not hold the current.
+TEST(VerticalCurrentTest, CellCirculationsAddUpToMu0TimesTheCurrent) {
+  const GridSpec g = GridSpec::FromExtent(-10.0, -10.0, 10.0, 10.0, 0.5);
+  const double I = 12.0;
+  const Eigen::Vector2d at(0.3, -0.2);
+  std::vector<double> line(3 * g.NodeCount()), grad(3 * g.NodeCount());
+  for (std::size_t k = 0; k < g.NodeCount(); ++k) {
+    const Eigen::Vector2d r = g.NodePosition(k) - at;
+    line[3 * k] = -0.2 * I * r.y() / r.squaredNorm();  // mu0 I / (2 pi r), counter-clockwise
+    line[3 * k + 1] = 0.2 * I * r.x() / r.squaredNorm();
+    const Eigen::Vector2d p = g.NodePosition(k);
+    grad[3 * k] = 2.0 * p.x() + 3.0 * p.y();  // grad of x^2 + 3 x y - y^2 / 2
+    grad[3 * k + 1] = 3.0 * p.x() - p.y();
+  }
+  const auto block = [&](const std::vector<double>& F, int i0, int j0, int n) {
+    double sum = 0.0;
+    for (int j = j0; j < j0 + n; ++j)
+      for (int i = i0; i < i0 + n; ++i) sum += mapper_internal::CellCirculation_uT_m(g, F, i, j);
+    return sum;
+  };
+  const double mu0_I = 4e-7 * kPi * 1e6 * I;  // 15.08 uT m
+  // 10 x 10 cells (5 m) around the current, whose cell is (20, 19).
+  EXPECT_NEAR(block(line, 15, 14, 10), mu0_I, 0.01 * mu0_I);
+  EXPECT_NEAR(block(line, 18, 17, 4), mu0_I, 0.03 * mu0_I);
+  EXPECT_NEAR(block(line, 25, 25, 6), 0.0, 0.01 * mu0_I);  // beside it
+  EXPECT_NEAR(block(grad, 3, 5, 12), 0.0, 1e-9);
+}
+
+// The cells without the curl-free term: centre within the radius, or the
+// current on the cell (also on its border: every cell it touches).
+TEST(VerticalCurrentTest, CellsAroundACurrentLoseTheCurlTerm) {
+  const GridSpec g = GridSpec::FromExtent(0.0, 0.0, 10.0, 10.0, 0.5);
+  const auto count = [&](const Eigen::Vector2d& at, double radius) {
+    int n = 0;
+    for (int j = 0; j + 1 < g.ny; ++j)
+      for (int i = 0; i + 1 < g.nx; ++i) n += mapper_internal::CellInCurlHole(g, i, j, {at}, radius);
+    return n;
+  };
+  EXPECT_EQ(count({5.1, 5.1}, 0.01), 1);    // inside one cell
+  EXPECT_EQ(count({5.0, 5.1}, 0.01), 2);    // on an edge
+  EXPECT_EQ(count({5.0, 5.0}, 0.01), 4);    // on a node
+  EXPECT_EQ(count({5.25, 5.25}, 1.0), 13);  // a cell centre: itself and 12 centres within 1 m
+  EXPECT_EQ(count({10.0, 10.0}, 0.01), 1);  // the grid's corner
+  EXPECT_EQ(count({20.0, 5.0}, 1.0), 0);    // off the grid
+  EXPECT_FALSE(mapper_internal::CellInCurlHole(g, 3, 3, {}, 1.0));
 }
 
 }  // namespace

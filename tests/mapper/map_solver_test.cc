@@ -132,8 +132,7 @@ TEST(MapSolverTest, ADeclaredVerticalCurrentIsKeptOutOfTheCurlTerm) {
   const VerticalCurrent& c = s.currents.front();
   // Upward: positive; within 20 %.
   EXPECT_NEAR(c.current_A, 10.0, 2.0);
-  EXPECT_GE(c.cells, 12u);  // the cells within 1 m of it, at 0.5 m
-  EXPECT_TRUE(without.solution.summary.currents.empty());
+  EXPECT_EQ(c.cells, 12u);  // the cells within 1 m of it, at 0.5 m
   ASSERT_EQ(none_declared.solution.summary.currents.size(), 1u);
   const double none_A = none_declared.solution.summary.currents.front().current_A;
   EXPECT_LT(std::abs(none_A), 1.0);
@@ -164,6 +163,63 @@ TEST(MapSolverTest, ADeclaredVerticalCurrentIsKeptOutOfTheCurlTerm) {
               c.current_A, rms_with, rms_without, none_A, rms_none_declared, rms_none);
   EXPECT_LT(rms_with, 0.5 * rms_without);
   EXPECT_LT(rms_none_declared, 1.1 * rms_none);
+}
+
+// The same riser seen by world-frame samples (the tiled path, and its
+// roughness by hold-out): the holes are in those solves too.
+TEST(MapSolverTest, TiledSolveKeepsADeclaredCurrentOutOfTheCurlTerm) {
+  SynthOptions so;
+  so.lane_spacing_m = 2.5;
+  so.lanes = 4;
+  so.currents = {{{8.0, 3.75}, 10.0}};
+  test::SynthSurvey s = MakeSynthSurvey(so);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.3);
+  for (std::size_t k = 0; k < s.log.mag_uT.size(); ++k)
+    s.log.mag_uT[k].v = SynthField(so, Eigen::Vector3d(s.path[k].x(), s.path[k].y(), 0.0)) +
+                        Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+  s.log.gyro_radps.clear();
+  const SurveyTrack track = BuildSurveyTrack(s.log, TrackOptions{}, nullptr);
+  ASSERT_EQ(track.frame, MagFrame::kWorld);
+  const auto strip_rms = [&](const MapSolverOptions& o, double* current_A) {
+    const MapSolution sol = SolveSurveyMap({track}, {{0, 0.0, SynthGrid()}}, so.earth_enu_uT, o);
+    EXPECT_NE(sol.summary.linear_solver.find("tiled"), std::string::npos)
+        << sol.summary.linear_solver;
+    if (current_A != nullptr && !sol.summary.currents.empty())
+      *current_A = sol.summary.currents.front().current_A;
+    const FloorMap& f = sol.map.floors.front();
+    const std::vector<double>& fe = f.FindLayer(layer::kFieldEast)->values;
+    const std::vector<double>& fn = f.FindLayer(layer::kFieldNorth)->values;
+    double s2 = 0.0;
+    int n = 0;
+    for (std::size_t k = 0; k < f.grid.NodeCount(); ++k) {
+      const Eigen::Vector2d p = f.grid.NodePosition(k);
+      if (p.y() < 3.0 || p.y() > 4.5 || p.x() < 0.0 || p.x() > 20.0 ||
+          std::hypot(p.x() - 8.0, p.y() - 3.75) < 1.5)
+        continue;
+      const Eigen::Vector3d t = SynthField(so, Eigen::Vector3d(p.x(), p.y(), 0.0));
+      s2 += std::pow(fe[k] - t.x(), 2) + std::pow(fn[k] - t.y(), 2);
+      ++n;
+    }
+    return std::sqrt(s2 / n);
+  };
+  MapSolverOptions declared;
+  declared.vertical_currents = {{0, 8.0, 3.75}};
+  MapSolverOptions declared_holdout = declared;
+  declared_holdout.select_roughness = true;
+  MapSolverOptions holdout;
+  holdout.select_roughness = true;
+  double amps = NAN, amps_holdout = NAN;
+  const double rms_declared = strip_rms(declared, &amps);
+  const double rms_undeclared = strip_rms(MapSolverOptions{}, nullptr);
+  const double rms_declared_holdout = strip_rms(declared_holdout, &amps_holdout);
+  const double rms_holdout = strip_rms(holdout, nullptr);
+  std::printf("tiled: strip RMS %.3f declared (%.2f A), %.3f undeclared; with hold-out %.3f (%.2f "
+              "A), %.3f\n",
+              rms_declared, amps, rms_undeclared, rms_declared_holdout, amps_holdout, rms_holdout);
+  EXPECT_LT(rms_declared, 0.5 * rms_undeclared);
+  EXPECT_LT(rms_declared_holdout, 0.5 * rms_holdout);
+  EXPECT_NEAR(amps, 10.0, 2.0);
 }
 
 TEST(MapSolverTest, RobustLossResistsBurstsOfCorruptedSamples) {

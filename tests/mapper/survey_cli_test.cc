@@ -175,30 +175,47 @@ TEST_F(SurveyCliTest, FailedSolveLeavesThePreviousMapIntact) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(":1: field 'checkpoint_drift_frac': must be >= 0"), std::string::npos) << r.err;
   // Declared vertical currents: an entry without north_m, an unknown key, a
-  // current outside the grid (found by the solve, before any work).
+  // bad or repeated value, a current outside its floor's grid (floor 1 is
+  // not solved here and still judged), a floor the site lacks: each at its
+  // line, before any survey is loaded.
   r = solve_with("loss: cauchy\nvertical_currents:\n  - {floor: 0, east_m: 10, north_m: 4}\n"
                  "  - {floor: 0, east_m: 12}\n");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find(":4: field 'vertical_currents': each current needs east_m and north_m"),
+  EXPECT_NE(r.err.find(":4: field 'vertical_currents[1]': each current needs east_m and north_m"),
             std::string::npos)
       << r.err;
   EXPECT_EQ(CountLines(r.err), 1) << r.err;
   r = solve_with("vertical_currents:\n  - {floor: 0, east_m: 10, north_m: 4, amps: 3}\n");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find(":2: field 'vertical_currents': unknown key 'amps'"), std::string::npos)
+  EXPECT_NE(r.err.find(":2: field 'vertical_currents[0]': unknown key 'amps'"), std::string::npos)
       << r.err;
   r = solve_with("vertical_currents: 3\n");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(":1: field 'vertical_currents': expected a list"), std::string::npos) << r.err;
   r = solve_with("vertical_currents:\n  - {floor: 0, east_m: 80, north_m: 4}\n");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find(":2: field 'vertical_currents': (80, 4) lies outside the grid of floor 0"),
+  EXPECT_NE(r.err.find(":2: field 'vertical_currents[0]': (80, 4) lies outside the grid of floor 0"),
             std::string::npos)
       << r.err;
   EXPECT_EQ(CountLines(r.err), 1) << r.err;
+  r = solve_with("vertical_currents:\n  - {floor: 0, east_m: 10, north_m: 4}\n  - {floor: 1, east_m: 10, north_m: -4}\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":3: field 'vertical_currents[1]': (10, -4) lies outside the grid of floor 1"),
+            std::string::npos)
+      << r.err;
+  r = solve_with("vertical_currents:\n  - {floor: 0.5, east_m: 10, north_m: 4}\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":2: field 'vertical_currents[0].floor': expected a floor index"),
+            std::string::npos)
+      << r.err;
+  r = solve_with("vertical_currents:\n  - {east_m: 10, north_m: x}\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":2: field 'vertical_currents[0].north_m': expected metres"),
+            std::string::npos)
+      << r.err;
   r = solve_with("vertical_currents:\n  - {floor: 7, east_m: 10, north_m: 4}\n");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find(":2: field 'vertical_currents': floor 7: the site has no such floor"),
+  EXPECT_NE(r.err.find(":2: field 'vertical_currents[0]': floor 7: the site has no such floor"),
             std::string::npos)
       << r.err;
 
@@ -241,7 +258,8 @@ TEST_F(SurveyCliTest, SolveChoosesTheRoughnessByHoldOutOnRequest) {
   EXPECT_NE(plain["roughness_note"].get<std::string>().find("no robust stage"), std::string::npos)
       << plain["roughness_note"];
   // A declared vertical current: reported with the current the map holds
-  // there (the synthetic survey has none) and kept in the map's settings.
+  // there (the demo building's riser is outside this grid, none is here)
+  // and kept in the map's settings.
   std::ofstream(cfg) << "vertical_currents:\n  - {floor: 0, east_m: 20, north_m: 4}\n";
   r = RunMagmap({"map", "solve", db, "--floor", "0", "--config", cfg, "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;

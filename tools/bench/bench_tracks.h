@@ -22,14 +22,12 @@ inline const sim::RouteSpec& Route(const sim::Scenario& sc, const std::string& n
   return sc.routes.front();
 }
 
-// The scenario's risers through a floor (its DC conductors crossing the
-// survey height above the floor, sim::ConductorCrossings), as the site's
-// plans tell the map solve (MapSolverOptions::vertical_currents).
+// The scenario's risers through a floor (sim::RisersOnFloor), as the
+// site's plans tell the map solve (MapSolverOptions::vertical_currents).
 inline std::vector<CurrentLocation> PlanCurrents(const sim::Scenario& sc, int floor_index,
                                                  double floor_height_m) {
   std::vector<CurrentLocation> out;
-  for (const Eigen::Vector2d& p :
-       sim::ConductorCrossings(sc, floor_height_m + sc.site.grid.height_above_floor_m))
+  for (const Eigen::Vector2d& p : sim::RisersOnFloor(sc, floor_height_m))
     out.push_back({floor_index, p.x(), p.y()});
   return out;
 }

@@ -48,6 +48,7 @@
 #include "magmap/navcore/geodesy.h"
 #include "magmap/navcore/time.h"
 #include "magmap/sim/scenario_yaml.h"
+#include "magmap/sim/simulator.h"
 
 namespace magmap::cli {
 namespace {
@@ -194,7 +195,7 @@ void PrepareOutDir(const std::string& dir) {
                        "choose another --out");
     if (!empty) {
       for (const char* name : {"sim", "logs", "site.db", "site.db-wal", "site.db-shm",
-                               "device.json", "nav_without_map.csv", "nav_with_map.csv", "nav_map_match.csv",
+                               "device.json", "solve.yaml", "nav_without_map.csv", "nav_with_map.csv", "nav_map_match.csv",
                                "deviation.png", "deviation.pgw", "deviation.wgs84.pgw",
                                "intensity.png", "intensity.pgw", "intensity.wgs84.pgw", kMarker})
         fs::remove_all(p / name);
@@ -271,14 +272,14 @@ void RunDemo(const DemoArgs& a) {
   // through the survey height): without them the solve spreads a riser's
   // circulation over the cells between the lanes (MapSolverOptions::
   // vertical_currents).
+  // (The survey is imported on floor 0, the site's first.)
   std::vector<std::string> solve_args = {"map", "solve", path("site.db"), "--label", "demo"};
-  const double survey_z_m = site.floors.front().height_m + site.grid.height_above_floor_m;
-  const std::vector<Eigen::Vector2d> risers = sim::ConductorCrossings(scenario, survey_z_m);
+  const std::vector<Eigen::Vector2d> risers =
+      sim::RisersOnFloor(scenario, site.floors.front().height_m);
   if (!risers.empty()) {
     std::string yaml = "# The building's risers (from its plans) for the map solve.\nvertical_currents:\n";
     for (const Eigen::Vector2d& r : risers)
-      yaml += fmt::format("  - {{floor: {}, east_m: {}, north_m: {}}}\n", site.floors.front().id,
-                          r.x(), r.y());
+      yaml += fmt::format("  - {{floor: 0, east_m: {}, north_m: {}}}\n", r.x(), r.y());
     std::ofstream f(path("solve.yaml"));
     f << yaml;
     if (!f.flush()) throw RuntimeError("cannot write " + path("solve.yaml"));
@@ -433,9 +434,9 @@ void RunDemo(const DemoArgs& a) {
              "(heading + matching)\n",
              ratio(ev0["mean_m"].get<double>(), ev1["mean_m"].get<double>()),
              ratio(ev0["mean_m"].get<double>(), ev2["mean_m"].get<double>()));
-  fmt::print("  files in {}: site.db, device.json, solve.yaml, nav_*.csv, deviation.png, intensity.png, "
+  fmt::print("  files in {}: site.db, device.json, {}nav_*.csv, deviation.png, intensity.png, "
              "logs/ (each step's output)\n",
-             a.out_dir);
+             a.out_dir, fs::exists(out / "solve.yaml") ? "solve.yaml, " : "");
 }
 
 }  // namespace

@@ -18,6 +18,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <set>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -175,6 +176,7 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
       {"soft_iron_axis_scale_sigma", &s.soft_iron_axis_scale_sigma},
       {"model_sigma_uT", &s.model_sigma_uT},
       {"current_radius_m", &s.current_radius_m},
+      {"curl_sigma_uT", &s.curl_sigma_uT},
       {"position_gradient_uT_per_m", &s.position_gradient_uT_per_m},
       {"knot_interval_s", &s.knot_interval_s},
       {"gyro_bias_rw_radps_per_sqrt_s", &s.gyro_bias_rw_radps_per_sqrt_s},
@@ -249,30 +251,38 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
       } else if (key == "tile_above_nodes") {
         s.tile_above_nodes = v.as<std::size_t>();
       } else if (key == "vertical_currents") {
-        // A list of {floor, east_m, north_m} (floor 0 when left out).
-        if (!v.IsSequence())
+        // A list of {floor, east_m, north_m} (floor 0 when left out); empty
+        // (~ or []): none.
+        if (!v.IsNull() && !v.IsSequence())
           throw InputError(path, line, key, "expected a list of {floor, east_m, north_m}");
         s.vertical_currents.clear();
         c->current_lines.clear();
+        std::size_t idx = 0;
         for (const YAML::Node& e : v) {
           const std::size_t at = static_cast<std::size_t>(e.Mark().line + 1);
+          const std::string field = fmt::format("{}[{}]", key, idx++);
           if (!e.IsMap() || !e["east_m"] || !e["north_m"])
-            throw InputError(path, at, key, "each current needs east_m and north_m");
-          for (const auto& ek : e) {
-            const std::string k = ek.first.as<std::string>();
-            if (k != "floor" && k != "east_m" && k != "north_m")
-              throw InputError(path, at, key, "unknown key '" + k + "' (floor, east_m, north_m)");
-          }
+            throw InputError(path, at, field, "each current needs east_m and north_m");
           CurrentLocation loc;
-          try {
-            loc.floor_index = e["floor"] ? e["floor"].as<int>() : 0;
-            loc.east_m = e["east_m"].as<double>();
-            loc.north_m = e["north_m"].as<double>();
-          } catch (const YAML::Exception&) {
-            throw InputError(path, at, key, "bad value (floor: integer, east_m, north_m: metres)");
+          std::set<std::string> seen;
+          for (const auto& ek : e) {
+            const std::string k = ek.first.as<std::string>("");
+            const std::string sub = field + "." + k;
+            if (k != "floor" && k != "east_m" && k != "north_m")
+              throw InputError(path, at, field, "unknown key '" + k + "' (floor, east_m, north_m)");
+            if (!seen.insert(k).second) throw InputError(path, at, sub, "given twice");
+            try {
+              if (k == "floor")
+                loc.floor_index = ek.second.as<int>();
+              else
+                (k == "east_m" ? loc.east_m : loc.north_m) = ek.second.as<double>();
+            } catch (const YAML::Exception&) {
+              throw InputError(path, at, sub, k == "floor" ? "expected a floor index (integer)"
+                                                           : "expected metres (a number)");
+            }
           }
           if (!std::isfinite(loc.east_m) || !std::isfinite(loc.north_m))
-            throw InputError(path, at, key, "east_m and north_m must be finite");
+            throw InputError(path, at, field, "east_m and north_m must be finite");
           s.vertical_currents.push_back(loc);
           c->current_lines.push_back(at);
         }
@@ -315,6 +325,7 @@ nlohmann::json SettingsJson(const SolveConfig& c) {
           {"wmm_prior_sigma_up_uT", s.wmm_prior_sigma_up_uT},
           {"model_sigma_uT", s.model_sigma_uT},
           {"current_radius_m", s.current_radius_m},
+          {"curl_sigma_uT", s.curl_sigma_uT},
           {"vertical_currents", CurrentsJson(s.vertical_currents)},
           {"position_gradient_uT_per_m", s.position_gradient_uT_per_m},
           {"knot_interval_s", s.knot_interval_s},
@@ -637,21 +648,23 @@ void RunSolve(const SolveArgs& a) {
 
   SolveConfig cfg;
   if (!a.config.empty()) ApplyConfig(a.config, &cfg);
-  // The declared currents against the site's floors and the solved grids
-  // (before any survey is loaded).
+  // The declared currents against the site's floors and their grids
+  // (before any survey is loaded; floors not solved now included).
+  std::vector<FloorGridSpec> site_grids;
+  for (const store::FloorInfo& f : all_floors) site_grids.push_back({f.index, f.height_m, f.grid});
   for (std::size_t k = 0; k < cfg.solver.vertical_currents.size(); ++k) {
     const CurrentLocation& c = cfg.solver.vertical_currents[k];
-    const auto on_site = std::find_if(all_floors.begin(), all_floors.end(),
-                                      [&](const store::FloorInfo& f) { return f.index == c.floor_index; });
-    if (on_site == all_floors.end())
-      throw InputError(a.config, cfg.current_lines[k], "vertical_currents",
+    if (std::none_of(all_floors.begin(), all_floors.end(),
+                     [&](const store::FloorInfo& f) { return f.index == c.floor_index; }))
+      throw InputError(a.config, cfg.current_lines[k], fmt::format("vertical_currents[{}]", k),
                        fmt::format("floor {}: the site has no such floor", c.floor_index));
-    for (const FloorGridSpec& f : floors) {
-      if (f.floor_index == c.floor_index && !f.grid.Contains(Eigen::Vector2d(c.east_m, c.north_m)))
-        throw InputError(a.config, cfg.current_lines[k], "vertical_currents",
-                         fmt::format("({:g}, {:g}) lies outside the grid of floor {}", c.east_m,
-                                     c.north_m, c.floor_index));
-    }
+  }
+  if (const int k = CurrentOutsideItsGrid(cfg.solver.vertical_currents, site_grids); k >= 0) {
+    const CurrentLocation& c = cfg.solver.vertical_currents[static_cast<std::size_t>(k)];
+    throw InputError(a.config, cfg.current_lines[static_cast<std::size_t>(k)],
+                     fmt::format("vertical_currents[{}]", k),
+                     fmt::format("({:g}, {:g}) lies outside the grid of floor {}", c.east_m,
+                                 c.north_m, c.floor_index));
   }
   SetFloorHeights(all_floors, &cfg.track);
   for (const FloorGridSpec& f : floors) cfg.track.floors.push_back(f.floor_index);

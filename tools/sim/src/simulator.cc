@@ -176,12 +176,17 @@ std::vector<Eigen::Vector2d> ConductorCrossings(const Scenario& s, double z_m) {
     for (std::size_t k = 0; k + 1 < c.points_m.size(); ++k) {
       const Eigen::Vector3d& a = c.points_m[k];
       const Eigen::Vector3d& b = c.points_m[k + 1];
-      if ((a.z() - z_m) * (b.z() - z_m) >= 0.0) continue;  // same side, or in the plane
+      // Half-open: a vertex at z_m counts once, a segment in the plane never.
+      if ((a.z() < z_m) == (b.z() < z_m)) continue;
       const double u = (z_m - a.z()) / (b.z() - a.z());
       out.push_back((a + u * (b - a)).head<2>());
     }
   }
   return out;
+}
+
+std::vector<Eigen::Vector2d> RisersOnFloor(const Scenario& s, double floor_height_m) {
+  return ConductorCrossings(s, floor_height_m + s.site.grid.height_above_floor_m);
 }
 
 }  // namespace magmap::sim

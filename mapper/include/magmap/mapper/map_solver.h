@@ -142,8 +142,10 @@ struct MapSolverOptions {
   // unobserved cells between lanes, a ramp of several uT tens of metres
   // long (demo building: docs/ARCHITECTURE.md, "Vertical currents"). The
   // term is left out of the cells whose centre lies within
-  // current_radius_m of one (on its floor), where the solve then puts the
-  // circulation; MapSolveSummary::currents gives the current the map holds.
+  // current_radius_m of one (on its floor) or that it touches, where the
+  // solve then puts the circulation; MapSolveSummary::currents gives the
+  // current the map holds (currents closer than twice the radius share
+  // cells, and each one's figure then holds both).
   // They are not found from the data: a magnetised column between lanes
   // leaves as much circulation in a fit without the term as a riser of a
   // few amperes does (the same docs section).
@@ -257,8 +259,8 @@ struct MapSolverOptions {
   // their term out; num_threads 0 is one thread); drop_outlier_scales 0
   // (off) or >= 1, roughness_factor_max >= 1, heading_sigma_factor_max >=
   // heading_sigma_factor_min, at least 8 tile core nodes, current
-  // locations finite. SolveSurveyMap throws InputError (field: the option)
-  // when there is a problem.
+  // locations finite and current_radius_m > 0. SolveSurveyMap throws
+  // InputError (field: the option) when there is a problem.
   struct Problem {
     std::string field, message;  // both empty: none
     bool empty() const { return field.empty(); }
@@ -351,6 +353,11 @@ struct MapSolution {
   SiteMap map;  // floors with layers (origin left default: the caller's)
   MapSolveSummary summary;
 };
+
+// The first of `currents` that lies outside the grid of its floor among
+// `floors` (a current on a floor not listed is not judged), or -1.
+int CurrentOutsideItsGrid(const std::vector<CurrentLocation>& currents,
+                          const std::vector<FloorGridSpec>& floors);
 
 // Solves the map. `wmm_field_enu_uT` is the main field at the site (the
 // prior, and the reference of the deviation, anomaly and inclination

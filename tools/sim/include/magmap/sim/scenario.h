@@ -129,11 +129,4 @@ struct Scenario {
   std::vector<RouteSpec> routes;
 };
 
-// Where the scenario's conductors with a DC current cross the horizontal
-// plane at height z_m (ENU up, m), east/north: a riser through a floor,
-// as the site's plans show it (the map solve is told of those,
-// MapSolverOptions::vertical_currents). Segments lying in the plane do not
-// cross it.
-std::vector<Eigen::Vector2d> ConductorCrossings(const Scenario& s, double z_m);
-
 }  // namespace magmap::sim

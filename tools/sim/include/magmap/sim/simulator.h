@@ -50,4 +50,13 @@ struct FloorGrid {
 GridSpec ResolveGrid(const Scenario& scenario);
 std::vector<FloorGrid> TruthGrid(const Scenario& scenario, const MagneticScene& scene);
 
+// Where the scenario's conductors with a DC current cross the horizontal
+// plane at height z_m (ENU up, m), east/north: a riser through a floor,
+// as the site's plans show it (the map solve is told of those,
+// MapSolverOptions::vertical_currents). Segments lying in the plane do not
+// cross it; a vertex on it counts once.
+std::vector<Eigen::Vector2d> ConductorCrossings(const Scenario& s, double z_m);
+// The same at the survey height above a floor (site.grid.height_above_floor_m).
+std::vector<Eigen::Vector2d> RisersOnFloor(const Scenario& s, double floor_height_m);
+
 }  // namespace magmap::sim
