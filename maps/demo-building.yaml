@@ -8,11 +8,12 @@
 #               30 m south-west of the building (no source within 45 m),
 #               for the device calibration (`magmap demo` runs it first);
 #   survey      lanes 2.5 m apart along east, checkpoints at every lane end;
-#   navigation  a walk midway between survey lanes, with a pause,
-#               backward and side steps. Its legs at y = 15.75 and 30.75
-#               run along desk rows, over steel no lane passes nearer than
-#               1.25 m (not walkable as placed; the map is 2.2 uT off in
-#               |F| there: docs/ARCHITECTURE.md, Map matching, session 9).
+#   navigation  a walk midway between survey lanes, where people walk: the
+#               free lines between the lanes (y = 5.75, 13.25, 20.75,
+#               28.25), across the desk rows through cross-aisles, with a
+#               pause, backward and side steps. (Until session 10 two legs
+#               ran along desk rows, over steel no lane passes nearer than
+#               1.25 m: docs/ARCHITECTURE.md, Map matching, session 9.)
 # Coordinates: metres east/north/up of the site origin (the building's SW
 # corner). Columns sit between survey lanes (y = 3.25 + 7.5 k, lanes at
 # y = 2 + 2.5 k) so no lane runs through steel.
@@ -81,10 +82,20 @@ sources:
     - {name: racks-b, from_m: [42, 8.25, 1.0], to_m: [54, 8.25, 1.0], spacing_m: 0.8,
        probability: 1.0, moment_std_Am2: 8, core_radius_m: 0.4}
     # Steel desks and drawer pedestals, in rows between the survey lanes
-    # (y = 3.25 + 2.5 k), half the places taken.
-    - {name: desks-1, from_m: [2, 15.75, 0.6], to_m: [56, 15.75, 0.6], spacing_m: 1.6,
+    # (y = 3.25 + 2.5 k), half the places taken, every 1.6 m from x = 2.
+    # Cross-aisles 2.6 m wide where the navigation route crosses a row:
+    # desks-1 at x = 10.5 and 19.5, desks-2 at x = 19.5 and 46.5.
+    - {name: desks-1a, from_m: [2, 15.75, 0.6], to_m: [8.4, 15.75, 0.6], spacing_m: 1.6,
        probability: 0.5, moment_std_Am2: 25, core_radius_m: 0.4}
-    - {name: desks-2, from_m: [2, 23.25, 0.6], to_m: [56, 23.25, 0.6], spacing_m: 1.6,
+    - {name: desks-1b, from_m: [13.2, 15.75, 0.6], to_m: [18.0, 15.75, 0.6], spacing_m: 1.6,
+       probability: 0.5, moment_std_Am2: 25, core_radius_m: 0.4}
+    - {name: desks-1c, from_m: [21.2, 15.75, 0.6], to_m: [56, 15.75, 0.6], spacing_m: 1.6,
+       probability: 0.5, moment_std_Am2: 25, core_radius_m: 0.4}
+    - {name: desks-2a, from_m: [2, 23.25, 0.6], to_m: [18.0, 23.25, 0.6], spacing_m: 1.6,
+       probability: 0.5, moment_std_Am2: 25, core_radius_m: 0.4}
+    - {name: desks-2b, from_m: [21.2, 23.25, 0.6], to_m: [45.2, 23.25, 0.6], spacing_m: 1.6,
+       probability: 0.5, moment_std_Am2: 25, core_radius_m: 0.4}
+    - {name: desks-2c, from_m: [48.4, 23.25, 0.6], to_m: [56, 23.25, 0.6], spacing_m: 1.6,
        probability: 0.5, moment_std_Am2: 25, core_radius_m: 0.4}
     - {name: desks-3, from_m: [2, 30.75, 0.6], to_m: [56, 30.75, 0.6], spacing_m: 1.6,
        probability: 0.5, moment_std_Am2: 25, core_radius_m: 0.4}
@@ -146,10 +157,10 @@ routes:
     points:
       - [3, 5.75]
       - [37.5, 5.75]
-      - [37.5, 15.75]
-      - [19.5, 15.75]
-      - [19.5, 30.75]
-      - [46.5, 30.75]
+      - [37.5, 13.25]
+      - [19.5, 13.25]
+      - [19.5, 28.25]
+      - [46.5, 28.25]
       - {p: [46.5, 23.25], pause_s: 5, mode: backward, speed_mps: 0.6}
       - {p: [46.5, 20.75], mode: left, speed_mps: 0.5}
       - {p: [43.5, 20.75], mode: forward, speed_mps: 1.3}
