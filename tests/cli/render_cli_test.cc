@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "cli/cli_harness.h"
+#include "magmap/navcore/geodesy.h"
 #include "magmap/store/site_database.h"
 #include "store/store_test_util.h"
 #include "test_paths.h"
@@ -126,6 +127,34 @@ TEST_F(RenderCliTest, DrawsTracksFromCsv) {
   EXPECT_EQ(pixel(20.0, 5.0), cv::Vec3b(0, 0, 0));
   EXPECT_EQ(pixel(30.0, 5.0), cv::Vec3b(0, 0, 0));
   EXPECT_NE(pixel(20.0, 12.0), cv::Vec3b(0, 0, 0));
+
+  // A track with both: lat/lon place it (its east/north may be another
+  // frame's, as `navigate` without --site writes them from its start).
+  const std::string both = dir_.File("both.csv");
+  {
+    const LocalEnu enu(46.5191, 6.5668, 400.0);
+    std::ofstream f(both);
+    f.precision(12);
+    f << "t_s,lat_deg,lon_deg,east_m,north_m\n";
+    for (const double e : {2.0, 38.0}) {
+      const GeodeticPoint g = enu.ToGeodetic(Eigen::Vector3d(e, 12.0, 0.0));
+      f << e << "," << g.lat_deg << "," << g.lon_deg << "," << e - 2.0 << "," << 0.0 << "\n";
+    }
+  }
+  const std::string out2 = dir_.File("both.png");
+  ASSERT_EQ(RunMagmap({"render", db_, "--layer", "intensity", "--size", "1000x700", "--tracks",
+                       both, "--out", out2})
+                .exit_code,
+            0);
+  const cv::Mat png2 = cv::imread(out2, cv::IMREAD_COLOR);
+  ASSERT_FALSE(png2.empty());
+  const auto pixel2 = [&](double e, double n) {
+    const int x = static_cast<int>(std::lround(map_x + (e + 0.25) / px_e - 0.5));
+    const int y = static_cast<int>(std::lround(map_y + (20.25 - n) / px_n - 0.5));
+    return png2.at<cv::Vec3b>(y, x);
+  };
+  EXPECT_EQ(pixel2(20.0, 12.0), cv::Vec3b(0, 0, 0));
+  EXPECT_NE(pixel2(20.0, 0.0), cv::Vec3b(0, 0, 0));
 }
 
 TEST_F(RenderCliTest, BadInputGivesOneLineAndNoPng) {

@@ -5,8 +5,9 @@
 // Tracks are read with ReadTrackCsv (magmap trajectory CSVs, the
 // simulator's truth trajectories, any CSV with east_m/north_m or
 // lat_deg/lon_deg); lat/lon are converted to the site's ENU frame through
-// its origin. A track with a floor column shows only its points on the
-// rendered floor (the others break the line).
+// its origin and, when a track has both, are the ones used (its east/north
+// may be another frame's). A track with a floor column shows only its
+// points on the rendered floor (the others break the line).
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -123,11 +124,13 @@ std::vector<HeatmapTrack> LoadTracks(const std::vector<std::string>& paths, cons
         ht.points_en_m.push_back(gap);
         continue;
       }
-      if (q.has_en) {
-        ht.points_en_m.emplace_back(q.east_m, q.north_m);
-      } else if (q.has_latlon) {
+      // Lat/lon first: a track's east/north may be in another frame than
+      // the site's (`navigate` without --site writes them from its start).
+      if (q.has_latlon) {
         const Eigen::Vector3d p_enu_m = enu.ToEnu(q.lat_deg, q.lon_deg, enu.origin().height_m);
         ht.points_en_m.emplace_back(p_enu_m.x(), p_enu_m.y());
+      } else if (q.has_en) {
+        ht.points_en_m.emplace_back(q.east_m, q.north_m);
       }
     }
     tracks.push_back(std::move(ht));
