@@ -110,14 +110,18 @@ double TruthAzimuthRateBias(const sim::RouteSimulation& rs, double t_s) {
 }
 
 // route: the route's name, or "" for the scenario's first route.
+// `route_spec`, when given, is walked instead of the scenario's route of
+// that name (in the scenario's scene, with its device).
 NavRun RunScenario(const std::string& name, const std::string& route, std::uint64_t seed,
-                   double duration_s, bool use_gnss, bool smooth = false) {
+                   double duration_s, bool use_gnss, bool smooth = false,
+                   const sim::RouteSpec* route_spec = nullptr) {
   static const GeomagneticModel model = GeomagneticModel::LoadDefault();
   const sim::Scenario sc = sim::LoadScenario(FindDataFile(name + ".yaml"));
   const sim::MagneticScene scene = sim::BuildScene(sc, model);
   const sim::RouteSpec* spec = &sc.routes.front();
   for (const auto& r : sc.routes)
     if (r.name == route) spec = &r;
+  if (route_spec != nullptr) spec = route_spec;
   const sim::RouteSimulation rs = sim::SimulateScenarioRoute(sc, scene, *spec, seed, duration_s);
   NavigatorOptions o;
   o.model = &model;
@@ -321,6 +325,52 @@ std::vector<Measurement> BenchDemoBuildingSteps(const BenchContext& ctx) {
   return m;
 }
 
+// The motion classes on stretches long enough to count: the demo route's
+// backward and side stretches are 2.5-3 m (7 and 5-8 steps: one step is
+// 13-20 %). Here, in the demo building, from (3, 5.75): 10 m forward east,
+// a pause, 10 m backward (west, still facing east), 7.5 m to the left
+// (north), a pause, 7.5 m to the right (north again, now facing west),
+// 10 m forward; seeds 1-3, each class's worst.
+std::vector<Measurement> BenchStepClasses(const BenchContext& ctx) {
+  sim::RouteSpec route;
+  route.name = "step-classes";
+  route.start_offset_s = 3600.0;
+  const auto vertex = [](double e, double n, sim::StepMode mode, double speed, double pause) {
+    sim::RouteVertex v;
+    v.p_m = Eigen::Vector2d(e, n);
+    v.mode = mode;  // of the segment to the next vertex
+    v.speed_mps = speed;
+    v.pause_s = pause;
+    v.checkpoint = true;
+    return v;
+  };
+  route.vertices = {vertex(3.0, 5.75, sim::StepMode::kForward, 1.3, 0.0),
+                    vertex(13.0, 5.75, sim::StepMode::kBackward, 0.6, 3.0),
+                    vertex(3.0, 5.75, sim::StepMode::kLeft, 0.5, 0.0),
+                    vertex(3.0, 13.25, sim::StepMode::kRight, 0.5, 3.0),
+                    vertex(3.0, 20.75, sim::StepMode::kForward, 1.3, 0.0),
+                    vertex(13.0, 20.75, sim::StepMode::kForward, 1.3, 0.0)};
+  StepStats worst;
+  double back = 100.0, side = 100.0, fwd = 100.0;
+  const std::uint64_t seeds = ctx.quick ? 1 : 3;
+  for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
+    const StepStats st = RunScenario("demo-building", "", seed, 0.0, false, false, &route).steps;
+    back = std::min(back, StepStats::Pct(st.backward_ok, st.backward));
+    side = std::min(side, StepStats::Pct(st.side_ok, st.side));
+    fwd = std::min(fwd, StepStats::Pct(st.forward_ok, st.forward));
+    if (seed == 1) worst = st;
+  }
+  return {{"steps detected / truth (seed 1)",
+           static_cast<double>(worst.detected) / std::max(1, worst.truth), "", "", {}},
+          {"backward steps (seed 1)", static_cast<double>(worst.backward), "", "", {}},
+          {"side steps (seed 1)", static_cast<double>(worst.side), "", "", {}},
+          {"forward steps classified forward (worst of seeds)", fwd, "%", "", {}},
+          {"backward steps classified backward (worst of seeds)", back, "%", ">= 90 %",
+           [](double v) { return v >= 90.0; }},
+          {"side steps classified left/right (worst of seeds)", side, "%", ">= 90 %",
+           [](double v) { return v >= 90.0; }}};
+}
+
 // Gyro bias after 400 m of walking with GNSS: the worst of three runs
 // (seeds 1-3: new turn-on biases, walker and noise) on the dr-loop's
 // GNSS-calibration rectangle.
@@ -354,6 +404,10 @@ MAGMAP_BENCH_CASE({kSimSection, "demo-building navigation (steps, classes)",
                    "indoor route with a backward and a side-step stretch, no GNSS, start from the first "
                    "checkpoint; a missed step counts as misclassified",
                    BenchDemoBuildingSteps});
+MAGMAP_BENCH_CASE({kSimSection, "step classes, long stretches (demo building)",
+                   "10 m backward, 7.5 m left, 7.5 m right between forward legs, indoors, no GNSS, "
+                   "seeds 1-3; a missed step counts as misclassified",
+                   BenchStepClasses});
 MAGMAP_BENCH_CASE({kSimSection, "gyro bias within 400 m (GNSS)",
                    "dr-loop's first 400 s, error of the vertical gyro bias state against the simulator's "
                    "bias (earth rate included) once 400 m are walked",
