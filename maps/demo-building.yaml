@@ -9,7 +9,7 @@
 #               for the device calibration (`magmap demo` runs it first);
 #   survey      lanes 2.5 m apart along east, checkpoints at every lane end;
 #   navigation  a walk midway between survey lanes, where people walk: the
-#               free lines between the lanes (y = 5.75, 13.25, 20.75,
+#               free lines between the lanes (y = 5.75, 8.25, 13.25, 20.75,
 #               28.25), across the desk rows through cross-aisles, with a
 #               pause, backward and side steps. (Until session 10 two legs
 #               ran along desk rows, over steel no lane passes nearer than
@@ -82,9 +82,9 @@ sources:
     - {name: racks-b, from_m: [42, 8.25, 1.0], to_m: [54, 8.25, 1.0], spacing_m: 0.8,
        probability: 1.0, moment_std_Am2: 8, core_radius_m: 0.4}
     # Steel desks and drawer pedestals, in rows between the survey lanes
-    # (y = 3.25 + 2.5 k), half the places taken, every 1.6 m from x = 2.
-    # Cross-aisles 2.6 m wide where the navigation route crosses a row:
-    # desks-1 at x = 10.5 and 19.5, desks-2 at x = 19.5 and 46.5.
+    # (y = 3.25 + 2.5 k), half the places taken, about every 1.6 m.
+    # Cross-aisles where the navigation route crosses a row, no desk within
+    # 1.5 m of it: desks-1 at x = 10.5 and 19.5, desks-2 at x = 19.5 and 46.5.
     - {name: desks-1a, from_m: [2, 15.75, 0.6], to_m: [8.4, 15.75, 0.6], spacing_m: 1.6,
        probability: 0.5, moment_std_Am2: 25, core_radius_m: 0.4}
     - {name: desks-1b, from_m: [13.2, 15.75, 0.6], to_m: [18.0, 15.75, 0.6], spacing_m: 1.6,
@@ -93,7 +93,7 @@ sources:
        probability: 0.5, moment_std_Am2: 25, core_radius_m: 0.4}
     - {name: desks-2a, from_m: [2, 23.25, 0.6], to_m: [18.0, 23.25, 0.6], spacing_m: 1.6,
        probability: 0.5, moment_std_Am2: 25, core_radius_m: 0.4}
-    - {name: desks-2b, from_m: [21.2, 23.25, 0.6], to_m: [45.2, 23.25, 0.6], spacing_m: 1.6,
+    - {name: desks-2b, from_m: [21.2, 23.25, 0.6], to_m: [43.6, 23.25, 0.6], spacing_m: 1.6,
        probability: 0.5, moment_std_Am2: 25, core_radius_m: 0.4}
     - {name: desks-2c, from_m: [48.4, 23.25, 0.6], to_m: [56, 23.25, 0.6], spacing_m: 1.6,
        probability: 0.5, moment_std_Am2: 25, core_radius_m: 0.4}

@@ -155,6 +155,24 @@ TEST_F(RenderCliTest, DrawsTracksFromCsv) {
   };
   EXPECT_EQ(pixel2(20.0, 12.0), cv::Vec3b(0, 0, 0));
   EXPECT_NE(pixel2(20.0, 0.0), cv::Vec3b(0, 0, 0));
+
+  // Lat/lon around (0, 0) deg (a walk navigated with no geographic
+  // anchor): thousands of km from the site, so east/north place it.
+  const std::string unanchored = dir_.File("unanchored.csv");
+  {
+    std::ofstream f(unanchored);
+    f << "t_s,lat_deg,lon_deg,east_m,north_m\n0,0.0000001,0.00001,2,15\n10,0.0000001,0.0003,38,15\n";
+  }
+  const std::string out3 = dir_.File("unanchored.png");
+  ASSERT_EQ(RunMagmap({"render", db_, "--layer", "intensity", "--size", "1000x700", "--tracks",
+                       unanchored, "--out", out3})
+                .exit_code,
+            0);
+  const cv::Mat png3 = cv::imread(out3, cv::IMREAD_COLOR);
+  ASSERT_FALSE(png3.empty());
+  const int x3 = static_cast<int>(std::lround(map_x + (20.0 + 0.25) / px_e - 0.5));
+  const int y3 = static_cast<int>(std::lround(map_y + (20.25 - 15.0) / px_n - 0.5));
+  EXPECT_EQ(png3.at<cv::Vec3b>(y3, x3), cv::Vec3b(0, 0, 0));
 }
 
 TEST_F(RenderCliTest, BadInputGivesOneLineAndNoPng) {

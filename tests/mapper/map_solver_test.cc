@@ -220,6 +220,7 @@ TEST(MapSolverTest, TiledSolveKeepsADeclaredCurrentOutOfTheCurlTerm) {
   EXPECT_LT(rms_declared, 0.5 * rms_undeclared);
   EXPECT_LT(rms_declared_holdout, 0.5 * rms_holdout);
   EXPECT_NEAR(amps, 10.0, 2.0);
+  EXPECT_NEAR(amps_holdout, 10.0, 2.0);
 }
 
 TEST(MapSolverTest, RobustLossResistsBurstsOfCorruptedSamples) {

@@ -198,10 +198,20 @@ TEST_F(SurveyCliTest, FailedSolveLeavesThePreviousMapIntact) {
             std::string::npos)
       << r.err;
   EXPECT_EQ(CountLines(r.err), 1) << r.err;
-  r = solve_with("vertical_currents:\n  - {floor: 0, east_m: 10, north_m: 4}\n  - {floor: 1, east_m: 10, north_m: -4}\n");
+  std::ofstream(cfg)
+      << "vertical_currents:\n  - {floor: 0, east_m: 10, north_m: 4}\n  - {floor: 1, east_m: 10, north_m: -4}\n";
+  r = RunMagmap({"map", "solve", db, "--floor", "0", "--config", cfg});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(":3: field 'vertical_currents[1]': (10, -4) lies outside the grid of floor 1"),
             std::string::npos)
+      << r.err;
+  r = solve_with("vertical_currents:\n  - {floor: 0, east_m: 10, nort_m: 4}\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":2: field 'vertical_currents[0]': unknown key 'nort_m'"), std::string::npos)
+      << r.err;
+  r = solve_with("vertical_currents:\n  - {east_m: 10, east_m: 11, north_m: 4}\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":2: field 'vertical_currents[0].east_m': given twice"), std::string::npos)
       << r.err;
   r = solve_with("vertical_currents:\n  - {floor: 0.5, east_m: 10, north_m: 4}\n");
   EXPECT_EQ(r.exit_code, 2);

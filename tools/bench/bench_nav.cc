@@ -356,7 +356,7 @@ std::vector<Measurement> BenchStepClasses(const BenchContext& ctx) {
                     vertex(30.0, 13.25, sim::StepMode::kRight, 0.5, 0.0),
                     vertex(30.0, 5.75, sim::StepMode::kForward, 1.3, 0.0),
                     vertex(37.0, 5.75, sim::StepMode::kForward, 1.3, 0.0)};
-  StepStats worst;
+  StepStats seed1;
   double back = 100.0, side = 100.0, fwd = 100.0;
   const std::uint64_t seeds = ctx.quick ? 1 : 3;
   for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
@@ -364,12 +364,12 @@ std::vector<Measurement> BenchStepClasses(const BenchContext& ctx) {
     back = std::min(back, StepStats::Pct(st.backward_ok, st.backward));
     side = std::min(side, StepStats::Pct(st.side_ok, st.side));
     fwd = std::min(fwd, StepStats::Pct(st.forward_ok, st.forward));
-    if (seed == 1) worst = st;
+    if (seed == 1) seed1 = st;
   }
   return {{"steps detected / truth (seed 1)",
-           static_cast<double>(worst.detected) / std::max(1, worst.truth), "", "", {}},
-          {"backward steps (seed 1)", static_cast<double>(worst.backward), "", "", {}},
-          {"side steps (seed 1)", static_cast<double>(worst.side), "", "", {}},
+           static_cast<double>(seed1.detected) / std::max(1, seed1.truth), "", "", {}},
+          {"backward steps (seed 1)", static_cast<double>(seed1.backward), "", "", {}},
+          {"side steps (seed 1)", static_cast<double>(seed1.side), "", "", {}},
           {"forward steps classified forward (worst of seeds)", fwd, "%", "", {}},
           {"backward steps classified backward (worst of seeds)", back, "%", ">= 90 %",
            [](double v) { return v >= 90.0; }},

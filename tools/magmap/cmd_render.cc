@@ -6,8 +6,10 @@
 // simulator's truth trajectories, any CSV with east_m/north_m or
 // lat_deg/lon_deg); lat/lon are converted to the site's ENU frame through
 // its origin and, when a track has both, are the ones used (its east/north
-// may be another frame's). A track with a floor column shows only its
-// points on the rendered floor (the others break the line).
+// may be another frame's) unless they lie more than 100 km from the site
+// (a walk navigated without a geographic anchor is written around 0, 0
+// deg). A track with a floor column shows only its points on the rendered
+// floor (the others break the line).
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -28,6 +30,10 @@
 
 namespace magmap::cli {
 namespace {
+
+// Lat/lon of a track point this far from the site origin are not the
+// site's (see the header comment): its east/north are drawn instead.
+constexpr double kTrackLatLonReach_m = 100e3;
 
 constexpr std::int64_t kLatest = -1;
 constexpr int kNoFloor = std::numeric_limits<int>::min();
@@ -126,8 +132,13 @@ std::vector<HeatmapTrack> LoadTracks(const std::vector<std::string>& paths, cons
       }
       // Lat/lon first: a track's east/north may be in another frame than
       // the site's (`navigate` without --site writes them from its start).
-      if (q.has_latlon) {
-        const Eigen::Vector3d p_enu_m = enu.ToEnu(q.lat_deg, q.lon_deg, enu.origin().height_m);
+      // But not lat/lon far from the site: a walk with no geographic anchor
+      // (no GNSS, a start known only in local metres) is written around
+      // (0, 0) deg, and its east/north are then the ones that mean something.
+      Eigen::Vector3d p_enu_m = Eigen::Vector3d::Constant(NAN);
+      if (q.has_latlon)
+        p_enu_m = enu.ToEnu(q.lat_deg, q.lon_deg, enu.origin().height_m);
+      if (q.has_latlon && (!q.has_en || p_enu_m.head<2>().norm() <= kTrackLatLonReach_m)) {
         ht.points_en_m.emplace_back(p_enu_m.x(), p_enu_m.y());
       } else if (q.has_en) {
         ht.points_en_m.emplace_back(q.east_m, q.north_m);

@@ -212,7 +212,8 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
   // whole file is read, at the line of the option they name.
   std::map<std::string, std::size_t> key_line;
   for (const auto& kv : root) {
-    const std::string key = kv.first.as<std::string>();
+    // A key that is not a name (a list, a map) is an unknown option, not an escape.
+    const std::string key = kv.first.as<std::string>("");
     const std::size_t line = static_cast<std::size_t>(kv.first.Mark().line + 1);
     const YAML::Node& v = kv.second;
     key_line[key] = line;
@@ -261,7 +262,7 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
         for (const YAML::Node& e : v) {
           const std::size_t at = static_cast<std::size_t>(e.Mark().line + 1);
           const std::string field = fmt::format("{}[{}]", key, idx++);
-          if (!e.IsMap() || !e["east_m"] || !e["north_m"])
+          if (!e.IsMap())
             throw InputError(path, at, field, "each current needs east_m and north_m");
           CurrentLocation loc;
           std::set<std::string> seen;
@@ -281,6 +282,8 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
                                                            : "expected metres (a number)");
             }
           }
+          if (seen.count("east_m") == 0 || seen.count("north_m") == 0)
+            throw InputError(path, at, field, "each current needs east_m and north_m");
           if (!std::isfinite(loc.east_m) || !std::isfinite(loc.north_m))
             throw InputError(path, at, field, "east_m and north_m must be finite");
           s.vertical_currents.push_back(loc);

@@ -145,7 +145,8 @@ struct MapSolverOptions {
   // current_radius_m of one (on its floor) or that it touches, where the
   // solve then puts the circulation; MapSolveSummary::currents gives the
   // current the map holds (currents closer than twice the radius share
-  // cells, and each one's figure then holds both).
+  // cells, and each one's figure then holds both; a current on the grid's
+  // border has cells on one side only, and its figure is a part).
   // They are not found from the data: a magnetised column between lanes
   // leaves as much circulation in a fit without the term as a riser of a
   // few amperes does (the same docs section).
