@@ -118,10 +118,21 @@ TEST_F(RenderCliTest, DrawsTracksFromCsv) {
   ASSERT_FALSE(png.empty());
   const int map_x = j["map_px"][0], map_y = j["map_px"][1];
   const double px_e = j["px_east_m"], px_n = j["px_north_m"];
-  auto pixel = [&](double e, double n) {
+  // The pixel of ENU (e, n) in an image of this layout (the same size and
+  // map, so the same map_px and scale).
+  const auto pixel_of = [&](const cv::Mat& img, double e, double n) {
     const int x = static_cast<int>(std::lround(map_x + (e + 0.25) / px_e - 0.5));
     const int y = static_cast<int>(std::lround(map_y + (20.25 - n) / px_n - 0.5));
-    return png.at<cv::Vec3b>(y, x);
+    return img.at<cv::Vec3b>(y, x);
+  };
+  const auto pixel = [&](double e, double n) { return pixel_of(png, e, n); };
+  // Renders one track CSV the same way and reads it back.
+  const auto render_track = [&](const std::string& csv, const std::string& png_out) {
+    EXPECT_EQ(RunMagmap({"render", db_, "--layer", "intensity", "--size", "1000x700", "--tracks",
+                         csv, "--out", png_out})
+                  .exit_code,
+              0);
+    return cv::imread(png_out, cv::IMREAD_COLOR);
   };
   // The first track's colour is black; off the track the layer's colour.
   EXPECT_EQ(pixel(20.0, 5.0), cv::Vec3b(0, 0, 0));
@@ -141,20 +152,10 @@ TEST_F(RenderCliTest, DrawsTracksFromCsv) {
       f << e << "," << g.lat_deg << "," << g.lon_deg << "," << e - 2.0 << "," << 0.0 << "\n";
     }
   }
-  const std::string out2 = dir_.File("both.png");
-  ASSERT_EQ(RunMagmap({"render", db_, "--layer", "intensity", "--size", "1000x700", "--tracks",
-                       both, "--out", out2})
-                .exit_code,
-            0);
-  const cv::Mat png2 = cv::imread(out2, cv::IMREAD_COLOR);
+  const cv::Mat png2 = render_track(both, dir_.File("both.png"));
   ASSERT_FALSE(png2.empty());
-  const auto pixel2 = [&](double e, double n) {
-    const int x = static_cast<int>(std::lround(map_x + (e + 0.25) / px_e - 0.5));
-    const int y = static_cast<int>(std::lround(map_y + (20.25 - n) / px_n - 0.5));
-    return png2.at<cv::Vec3b>(y, x);
-  };
-  EXPECT_EQ(pixel2(20.0, 12.0), cv::Vec3b(0, 0, 0));
-  EXPECT_NE(pixel2(20.0, 0.0), cv::Vec3b(0, 0, 0));
+  EXPECT_EQ(pixel_of(png2, 20.0, 12.0), cv::Vec3b(0, 0, 0));
+  EXPECT_NE(pixel_of(png2, 20.0, 0.0), cv::Vec3b(0, 0, 0));
 
   // Lat/lon around (0, 0) deg (a walk navigated with no geographic
   // anchor): thousands of km from the site, so east/north place it.
@@ -163,16 +164,9 @@ TEST_F(RenderCliTest, DrawsTracksFromCsv) {
     std::ofstream f(unanchored);
     f << "t_s,lat_deg,lon_deg,east_m,north_m\n0,0.0000001,0.00001,2,15\n10,0.0000001,0.0003,38,15\n";
   }
-  const std::string out3 = dir_.File("unanchored.png");
-  ASSERT_EQ(RunMagmap({"render", db_, "--layer", "intensity", "--size", "1000x700", "--tracks",
-                       unanchored, "--out", out3})
-                .exit_code,
-            0);
-  const cv::Mat png3 = cv::imread(out3, cv::IMREAD_COLOR);
+  const cv::Mat png3 = render_track(unanchored, dir_.File("unanchored.png"));
   ASSERT_FALSE(png3.empty());
-  const int x3 = static_cast<int>(std::lround(map_x + (20.0 + 0.25) / px_e - 0.5));
-  const int y3 = static_cast<int>(std::lround(map_y + (20.25 - 15.0) / px_n - 0.5));
-  EXPECT_EQ(png3.at<cv::Vec3b>(y3, x3), cv::Vec3b(0, 0, 0));
+  EXPECT_EQ(pixel_of(png3, 20.0, 15.0), cv::Vec3b(0, 0, 0));
 }
 
 TEST_F(RenderCliTest, BadInputGivesOneLineAndNoPng) {

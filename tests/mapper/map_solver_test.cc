@@ -107,6 +107,36 @@ TEST(MapSolverTest, RecoversKnownFieldHeadingAndGyroBias) {
   EXPECT_LT(s.rms_after_uT, so.mag_noise_uT);
 }
 
+// The riser of the declared-current tests: 10 A up at (8, 3.75), between
+// the lanes at y = 2.5 and 5 of a survey with lanes 2.5 m apart.
+const Eigen::Vector2d kRiser_m(8.0, 3.75);
+SynthOptions RiserSurvey() {
+  SynthOptions so;
+  so.lane_spacing_m = 2.5;
+  so.lanes = 4;  // y = 0, 2.5, 5, 7.5
+  so.currents = {{kRiser_m, 10.0}};
+  return so;
+}
+
+// The map's horizontal field error (RMS, uT) against `truth` in the strip
+// between the lanes at y = 2.5 and 5, more than 1.5 m from the riser (its
+// own near field the grid cannot follow).
+double StripRmsError_uT(const SynthOptions& truth, const FloorMap& f) {
+  const std::vector<double>& fe = f.FindLayer(layer::kFieldEast)->values;
+  const std::vector<double>& fn = f.FindLayer(layer::kFieldNorth)->values;
+  double s2 = 0.0;
+  int n = 0;
+  for (std::size_t k = 0; k < f.grid.NodeCount(); ++k) {
+    const Eigen::Vector2d p = f.grid.NodePosition(k);
+    if (p.y() < 3.0 || p.y() > 4.5 || p.x() < 0.0 || p.x() > 20.0 || (p - kRiser_m).norm() < 1.5)
+      continue;
+    const Eigen::Vector3d t = SynthField(truth, Eigen::Vector3d(p.x(), p.y(), 0.0));
+    s2 += std::pow(fe[k] - t.x(), 2) + std::pow(fn[k] - t.y(), 2);
+    ++n;
+  }
+  return std::sqrt(s2 / n);
+}
+
 // A riser between two lanes 2.5 m apart: with the curl-free term
 // everywhere, the solve spreads the current's circulation (mu0 I) over the
 // unobserved strip between the lanes; declared, the term is off around it,
@@ -115,13 +145,11 @@ TEST(MapSolverTest, RecoversKnownFieldHeadingAndGyroBias) {
 // worse. (Declared 7 m from a real one in the same strip it takes part of
 // its circulation: 3.4 A of 10 here, the strip 5 % worse than undeclared.)
 TEST(MapSolverTest, ADeclaredVerticalCurrentIsKeptOutOfTheCurlTerm) {
-  SynthOptions so;
-  so.lane_spacing_m = 2.5;
-  so.lanes = 4;  // y = 0, 2.5, 5, 7.5
+  const SynthOptions so = RiserSurvey();
   SynthOptions none = so;
-  so.currents = {{{8.0, 3.75}, 10.0}};
+  none.currents.clear();
   MapSolverOptions declared;
-  declared.vertical_currents = {{0, 8.0, 3.75}};
+  declared.vertical_currents = {{0, kRiser_m.x(), kRiser_m.y()}};
   const SynthErrors with = SolveSynth(so, declared);
   const SynthErrors without = SolveSynth(so, MapSolverOptions{});
   const SynthErrors none_declared = SolveSynth(none, declared);
@@ -136,24 +164,8 @@ TEST(MapSolverTest, ADeclaredVerticalCurrentIsKeptOutOfTheCurlTerm) {
   ASSERT_EQ(none_declared.solution.summary.currents.size(), 1u);
   const double none_A = none_declared.solution.summary.currents.front().current_A;
   EXPECT_LT(std::abs(none_A), 1.0);
-  // The field in the strip between the lanes at y = 2.5 and 5, more than
-  // 1.5 m from the riser (its own near field the grid cannot follow).
   const auto strip_rms = [](const SynthOptions& truth, const SynthErrors& e) {
-    const FloorMap& f = e.solution.map.floors.front();
-    const std::vector<double>& fe = f.FindLayer(layer::kFieldEast)->values;
-    const std::vector<double>& fn = f.FindLayer(layer::kFieldNorth)->values;
-    double s2 = 0.0;
-    int n = 0;
-    for (std::size_t k = 0; k < f.grid.NodeCount(); ++k) {
-      const Eigen::Vector2d p = f.grid.NodePosition(k);
-      if (p.y() < 3.0 || p.y() > 4.5 || p.x() < 0.0 || p.x() > 20.0 ||
-          std::hypot(p.x() - 8.0, p.y() - 3.75) < 1.5)
-        continue;
-      const Eigen::Vector3d t = SynthField(truth, Eigen::Vector3d(p.x(), p.y(), 0.0));
-      s2 += std::pow(fe[k] - t.x(), 2) + std::pow(fn[k] - t.y(), 2);
-      ++n;
-    }
-    return std::sqrt(s2 / n);
+    return StripRmsError_uT(truth, e.solution.map.floors.front());
   };
   const double rms_with = strip_rms(so, with), rms_without = strip_rms(so, without);
   const double rms_none_declared = strip_rms(none, none_declared),
@@ -168,10 +180,7 @@ TEST(MapSolverTest, ADeclaredVerticalCurrentIsKeptOutOfTheCurlTerm) {
 // The same riser seen by world-frame samples (the tiled path, and its
 // roughness by hold-out): the holes are in those solves too.
 TEST(MapSolverTest, TiledSolveKeepsADeclaredCurrentOutOfTheCurlTerm) {
-  SynthOptions so;
-  so.lane_spacing_m = 2.5;
-  so.lanes = 4;
-  so.currents = {{{8.0, 3.75}, 10.0}};
+  const SynthOptions so = RiserSurvey();
   test::SynthSurvey s = MakeSynthSurvey(so);
   std::mt19937 rng(3);
   std::normal_distribution<double> noise(0.0, 0.3);
@@ -187,24 +196,10 @@ TEST(MapSolverTest, TiledSolveKeepsADeclaredCurrentOutOfTheCurlTerm) {
         << sol.summary.linear_solver;
     if (current_A != nullptr && !sol.summary.currents.empty())
       *current_A = sol.summary.currents.front().current_A;
-    const FloorMap& f = sol.map.floors.front();
-    const std::vector<double>& fe = f.FindLayer(layer::kFieldEast)->values;
-    const std::vector<double>& fn = f.FindLayer(layer::kFieldNorth)->values;
-    double s2 = 0.0;
-    int n = 0;
-    for (std::size_t k = 0; k < f.grid.NodeCount(); ++k) {
-      const Eigen::Vector2d p = f.grid.NodePosition(k);
-      if (p.y() < 3.0 || p.y() > 4.5 || p.x() < 0.0 || p.x() > 20.0 ||
-          std::hypot(p.x() - 8.0, p.y() - 3.75) < 1.5)
-        continue;
-      const Eigen::Vector3d t = SynthField(so, Eigen::Vector3d(p.x(), p.y(), 0.0));
-      s2 += std::pow(fe[k] - t.x(), 2) + std::pow(fn[k] - t.y(), 2);
-      ++n;
-    }
-    return std::sqrt(s2 / n);
+    return StripRmsError_uT(so, sol.map.floors.front());
   };
   MapSolverOptions declared;
-  declared.vertical_currents = {{0, 8.0, 3.75}};
+  declared.vertical_currents = {{0, kRiser_m.x(), kRiser_m.y()}};
   MapSolverOptions declared_holdout = declared;
   declared_holdout.select_roughness = true;
   MapSolverOptions holdout;
