@@ -26,6 +26,7 @@ set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 option(MAGMAP_WERROR "Treat compiler warnings as errors" OFF)
 option(MAGMAP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(MAGMAP_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(MAGMAP_BUILD_BENCH "Build the benchmark runner magmap_bench" ON)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake /usr/share/cmake/geographiclib)
 include(MagmapDependencies)

@@ -16,7 +16,7 @@ function(magmap_add_test name)
     MAGMAP_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     MAGMAP_TEST_SHARED_DATA_DIR="${MAGMAP_SHARED_DATA_DIR}"
     MAGMAP_TEST_BINARY="$<TARGET_FILE:magmap>"
-    MAGMAP_TEST_BENCH_BINARY="$<TARGET_FILE:magmap_bench>")
+    MAGMAP_TEST_BENCH_BINARY="$<$<TARGET_EXISTS:magmap_bench>:$<TARGET_FILE:magmap_bench>>")
   gtest_discover_tests(${name}_test DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "MAGMAP_DATA_DIR=${PROJECT_SOURCE_DIR}/maps")
 endfunction()
@@ -93,7 +93,10 @@ add_dependencies(demo_cli_test magmap)
 magmap_add_test(cli
   SOURCES cli/cli_test.cc cli/cli_harness.cc
   LIBS magmap::navcore nlohmann_json::nlohmann_json)
-add_dependencies(cli_test magmap magmap_bench)
+add_dependencies(cli_test magmap)
+if(MAGMAP_BUILD_BENCH)
+  add_dependencies(cli_test magmap_bench)
+endif()
 
 # Heatmap rendering (issue #9): the renderer, and `magmap render` end to end.
 magmap_add_test(mapper_heatmap SOURCES mapper/heatmap_test.cc LIBS magmap::mapper magmap_dep::opencv)

@@ -29,18 +29,20 @@ add_executable(magmap magmap/main.cc)
 target_link_libraries(magmap PRIVATE magmap_cli magmap_warnings)
 install(TARGETS magmap RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
-add_executable(magmap_bench
-  bench/bench_main.cc
-  bench/bench_registry.cc
-  bench/bench_geomag.cc
-  bench/bench_sim.cc
-  bench/bench_logs.cc
-  bench/bench_logs_columns.cc
-  bench/bench_nav.cc
-  bench/bench_store.cc
-  bench/bench_calib.cc
-  bench/bench_render.cc
-  bench/bench_survey.cc
-  bench/bench_map_match.cc
-  bench/bench_map_ipin.cc)
-target_link_libraries(magmap_bench PRIVATE magmap_cli magmap_warnings)
+if(MAGMAP_BUILD_BENCH)
+  add_executable(magmap_bench
+    bench/bench_main.cc
+    bench/bench_registry.cc
+    bench/bench_geomag.cc
+    bench/bench_sim.cc
+    bench/bench_logs.cc
+    bench/bench_logs_columns.cc
+    bench/bench_nav.cc
+    bench/bench_store.cc
+    bench/bench_calib.cc
+    bench/bench_render.cc
+    bench/bench_survey.cc
+    bench/bench_map_match.cc
+    bench/bench_map_ipin.cc)
+  target_link_libraries(magmap_bench PRIVATE magmap_cli magmap_warnings)
+endif()

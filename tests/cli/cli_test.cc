@@ -123,6 +123,8 @@ TEST(CliTest, TextOutputShowsAllElements) {
 }
 
 TEST(CliTest, BenchRunnerQuickRunProducesTables) {
+  // A build with MAGMAP_BUILD_BENCH off (CI's sanitizer build) has no runner.
+  if (BenchBinary().empty()) GTEST_SKIP() << "magmap_bench is not built (MAGMAP_BUILD_BENCH=OFF)";
   const RunResult r = ::magmap::test::Run(BenchBinary(), {"--quick", "--repeats", "1", "--filter", "Geodesy"});
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("| case | metric | median"), std::string::npos) << r.out;
