@@ -17,7 +17,8 @@ add_library(magmap_cli STATIC
   magmap/cmd_site.cc
   magmap/cmd_calibrate.cc
   magmap/cmd_render.cc
-  magmap/cmd_survey.cc)
+  magmap/cmd_survey.cc
+  magmap/solve_report.cc)
 target_include_directories(magmap_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/magmap
                            ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(magmap_cli PUBLIC magmap::mapper magmap::store CLI11::CLI11

@@ -441,6 +441,40 @@ void DrawTracks(Figure& fig, const std::vector<HeatmapTrack>& tracks) {
   }
 }
 
+// The current markers: a white-cased ring in ink with a dot (upward) or a
+// cross (downward) inside, the label to its right on a white halo.
+void DrawCurrents(Figure& fig, const std::vector<HeatmapCurrentMarker>& currents) {
+  Heatmap& h = *fig.h;
+  const Layout& L = fig.L;
+  cv::Mat roi = fig.img(cv::Rect(h.map_px.x, h.map_px.y, h.map_px.width, h.map_px.height));
+  const Eigen::Vector2d origin(h.map_px.x, h.map_px.y);
+  const int r = std::max(5, Px(8 * L.u));
+  const int th = std::max(1, Px(1.6 * L.u));
+  const int casing = th + 2 * std::max(1, Px(1.0 * L.u));
+  for (const HeatmapCurrentMarker& m : currents) {
+    if (!m.at_en_m.allFinite()) continue;
+    const Eigen::Vector2d p = h.ToPixel(m.at_en_m) - origin;
+    if (!(p.x() >= 0.0 && p.y() >= 0.0 && p.x() < h.map_px.width && p.y() < h.map_px.height)) continue;
+    const cv::Point c = SubPixel(p);
+    cv::circle(roi, c, (r + casing / 2) << kShift, Color(kWhite), -1, cv::LINE_AA, kShift);
+    cv::circle(roi, c, r << kShift, Color(kInk), th, cv::LINE_AA, kShift);
+    if (m.upward) {
+      cv::circle(roi, c, std::max(1, r / 3) << kShift, Color(kInk), -1, cv::LINE_AA, kShift);
+    } else {
+      const int d = static_cast<int>(std::lround(0.6 * r)) << kShift;
+      cv::line(roi, {c.x - d, c.y - d}, {c.x + d, c.y + d}, Color(kInk), th, cv::LINE_AA, kShift);
+      cv::line(roi, {c.x - d, c.y + d}, {c.x + d, c.y - d}, Color(kInk), th, cv::LINE_AA, kShift);
+    }
+    if (m.label.empty()) continue;
+    // In the frame's pixels: a label that would run past the frame is cut there.
+    const cv::Point org(Px(p.x()) + r + L.gap / 2, Px(p.y()) + CapHeight(L.tick) / 2);
+    Font halo = L.tick;
+    halo.thickness += 2 * std::max(1, Px(1.2 * L.u));
+    DrawText(roi, m.label, org, halo, kWhite);
+    DrawText(roi, m.label, org, L.tick, kInk);
+  }
+}
+
 void DrawFrameAndAxes(Figure& fig) {
   Heatmap& h = *fig.h;
   const Layout& L = fig.L;
@@ -799,6 +833,7 @@ Heatmap RenderHeatmap(const FloorMap& floor, HeatmapLayer which, const HeatmapOp
   DrawRaster(fig, floor, *layer, ColormapTable(h.colormap));
   if (options.draw_arrows) DrawArrows(fig, floor);
   DrawTracks(fig, options.tracks);
+  DrawCurrents(fig, options.currents);
   DrawFrameAndAxes(fig);
 
   // Title block above the frame, aligned with its left edge.

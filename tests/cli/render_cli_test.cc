@@ -169,6 +169,46 @@ TEST_F(RenderCliTest, DrawsTracksFromCsv) {
   EXPECT_EQ(pixel_of(png3, 20.0, 15.0), cv::Vec3b(0, 0, 0));
 }
 
+// A map whose solve report holds vertical currents: the one on the rendered
+// floor is marked (a ring with a cross: downward), the other floor's is not;
+// --no-currents leaves them out.
+TEST_F(RenderCliTest, MarksTheVerticalCurrentsOfTheSolveReport) {
+  {
+    store::SiteDatabase db = store::SiteDatabase::Open(db_);
+    store::MapWrite w;
+    w.map = db.LoadMap(1);
+    w.label = "with currents";
+    w.statistics_json =
+        R"({"nodes": 3321, "windows": 100, "samples": 1000, "tracks": [], "currents": [)"
+        R"({"floor": 0, "east_m": 10.0, "north_m": 10.0, "current_A": -4.2, "cells": 12},)"
+        R"({"floor": 1, "east_m": 30.0, "north_m": 10.0, "current_A": 2.0, "cells": 12}]})";
+    ASSERT_EQ(db.WriteMap(w), 2);
+  }
+  const std::string out = dir_.File("currents.png"), plain_out = dir_.File("plain.png");
+  RunResult r = RunMagmap({"render", db_, "--layer", "intensity", "--size", "1000x700", "--out", out, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["currents"], 1);
+  r = RunMagmap({"render", db_, "--layer", "intensity", "--size", "1000x700", "--no-currents", "--out",
+                 plain_out, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["currents"], 0);
+  const cv::Mat png = cv::imread(out, cv::IMREAD_COLOR), plain = cv::imread(plain_out, cv::IMREAD_COLOR);
+  ASSERT_FALSE(png.empty());
+  ASSERT_FALSE(plain.empty());
+  const int map_x = j["map_px"][0], map_y = j["map_px"][1];
+  const double px_e = j["px_east_m"], px_n = j["px_north_m"];
+  const auto at = [&](const cv::Mat& img, double e, double n) {
+    const int x = static_cast<int>(std::lround(map_x + (e + 0.25) / px_e - 0.5));
+    const int y = static_cast<int>(std::lround(map_y + (20.25 - n) / px_n - 0.5));
+    return img.at<cv::Vec3b>(y, x);
+  };
+  const auto dark = [](const cv::Vec3b& c) { return c[0] < 80 && c[1] < 80 && c[2] < 80; };
+  EXPECT_TRUE(dark(at(png, 10.0, 10.0))) << at(png, 10.0, 10.0);  // the cross's centre
+  EXPECT_FALSE(dark(at(plain, 10.0, 10.0))) << at(plain, 10.0, 10.0);
+  EXPECT_EQ(at(png, 30.0, 10.0), at(plain, 30.0, 10.0));  // floor 1's current
+}
+
 TEST_F(RenderCliTest, BadInputGivesOneLineAndNoPng) {
   const std::string out = dir_.File("bad.png");
   struct Case {

@@ -311,6 +311,40 @@ TEST(HeatmapTest, TracksDrawnAlongTheirPath) {
             plain.At(static_cast<int>(gap.x()), static_cast<int>(gap.y())));
 }
 
+// A vertical current's marker: a ring with a dot (upward) or a cross
+// (downward) centred on its position, white inside the ring, its label to
+// the right; one outside the frame leaves the image as it was.
+TEST(HeatmapTest, CurrentMarkersAreDrawnWhereTheCurrentIs) {
+  FloorMap f = TestFloor();
+  SetRamp(&f, layer::kIntensity, 0.1, 0.0, 45.0);
+  HeatmapOptions o = Options(1200, 900);
+  o.currents = {{{20.0, 20.0}, true, "11.1 A"}, {{40.0, 20.0}, false, "3.0 A"}};
+  const Heatmap hm = RenderHeatmap(f, HeatmapLayer::kIntensity, o);
+  const Heatmap plain = RenderHeatmap(f, HeatmapLayer::kIntensity, Options(1200, 900));
+  const Rgb ink{33, 33, 33}, white{255, 255, 255};
+  const auto at = [&](const Eigen::Vector2d& en, int dx, int dy) {
+    const Eigen::Vector2d px = hm.ToPixel(en);
+    return hm.At(static_cast<int>(std::lround(px.x())) + dx, static_cast<int>(std::lround(px.y())) + dy);
+  };
+  const Eigen::Vector2d up(20.0, 20.0), down(40.0, 20.0);
+  EXPECT_LE(ChannelDistance(at(up, 0, 0), ink), 40) << Str(at(up, 0, 0));       // the dot
+  EXPECT_LE(ChannelDistance(at(up, 0, 5), white), 40) << Str(at(up, 0, 5));     // inside the ring
+  EXPECT_LE(ChannelDistance(at(up, 4, 4), white), 40) << Str(at(up, 4, 4));
+  EXPECT_LE(ChannelDistance(at(up, 8, 0), ink), 90) << Str(at(up, 8, 0));       // the ring
+  EXPECT_LE(ChannelDistance(at(down, 0, 0), ink), 40) << Str(at(down, 0, 0));   // the cross
+  EXPECT_LE(ChannelDistance(at(down, 3, 3), ink), 90) << Str(at(down, 3, 3));
+  EXPECT_LE(ChannelDistance(at(down, 0, 5), white), 40) << Str(at(down, 0, 5));
+  // The label: dark pixels right of the marker that the plain map has not.
+  int label_px = 0;
+  for (int dy = -8; dy <= 8; ++dy)
+    for (int dx = 12; dx <= 70; ++dx)
+      label_px += ChannelDistance(at(up, dx, dy), ink) <= 40 ? 1 : 0;
+  EXPECT_GT(label_px, 30);
+  // Outside the frame: nothing drawn.
+  o.currents = {{{500.0, 20.0}, true, "far"}};
+  EXPECT_EQ(RenderHeatmap(f, HeatmapLayer::kIntensity, o).rgb, plain.rgb);
+}
+
 TEST(HeatmapTest, NodesWithoutValueAreGrey) {
   FloorMap f = TestFloor();
   SetRamp(&f, layer::kCoverage, 0.05, 0.05, 0.0);

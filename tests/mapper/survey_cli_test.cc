@@ -3,6 +3,7 @@
 // short simulated survey of the demo building; and a failed solve that must
 // leave the previous map as it was.
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <vector>
@@ -283,6 +284,17 @@ TEST_F(SurveyCliTest, SolveChoosesTheRoughnessByHoldOutOnRequest) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(nlohmann::json::parse(r.out)["solver_settings"]["vertical_currents"][0]["north_m"], 4.0)
       << r.out;
+  // The text of `map show` reads the stored report back into the lines
+  // `map solve` prints: the current with the amperes of the JSON report.
+  r = RunMagmap({"map", "show", db});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const double amps = cur[0]["current_A"].get<double>();
+  char line[128];
+  std::snprintf(line, sizeof line, "vertical current at (20.00, 4.00) m on floor 0: the map holds %.1f A %s",
+                std::abs(amps), amps >= 0.0 ? "up" : "down");
+  EXPECT_NE(r.out.find(line), std::string::npos) << line << "\n" << r.out;
+  EXPECT_NE(r.out.find("  survey 1 '"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("statistics  {"), std::string::npos) << "not the raw JSON: " << r.out;
   std::ofstream(cfg) << "select_roughness: true\nroughness_factor_max: 0.5\n";
   r = RunMagmap({"map", "solve", db, "--config", cfg});
   EXPECT_EQ(r.exit_code, 2);

@@ -224,6 +224,8 @@ TEST_F(StoreCliMapTest, ListAndShow) {
   r = RunMagmap({"map", "show", db_, "--version", "1"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("map version 1 'first'"), std::string::npos) << r.out;
+  // Statistics that are not a map solve's report are shown as stored.
+  EXPECT_NE(r.out.find("statistics  {"), std::string::npos) << r.out;
   r = RunMagmap({"map", "show", db_, "--version", "9"});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("no map version 9"), std::string::npos) << r.err;

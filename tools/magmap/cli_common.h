@@ -2,6 +2,7 @@
 // loader with --model, JSON printing, progress on stderr.
 #pragma once
 
+#include <cmath>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -20,6 +21,9 @@ void WarnIfOutsideValidity(const GeomagneticModel& model, double decimal_year);
 
 // Resolves --date (empty: today, UTC) into a date; InputError when invalid.
 CivilDate DateOrToday(const std::string& iso_date);
+
+// A number for a JSON report: null when not finite (JSON has no NaN).
+inline nlohmann::json JsonNumber(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
 // Prints a JSON value on stdout, one object, pretty with two spaces.
 void PrintJson(const nlohmann::json& j);

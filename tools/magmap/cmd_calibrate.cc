@@ -42,27 +42,25 @@ struct CalibrateArgs {
   bool json = false;
 };
 
-nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
-
 nlohmann::json ReportJson(const DeviceCalibrationResult& r, double expected_field_uT,
                           double expected_inclination_deg) {
   nlohmann::json j = nlohmann::json::parse(DeviceProfileToJson(r.profile));
   if (r.has_mag) {
-    j["residual_rms_pct"] = Num(r.mag.residual_rms_pct);
+    j["residual_rms_pct"] = JsonNumber(r.mag.residual_rms_pct);
     j["model_reduced"] = r.mag.model_reduced;
     j["model_reason"] = r.mag.model_reason;
     j["observability"] = {{"offset", r.mag.observability[0]},
                           {"diagonal", r.mag.observability[1]},
                           {"full", r.mag.observability[2]}};
-    j["fitted_field_uT"] = Num(r.mag.fitted_field_uT);
-    j["magnitude_spread_pct"] = {{"before", Num(r.mag.raw_magnitude_spread_pct)},
-                                 {"after", Num(r.mag.calibrated_magnitude_spread_pct)}};
+    j["fitted_field_uT"] = JsonNumber(r.mag.fitted_field_uT);
+    j["magnitude_spread_pct"] = {{"before", JsonNumber(r.mag.raw_magnitude_spread_pct)},
+                                 {"after", JsonNumber(r.mag.calibrated_magnitude_spread_pct)}};
     j["magnitude_spread_block_pct"] = {
         {"block_samples", kSpreadBlockSamples},
-        {"before", Num(r.mag.raw_magnitude_spread_block_pct)},
-        {"after", Num(r.mag.calibrated_magnitude_spread_block_pct)}};
-    j["magnitude_spread_split_pct"] = {{"noise", Num(r.mag.magnitude_noise_floor_pct)},
-                                       {"slow", Num(r.mag.calibrated_spread_above_noise_pct)}};
+        {"before", JsonNumber(r.mag.raw_magnitude_spread_block_pct)},
+        {"after", JsonNumber(r.mag.calibrated_magnitude_spread_block_pct)}};
+    j["magnitude_spread_split_pct"] = {{"noise", JsonNumber(r.mag.magnitude_noise_floor_pct)},
+                                       {"slow", JsonNumber(r.mag.calibrated_spread_above_noise_pct)}};
     j["mag_samples"] = r.mag.samples;
     nlohmann::json missing = nlohmann::json::array();
     for (const auto& m : r.coverage.missing_sides)
@@ -76,8 +74,8 @@ nlohmann::json ReportJson(const DeviceCalibrationResult& r, double expected_fiel
     j["residual_rms_uT"] = nullptr;
     j["coverage_pct"] = nullptr;
   }
-  j["expected_field_uT"] = Num(expected_field_uT);
-  j["expected_inclination_deg"] = Num(expected_inclination_deg);
+  j["expected_field_uT"] = JsonNumber(expected_field_uT);
+  j["expected_inclination_deg"] = JsonNumber(expected_inclination_deg);
   j["gyro_still_intervals"] = r.gyro.still.size();
   j["gyro_still_time_s"] = r.gyro.still_time_s;
   j["gyro_message"] = r.gyro.message;
@@ -86,11 +84,11 @@ nlohmann::json ReportJson(const DeviceCalibrationResult& r, double expected_fiel
     j["alignment"] = {{"ok", al.ok},
                       {"message", al.message},
                       {"pairs", al.pairs},
-                      {"angle_deg", Num(RadToDeg(al.angle_rad))},
-                      {"std_deg", {Num(RadToDeg(al.std_rad.x())), Num(RadToDeg(al.std_rad.y())),
-                                   Num(RadToDeg(al.std_rad.z()))}},
-                      {"residual_rms_uT", Num(al.residual_rms_uT)},
-                      {"residual_rms_unaligned_uT", Num(al.residual_rms_unaligned_uT)}};
+                      {"angle_deg", JsonNumber(RadToDeg(al.angle_rad))},
+                      {"std_deg", {JsonNumber(RadToDeg(al.std_rad.x())), JsonNumber(RadToDeg(al.std_rad.y())),
+                                   JsonNumber(RadToDeg(al.std_rad.z()))}},
+                      {"residual_rms_uT", JsonNumber(al.residual_rms_uT)},
+                      {"residual_rms_unaligned_uT", JsonNumber(al.residual_rms_unaligned_uT)}};
   }
   if (r.has_swing) {
     j["swing_residual_rms_deg"] = RadToDeg(r.swing.residual_rms_rad);
@@ -99,7 +97,7 @@ nlohmann::json ReportJson(const DeviceCalibrationResult& r, double expected_fiel
   if (r.has_step) {
     j["step_source"] = r.step.source;
     j["steps"] = r.step.steps;
-    j["step_mean_frequency_hz"] = Num(r.step.mean_frequency_hz);
+    j["step_mean_frequency_hz"] = JsonNumber(r.step.mean_frequency_hz);
   }
   return j;
 }

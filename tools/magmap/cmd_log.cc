@@ -75,15 +75,13 @@ void PrintProblemSummary(const SensorLog& log) {
                  log.problems.size() - kMaxProblemsListed);
 }
 
-nlohmann::json Number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
-
 nlohmann::json TimingJson(const StreamTiming& t) {
   return {{"count", t.count},
           {"rate_hz", t.rate_hz},
           {"duration_s", t.duration_s},
-          {"first_t_s", Number(t.first_t_s)},
-          {"last_t_s", Number(t.last_t_s)},
-          {"median_period_s", Number(t.median_period_s)},
+          {"first_t_s", JsonNumber(t.first_t_s)},
+          {"last_t_s", JsonNumber(t.last_t_s)},
+          {"median_period_s", JsonNumber(t.median_period_s)},
           {"gaps", t.gaps},
           {"longest_gap_s", t.longest_gap_s}};
 }
@@ -135,11 +133,11 @@ void RunInfo(const LogArgs& a) {
     for (const Row& r : rows) sensors[r.name] = TimingJson(r.timing);
     sensors["mag"]["calibrated"] = log.mag_calibrated;
     sensors["mag"]["field_uT"] = {
-        {"min", Number(field.min)}, {"median", Number(field.median)}, {"max", Number(field.max)}};
-    sensors["mag_raw"]["field_uT"] = {{"min", Number(raw_field.min)},
-                                      {"median", Number(raw_field.median)},
-                                      {"max", Number(raw_field.max)}};
-    sensors["gnss"]["coverage"] = Number(coverage);
+        {"min", JsonNumber(field.min)}, {"median", JsonNumber(field.median)}, {"max", JsonNumber(field.max)}};
+    sensors["mag_raw"]["field_uT"] = {{"min", JsonNumber(raw_field.min)},
+                                      {"median", JsonNumber(raw_field.median)},
+                                      {"max", JsonNumber(raw_field.max)}};
+    sensors["gnss"]["coverage"] = JsonNumber(coverage);
     sensors["reference"]["with_latlon"] = ref_latlon;
     sensors["reference"]["with_local"] = ref_local;
     sensors["reference"]["floors"] = floors;
@@ -156,7 +154,7 @@ void RunInfo(const LogArgs& a) {
                {"format", log.format},
                {"device", log.device},
                {"axes", AxisConventionName(log.axes)},
-               {"start_unix_s", Number(log.start_unix_s)},
+               {"start_unix_s", JsonNumber(log.start_unix_s)},
                {"start_utc", FormatUtc(log.start_unix_s)},
                {"duration_s", log.Duration_s()},
                {"sensors", sensors},

@@ -17,11 +17,13 @@
 #include <cstdio>
 #include <limits>
 #include <memory>
+#include <optional>
 
 #include <fmt/core.h>
 
 #include "cli_common.h"
 #include "commands.h"
+#include "solve_report.h"
 #include "magmap/navcore/errors.h"
 #include "magmap/navcore/frames.h"
 #include "magmap/navcore/geodesy.h"
@@ -164,7 +166,15 @@ void RunShow(const VersionArgs& a) {
   for (std::int64_t id : r.survey_ids) surveys += (surveys.empty() ? "" : ", ") + std::to_string(id);
   fmt::print("surveys     {}\n", surveys.empty() ? "none" : surveys);
   fmt::print("solver      {}\n", r.solver_settings_json);
-  fmt::print("statistics  {}\n", r.statistics_json);
+  // The solve's report as `map solve` printed it; another writer's
+  // statistics as they are stored (`--json` gives every field).
+  if (const std::optional<MapSolveSummary> report = SolveReportFromJson(ParsedJson(r.statistics_json))) {
+    fmt::print("solve       {} nodes, {} windows ({} samples), {} iterations, {:.2f} s\n", report->nodes,
+               report->windows, report->samples, report->iterations, report->total_time_s);
+    PrintSolveReport(*report);
+  } else {
+    fmt::print("statistics  {}\n", r.statistics_json);
+  }
   for (const FloorMap& f : map.floors) {
     fmt::print("floor {} (height {:.2f} m): {} x {} nodes at {} m from ({}, {}) m\n",
                f.floor_index, f.height_m, f.grid.nx, f.grid.ny, f.grid.spacing_m,

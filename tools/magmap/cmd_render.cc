@@ -10,18 +10,24 @@
 // (a walk navigated without a geographic anchor is written around 0, 0
 // deg). A track with a floor column shows only its points on the rendered
 // floor (the others break the line).
+//
+// The vertical currents the solve was told of (`map solve --config`,
+// vertical_currents) are marked where they pierce the rendered floor, with
+// the current the map holds (its statistics), unless --no-currents.
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <limits>
 #include <map>
 #include <memory>
+#include <optional>
 #include <tuple>
 
 #include <fmt/core.h>
 
 #include "cli_common.h"
 #include "commands.h"
+#include "solve_report.h"
 #include "magmap/mapper/heatmap.h"
 #include "magmap/navcore/errors.h"
 #include "magmap/navcore/geodesy.h"
@@ -45,6 +51,7 @@ struct RenderArgs {
   int floor = kNoFloor;
   std::vector<std::string> tracks;
   bool arrows = false;
+  bool no_currents = false;
   std::string size = "1600x1200";
   std::string range;
   double clip_percentile = 98.0;
@@ -198,6 +205,19 @@ void RunRender(const RenderArgs& a) {
 
   const LocalEnu enu(site.origin);
   opt.tracks = LoadTracks(a.tracks, enu, floor_index);
+  // The vertical currents the map solve was told of, on this floor, with the
+  // current the map holds there (its statistics, `map solve`'s report).
+  if (!a.no_currents) {
+    const nlohmann::json stats = nlohmann::json::parse(record.statistics_json, nullptr, false);
+    if (const std::optional<MapSolveSummary> report = SolveReportFromJson(stats)) {
+      for (const VerticalCurrent& c : report->currents) {
+        if (c.at.floor_index != floor_index) continue;
+        opt.currents.push_back({{c.at.east_m, c.at.north_m},
+                                c.current_A >= 0.0,
+                                std::isfinite(c.current_A) ? fmt::format("{:.1f} A", std::abs(c.current_A)) : "? A"});
+      }
+    }
+  }
   std::string floor_name;
   for (const store::FloorInfo& f : db.ListFloors())
     if (f.index == floor_index) floor_name = f.name;
@@ -235,6 +255,7 @@ void RunRender(const RenderArgs& a) {
                {"nodes", heatmap.nodes},
                {"nodes_without_value", heatmap.nodes_without_value},
                {"tracks", opt.tracks.size()},
+               {"currents", opt.currents.size()},
                {"render_s", heatmap.render_s},
                {"encode_s", files.encode_s},
                {"png_bytes", files.png_bytes}});
@@ -261,6 +282,8 @@ void AddRenderCommand(CLI::App& app) {
   cmd->add_option("--tracks", a->tracks,
                   "Trajectory CSVs to draw over the map (east_m/north_m or lat_deg/lon_deg)");
   cmd->add_flag("--arrows", a->arrows, "Draw arrows of the horizontal field (F_E, F_N)");
+  cmd->add_flag("--no-currents", a->no_currents,
+                "Do not mark the vertical currents the map solve was told of (vertical_currents)");
   cmd->add_option("--size", a->size, "Image size WIDTHxHEIGHT in pixels, legend included")
       ->capture_default_str();
   cmd->add_option("--range", a->range,

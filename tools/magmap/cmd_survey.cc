@@ -18,8 +18,8 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
-#include <set>
 #include <memory>
+#include <set>
 #include <sstream>
 #include <string>
 #include <sys/stat.h>
@@ -30,6 +30,7 @@
 
 #include "cli_common.h"
 #include "commands.h"
+#include "solve_report.h"
 #include "magmap/calib/device_profile.h"
 #include "magmap/mapper/map_solver.h"
 #include "magmap/mapper/survey_track.h"
@@ -43,8 +44,6 @@ namespace magmap::cli {
 namespace {
 
 constexpr const char* kNotesKey = "magmap_survey";
-
-nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
 bool IsRegularFile(const std::string& path) {
   struct stat st {};
@@ -361,77 +360,6 @@ nlohmann::json SettingsJson(const SolveConfig& c) {
           {"heading_sigma_rad", t.heading_sigma_rad}};
 }
 
-nlohmann::json ReportJson(const MapSolveSummary& s) {
-  nlohmann::json tracks = nlohmann::json::array();
-  for (const TrackSolution& t : s.tracks) {
-    nlohmann::json j = {{"survey_id", t.id},
-                        {"name", t.name},
-                        {"frame", MagFrameName(t.frame)},
-                        {"windows", t.windows},
-                        {"samples", t.samples},
-                        {"rms_before_uT", Num(t.rms_before_uT)},
-                        {"rms_after_uT", Num(t.rms_after_uT)},
-                        {"outlier_share", t.outlier_share}};
-    if (t.frame == MagFrame::kBody) {
-      j["heading_observations"] = t.heading_observations;
-      j["heading_offset_deg"] = t.heading_offset_deg;
-      j["heading_residual_rms_deg"] = Num(t.heading_residual_rms_deg);
-      j["mean_gyro_bias_deg_s"] = t.mean_gyro_bias_deg_s;
-      j["gyro_bias_deg_s"] = t.gyro_bias_deg_s;
-      j["knot_t_s"] = t.knot_t_s;
-      j["iron_estimated"] = t.iron_estimated;
-      j["hard_iron_uT"] = {t.hard_iron_uT.x(), t.hard_iron_uT.y(), t.hard_iron_uT.z()};
-      nlohmann::json S = nlohmann::json::array();
-      for (int r = 0; r < 3; ++r) S.push_back({t.soft_iron(r, 0), t.soft_iron(r, 1), t.soft_iron(r, 2)});
-      j["soft_iron"] = S;
-      nlohmann::json episodes = nlohmann::json::array();
-      for (const EpisodeSolution& e : t.episodes)
-        episodes.push_back({{"t_begin_s", e.t_begin_s},
-                            {"t_end_s", e.t_end_s},
-                            {"windows", e.windows},
-                            {"offset_body_uT",
-                             {e.offset_body_uT.x(), e.offset_body_uT.y(), e.offset_body_uT.z()}}});
-      j["episodes"] = episodes;
-    }
-    tracks.push_back(j);
-  }
-  nlohmann::json currents = nlohmann::json::array();
-  for (const VerticalCurrent& c : s.currents)
-    currents.push_back({{"floor", c.at.floor_index},
-                        {"east_m", c.at.east_m},
-                        {"north_m", c.at.north_m},
-                        {"current_A", c.current_A},
-                        {"cells", c.cells}});
-  return {{"success", s.success},
-          {"message", s.message},
-          {"linear_solver", s.linear_solver},
-          {"iterations", s.iterations},
-          {"initial_cost", Num(s.initial_cost)},
-          {"final_cost", Num(s.final_cost)},
-          {"rms_before_uT", Num(s.rms_before_uT)},
-          {"rms_after_uT", Num(s.rms_after_uT)},
-          {"outlier_share", s.outlier_share},
-          {"dropped_windows", s.dropped_windows},
-          {"episodes", s.episodes},
-          {"episode_windows", s.episode_windows},
-          {"curvature_roughness_uT_per_m", Num(s.curvature_roughness_uT_per_m)},
-          {"roughness_candidates_uT_per_m", s.roughness_candidates_uT_per_m},
-          {"roughness_holdout_scores", s.roughness_holdout_scores},
-          {"roughness_note", s.roughness_note},
-          {"currents", currents},
-          {"nodes", s.nodes},
-          {"windows", s.windows},
-          {"samples", s.samples},
-          {"residual_blocks", s.residual_blocks},
-          {"mounting_offset_deg", s.mounting_offset_deg},
-          {"time_s",
-           {{"setup", s.setup_time_s},
-            {"solve", s.solve_time_s},
-            {"layers", s.layers_time_s},
-            {"total", s.total_time_s}}},
-          {"tracks", tracks}};
-}
-
 // The site floors as the track options need them.
 void SetFloorHeights(const std::vector<store::FloorInfo>& floors, TrackOptions* t) {
   t->floor_heights_m.clear();
@@ -580,7 +508,7 @@ void RunImport(const ImportArgs& a) {
                {"samples_without_position", track.stats.no_position},
                {"windows", track.samples.size()},
                {"heading_observations", track.headings.size()},
-               {"mag_noise_uT", Num(track.mag_noise_uT)},
+               {"mag_noise_uT", JsonNumber(track.mag_noise_uT)},
                {"duration_s", log.Duration_s()}});
     return;
   }
@@ -607,36 +535,7 @@ struct SolveArgs {
 void PrintReport(const MapSolveSummary& s, std::int64_t version) {
   fmt::print("map version {}: {} nodes, {} windows ({} samples), {} iterations, {:.2f} s\n",
              version, s.nodes, s.windows, s.samples, s.iterations, s.total_time_s);
-  fmt::print("  residual RMS {:.3f} -> {:.3f} uT per axis; robust-loss outliers {:.1f} %, "
-             "{} windows dropped, {} kept in {} disturbance episodes\n",
-             s.rms_before_uT, s.rms_after_uT, 100.0 * s.outlier_share, s.dropped_windows,
-             s.episode_windows, s.episodes);
-  fmt::print("  solver {}: {}\n", s.linear_solver, s.message);
-  if (!s.roughness_candidates_uT_per_m.empty())
-    fmt::print("  curvature roughness {:.3g} uT/m by hold-out ({} candidates from {:.3g} to "
-               "{:.3g})\n",
-               s.curvature_roughness_uT_per_m, s.roughness_candidates_uT_per_m.size(),
-               *std::min_element(s.roughness_candidates_uT_per_m.begin(),
-                                 s.roughness_candidates_uT_per_m.end()),
-               *std::max_element(s.roughness_candidates_uT_per_m.begin(),
-                                 s.roughness_candidates_uT_per_m.end()));
-  if (!s.roughness_note.empty()) fmt::print("  roughness by hold-out: {}\n", s.roughness_note);
-  for (const VerticalCurrent& c : s.currents)
-    fmt::print("  vertical current at ({:.2f}, {:.2f}) m on floor {}: the map holds {:.1f} A {} "
-               "({} cells without the curl-free term)\n",
-               c.at.east_m, c.at.north_m, c.at.floor_index, std::abs(c.current_A),
-               c.current_A >= 0.0 ? "up" : "down", c.cells);
-  for (const TrackSolution& t : s.tracks) {
-    fmt::print("  survey {} '{}' ({}): {} windows, RMS {:.3f} -> {:.3f} uT, outliers {:.1f} %",
-               t.id, t.name, MagFrameName(t.frame), t.windows, t.rms_before_uT, t.rms_after_uT,
-               100.0 * t.outlier_share);
-    if (t.frame == MagFrame::kBody)
-      fmt::print(", heading offset {:.2f} deg, gyro bias {:.4f} deg/s (mean), hard iron "
-                 "({:.2f}, {:.2f}, {:.2f}) uT{}",
-                 t.heading_offset_deg, t.mean_gyro_bias_deg_s, t.hard_iron_uT.x(),
-                 t.hard_iron_uT.y(), t.hard_iron_uT.z(), t.iron_estimated ? " estimated" : "");
-    fmt::print("\n");
-  }
+  PrintSolveReport(s);
 }
 
 void RunSolve(const SolveArgs& a) {
@@ -714,7 +613,7 @@ void RunSolve(const SolveArgs& a) {
   w.map.origin = site.origin;
   w.label = a.label;
   w.solver_settings_json = SettingsJson(cfg).dump();
-  nlohmann::json report = ReportJson(sol.summary);
+  nlohmann::json report = SolveReportJson(sol.summary);
   report["wmm_field_enu_uT"] = {wmm.x(), wmm.y(), wmm.z()};
   w.statistics_json = report.dump();
   w.survey_ids = used;

@@ -79,6 +79,16 @@ struct HeatmapTrack {
   std::vector<Eigen::Vector2d> points_en_m;
 };
 
+// A point over the map (site ENU, metres) with a label beside it: a vertical
+// current through the floor (the map solve's, `MapSolveSummary::currents`),
+// drawn as the symbol of a current out of the floor (a ring with a dot:
+// upward) or into it (a ring with a cross: downward).
+struct HeatmapCurrentMarker {
+  Eigen::Vector2d at_en_m = Eigen::Vector2d::Zero();
+  bool upward = true;
+  std::string label;  // e.g. "11.1 A"
+};
+
 struct HeatmapOptions {
   int width_px = 1600;  // whole image, legend included
   int height_px = 1200;
@@ -87,6 +97,7 @@ struct HeatmapOptions {
   // Arrows of the horizontal field; the floor needs F_E_uT and F_N_uT.
   bool draw_arrows = false;
   std::vector<HeatmapTrack> tracks;
+  std::vector<HeatmapCurrentMarker> currents;  // outside the frame: not drawn
   // Percentile (of |v| for signed layers) giving the colour limits; in
   // (50, 100]. 100 is the full range.
   double clip_percentile = 98.0;
