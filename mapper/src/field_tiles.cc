@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <mutex>
 #include <thread>
 
@@ -63,6 +64,48 @@ double CellCirculation_uT_m(const GridSpec& g, const std::vector<double>& F, int
   return 0.5 * g.spacing_m *
          ((N(i + 1, j) - N(i, j)) + (N(i + 1, j + 1) - N(i, j + 1)) - (E(i, j + 1) - E(i, j)) -
           (E(i + 1, j + 1) - E(i + 1, j)));
+}
+
+std::vector<HoleCurrent> MeasureHoleCurrents(const GridSpec& g, const std::vector<double>& F,
+                                             const std::vector<Eigen::Vector2d>& holes_en_m,
+                                             double radius_m) {
+  std::vector<HoleCurrent> out(holes_en_m.size());
+  // Only the cells within reach of a hole: its radius plus one cell.
+  const int r = static_cast<int>(std::min(std::ceil(radius_m / g.spacing_m),
+                                          static_cast<double>(std::max(g.nx, g.ny)))) +
+                1;
+  std::vector<char> seen(static_cast<std::size_t>(std::max(0, g.nx - 1)) *
+                             static_cast<std::size_t>(std::max(0, g.ny - 1)),
+                         0);
+  const double half = 0.5 * g.spacing_m;
+  for (const Eigen::Vector2d& h : holes_en_m) {
+    const Eigen::Vector2d gc = g.ToGrid(h);
+    if (!gc.allFinite()) continue;
+    const int ic = static_cast<int>(std::clamp(gc.x(), -1.0 * r, g.nx + 1.0 * r));
+    const int jc = static_cast<int>(std::clamp(gc.y(), -1.0 * r, g.ny + 1.0 * r));
+    for (int j = std::max(0, jc - r); j <= std::min(g.ny - 2, jc + r); ++j)
+      for (int i = std::max(0, ic - r); i <= std::min(g.nx - 2, ic + r); ++i) {
+        char& done = seen[static_cast<std::size_t>(j) * (g.nx - 1) + i];
+        if (done) continue;
+        // The cell's own holes; the nearest (to its centre) takes it.
+        const Eigen::Vector2d centre = g.NodePosition(i, j) + Eigen::Vector2d(half, half);
+        std::size_t best = holes_en_m.size();
+        double best_d = std::numeric_limits<double>::infinity();
+        for (std::size_t k = 0; k < holes_en_m.size(); ++k) {
+          if (!CellInCurlHole(g, i, j, {holes_en_m[k]}, radius_m)) continue;
+          const double d = (holes_en_m[k] - centre).norm();
+          if (d < best_d) {
+            best_d = d;
+            best = k;
+          }
+        }
+        if (best == holes_en_m.size()) continue;
+        done = 1;
+        out[best].current_A += CellCirculation_uT_m(g, F, i, j) / kMu0_uT_m_per_A;
+        ++out[best].cells;
+      }
+  }
+  return out;
 }
 
 namespace {

@@ -23,6 +23,7 @@
 #include <Eigen/Core>
 
 #include "magmap/mapper/map_solver.h"
+#include "magmap/navcore/frames.h"
 #include "magmap/navcore/site_map.h"
 
 namespace magmap::mapper_internal {
@@ -58,6 +59,9 @@ struct FieldTerms {
   int robust_iterations = 6;  // reweighted solves after the plain one
 };
 
+// mu0 in uT m / A.
+inline constexpr double kMu0_uT_m_per_A = 4e-7 * kPi * 1e6;
+
 // Whether cell (i, j) of g (nodes (i, j) .. (i + 1, j + 1)) has no
 // curl-free term: its centre within radius_m of one of the holes (the
 // vertical currents of MapSolverOptions), or a hole inside it or on its
@@ -73,6 +77,20 @@ bool CellInCurlHole(const GridSpec& g, int i, int j, const std::vector<Eigen::Ve
 // is the circulation around their outline (Stokes): mu0 I around a
 // vertical current I.
 double CellCirculation_uT_m(const GridSpec& g, const std::vector<double>& F, int i, int j);
+
+// The current each of the holes (vertical currents on one grid) carries in
+// the field F: the circulation over its cells (CellInCurlHole with its own
+// location) divided by mu0, upward positive. A cell within the radius of
+// two currents counts for the nearer one only (the cell's centre; the
+// first of equals), so overlapping holes split their cells and the total
+// circulation is counted once.
+struct HoleCurrent {
+  double current_A = 0.0;
+  std::size_t cells = 0;
+};
+std::vector<HoleCurrent> MeasureHoleCurrents(const GridSpec& g, const std::vector<double>& F,
+                                             const std::vector<Eigen::Vector2d>& holes_en_m,
+                                             double radius_m);
 
 struct TileOptions {
   int core_nodes = 160;    // core side of a tile (nodes)

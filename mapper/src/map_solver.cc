@@ -424,9 +424,6 @@ mapper_internal::FieldTerms FieldTermsOf(const MapSolverOptions& options,
   return terms;
 }
 
-// mu0 in uT m / A.
-constexpr double kMu0_uT_m_per_A = 4e-7 * kPi * 1e6;
-
 // The declared vertical currents on a floor (MapSolverOptions::vertical_currents).
 std::vector<Eigen::Vector2d> CurlHoles(const FloorState& fl, const MapSolverOptions& options) {
   std::vector<Eigen::Vector2d> holes;
@@ -437,31 +434,23 @@ std::vector<Eigen::Vector2d> CurlHoles(const FloorState& fl, const MapSolverOpti
 
 // The currents the solved map holds: the circulation around each declared
 // current's cells (everywhere else the curl-free term holds it near 0)
-// over mu0.
+// over mu0; overlapping currents split their cells (MeasureHoleCurrents).
 void MeasureVerticalCurrents(const std::vector<FloorState>& floors,
                              const MapSolverOptions& options, MapSolveSummary* sum) {
+  // Per floor, its currents in the options' order (as CurlHoles lists them).
+  std::vector<std::vector<mapper_internal::HoleCurrent>> measured;
+  for (const FloorState& fl : floors)
+    measured.push_back(mapper_internal::MeasureHoleCurrents(fl.spec.grid, fl.F, CurlHoles(fl, options),
+                                                           options.current_radius_m));
+  std::vector<std::size_t> next(floors.size(), 0);
   for (const CurrentLocation& c : options.vertical_currents)
-    for (const FloorState& fl : floors) {
-      if (fl.spec.floor_index != c.floor_index) continue;
-      const GridSpec& g = fl.spec.grid;
-      const std::vector<Eigen::Vector2d> hole = {{c.east_m, c.north_m}};
+    for (std::size_t f = 0; f < floors.size(); ++f) {
+      if (floors[f].spec.floor_index != c.floor_index) continue;
+      const mapper_internal::HoleCurrent& m = measured[f][next[f]++];
       VerticalCurrent v;
       v.at = c;
-      double gamma = 0.0;
-      const Eigen::Vector2d gc = g.ToGrid(hole.front());
-      const int r = static_cast<int>(
-                        std::min(std::ceil(options.current_radius_m / g.spacing_m),
-                                 static_cast<double>(std::max(g.nx, g.ny)))) +
-                    1;
-      for (int j = std::max(0, static_cast<int>(gc.y()) - r);
-           j <= std::min(g.ny - 2, static_cast<int>(gc.y()) + r); ++j)
-        for (int i = std::max(0, static_cast<int>(gc.x()) - r);
-             i <= std::min(g.nx - 2, static_cast<int>(gc.x()) + r); ++i)
-          if (mapper_internal::CellInCurlHole(g, i, j, hole, options.current_radius_m)) {
-            gamma += mapper_internal::CellCirculation_uT_m(g, fl.F, i, j);
-            ++v.cells;
-          }
-      v.current_A = gamma / kMu0_uT_m_per_A;
+      v.current_A = m.current_A;
+      v.cells = m.cells;
       sum->currents.push_back(v);
     }
 }

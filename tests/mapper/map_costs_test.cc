@@ -350,6 +350,48 @@ TEST(VerticalCurrentTest, CellCirculationsAddUpToMu0TimesTheCurrent) {
   EXPECT_NEAR(block(grad, 3, 5, 12), 0.0, 1e-9);
 }
 
+// Two currents 1.5 m apart with 1-m holes: the holes overlap, each shared
+// cell counts for the nearer current, so each reads its own current and no
+// cell (no circulation) is counted twice.
+TEST(VerticalCurrentTest, OverlappingHolesSplitTheirCells) {
+  const GridSpec g = GridSpec::FromExtent(-10.0, -10.0, 10.0, 10.0, 0.5);
+  const Eigen::Vector2d a(-0.6, 0.1), b(0.9, 0.1);
+  const double Ia = 10.0, Ib = -4.0;
+  std::vector<double> F(3 * g.NodeCount());
+  for (std::size_t k = 0; k < g.NodeCount(); ++k) {
+    const Eigen::Vector2d p = g.NodePosition(k);
+    F[3 * k] = 2.0 * p.x() + 3.0 * p.y();  // a curl-free part: grad of x^2 + 3 x y - y^2 / 2
+    F[3 * k + 1] = 3.0 * p.x() - p.y();
+    for (const auto& [at, I] : {std::pair{a, Ia}, std::pair{b, Ib}}) {
+      const Eigen::Vector2d r = p - at;
+      F[3 * k] += -0.2 * I * r.y() / r.squaredNorm();  // mu0 I / (2 pi r), counter-clockwise
+      F[3 * k + 1] += 0.2 * I * r.x() / r.squaredNorm();
+    }
+  }
+  const std::vector<mapper_internal::HoleCurrent> m =
+      mapper_internal::MeasureHoleCurrents(g, F, {a, b}, 1.0);
+  ASSERT_EQ(m.size(), 2u);
+  EXPECT_NEAR(m[0].current_A, Ia, 0.03 * std::abs(Ia));
+  EXPECT_NEAR(m[1].current_A, Ib, 0.03 * std::abs(Ia));
+  std::size_t in_a = 0, in_b = 0, in_union = 0;
+  for (int j = 0; j + 1 < g.ny; ++j)
+    for (int i = 0; i + 1 < g.nx; ++i) {
+      in_a += mapper_internal::CellInCurlHole(g, i, j, {a}, 1.0);
+      in_b += mapper_internal::CellInCurlHole(g, i, j, {b}, 1.0);
+      in_union += mapper_internal::CellInCurlHole(g, i, j, {a, b}, 1.0);
+    }
+  ASSERT_LT(in_union, in_a + in_b);  // the holes do overlap
+  EXPECT_EQ(m[0].cells + m[1].cells, in_union);
+  EXPECT_GT(m[0].cells, 0u);
+  EXPECT_GT(m[1].cells, 0u);
+  // Apart, each has its whole hole; a hole off the grid has none.
+  const std::vector<mapper_internal::HoleCurrent> apart =
+      mapper_internal::MeasureHoleCurrents(g, F, {a, {6.0, 6.0}, {30.0, 0.0}}, 1.0);
+  EXPECT_EQ(apart[0].cells, in_a);
+  EXPECT_NEAR(apart[1].current_A, 0.0, 0.05);
+  EXPECT_EQ(apart[2].cells, 0u);
+}
+
 // The cells without the curl-free term: centre within the radius, or the
 // current on the cell (also on its border: every cell it touches).
 TEST(VerticalCurrentTest, CellsAroundACurrentLoseTheCurlTerm) {
