@@ -7,8 +7,10 @@ target_compile_options(magmap_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshad
 # arithmetic, conversion, bounds and return checks. Its null, alignment,
 # object-size, pointer-overflow and vptr checks instrument every member
 # access and halve the build's speed (g++ 12 -O1: 49 -> 24 s for
-# mag_calibration.cc, 31 -> 21 s for pdr_ekf.cc); AddressSanitizer still
-# reports a null or wild dereference and every access out of bounds.
+# mag_calibration.cc, 31 -> 21 s for pdr_ekf.cc). What is given up: a
+# misaligned access, a member call through a null `this` that reads
+# nothing, a bad downcast. AddressSanitizer still reports a null or wild
+# dereference and every access out of bounds.
 if(MAGMAP_SANITIZE)
   target_compile_options(magmap_warnings INTERFACE -fsanitize=address,undefined
                          -fno-sanitize=null,alignment,object-size,pointer-overflow,vptr

@@ -42,19 +42,27 @@ double RobustCostOf(RobustLoss loss, double scale, double s) {
   return s;
 }
 
+namespace {
+
+// Whether h lies in cell (i, j) or on its border: closed, with a margin of
+// rounding, so a current on a node or an edge frees every cell it touches.
+bool OnCell(const GridSpec& g, int i, int j, const Eigen::Vector2d& h) {
+  const Eigen::Vector2d d = h - g.NodePosition(i, j);
+  const double eps = 1e-9 * g.spacing_m;
+  return d.x() >= -eps && d.y() >= -eps && d.x() <= g.spacing_m + eps && d.y() <= g.spacing_m + eps;
+}
+
+Eigen::Vector2d CellCentre(const GridSpec& g, int i, int j) {
+  return g.NodePosition(i, j) + Eigen::Vector2d(0.5 * g.spacing_m, 0.5 * g.spacing_m);
+}
+
+}  // namespace
+
 bool CellInCurlHole(const GridSpec& g, int i, int j, const std::vector<Eigen::Vector2d>& holes_en_m,
                     double radius_m) {
-  const Eigen::Vector2d c0 = g.NodePosition(i, j);
-  const Eigen::Vector2d centre = c0 + Eigen::Vector2d(0.5 * g.spacing_m, 0.5 * g.spacing_m);
-  for (const Eigen::Vector2d& h : holes_en_m) {
-    if ((h - centre).norm() <= radius_m) return true;
-    // Closed (with a margin of rounding): a current on a node or an edge
-    // frees every cell it touches.
-    const Eigen::Vector2d d = h - c0;
-    const double eps = 1e-9 * g.spacing_m;
-    if (d.x() >= -eps && d.y() >= -eps && d.x() <= g.spacing_m + eps && d.y() <= g.spacing_m + eps)
-      return true;
-  }
+  const Eigen::Vector2d centre = CellCentre(g, i, j);
+  for (const Eigen::Vector2d& h : holes_en_m)
+    if ((h - centre).norm() <= radius_m || OnCell(g, i, j, h)) return true;
   return false;
 }
 
@@ -70,14 +78,12 @@ std::vector<HoleCurrent> MeasureHoleCurrents(const GridSpec& g, const std::vecto
                                              const std::vector<Eigen::Vector2d>& holes_en_m,
                                              double radius_m) {
   std::vector<HoleCurrent> out(holes_en_m.size());
+  if (g.nx < 2 || g.ny < 2) return out;
   // Only the cells within reach of a hole: its radius plus one cell.
   const int r = static_cast<int>(std::min(std::ceil(radius_m / g.spacing_m),
                                           static_cast<double>(std::max(g.nx, g.ny)))) +
                 1;
-  std::vector<char> seen(static_cast<std::size_t>(std::max(0, g.nx - 1)) *
-                             static_cast<std::size_t>(std::max(0, g.ny - 1)),
-                         0);
-  const double half = 0.5 * g.spacing_m;
+  std::vector<char> seen(static_cast<std::size_t>(g.nx - 1) * static_cast<std::size_t>(g.ny - 1), 0);
   for (const Eigen::Vector2d& h : holes_en_m) {
     const Eigen::Vector2d gc = g.ToGrid(h);
     if (!gc.allFinite()) continue;
@@ -87,20 +93,24 @@ std::vector<HoleCurrent> MeasureHoleCurrents(const GridSpec& g, const std::vecto
       for (int i = std::max(0, ic - r); i <= std::min(g.nx - 2, ic + r); ++i) {
         char& done = seen[static_cast<std::size_t>(j) * (g.nx - 1) + i];
         if (done) continue;
-        // The cell's own holes; the nearest (to its centre) takes it.
-        const Eigen::Vector2d centre = g.NodePosition(i, j) + Eigen::Vector2d(half, half);
+        done = 1;
+        // The cell's holes (CellInCurlHole's rule): a current in or on the
+        // cell takes it first, else the one nearest to its centre.
+        const Eigen::Vector2d centre = CellCentre(g, i, j);
         std::size_t best = holes_en_m.size();
         double best_d = std::numeric_limits<double>::infinity();
+        bool best_on = false;
         for (std::size_t k = 0; k < holes_en_m.size(); ++k) {
-          if (!CellInCurlHole(g, i, j, {holes_en_m[k]}, radius_m)) continue;
+          const bool on = OnCell(g, i, j, holes_en_m[k]);
           const double d = (holes_en_m[k] - centre).norm();
-          if (d < best_d) {
-            best_d = d;
+          if (!on && !(d <= radius_m)) continue;
+          if ((on && !best_on) || (on == best_on && d < best_d)) {
             best = k;
+            best_d = d;
+            best_on = on;
           }
         }
         if (best == holes_en_m.size()) continue;
-        done = 1;
         out[best].current_A += CellCirculation_uT_m(g, F, i, j) / kMu0_uT_m_per_A;
         ++out[best].cells;
       }

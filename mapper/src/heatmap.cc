@@ -458,16 +458,20 @@ void DrawCurrents(Figure& fig, const std::vector<HeatmapCurrentMarker>& currents
     const cv::Point c = SubPixel(p);
     cv::circle(roi, c, (r + casing / 2) << kShift, Color(kWhite), -1, cv::LINE_AA, kShift);
     cv::circle(roi, c, r << kShift, Color(kInk), th, cv::LINE_AA, kShift);
-    if (m.upward) {
+    if (m.current_A > 0.0) {
       cv::circle(roi, c, std::max(1, r / 3) << kShift, Color(kInk), -1, cv::LINE_AA, kShift);
-    } else {
+    } else if (m.current_A < 0.0) {
       const int d = static_cast<int>(std::lround(0.6 * r)) << kShift;
       cv::line(roi, {c.x - d, c.y - d}, {c.x + d, c.y + d}, Color(kInk), th, cv::LINE_AA, kShift);
       cv::line(roi, {c.x - d, c.y + d}, {c.x + d, c.y - d}, Color(kInk), th, cv::LINE_AA, kShift);
     }
     if (m.label.empty()) continue;
-    // In the frame's pixels: a label that would run past the frame is cut there.
-    const cv::Point org(Px(p.x()) + r + L.gap / 2, Px(p.y()) + CapHeight(L.tick) / 2);
+    // In the frame's pixels, right of the ring, or left of it where the
+    // frame ends first (what still runs past the frame is cut there).
+    const int w = TextWidth(m.label, L.tick);
+    int x = Px(p.x()) + r + L.gap / 2;
+    if (x + w > h.map_px.width) x = std::max(0, Px(p.x()) - r - L.gap / 2 - w);
+    const cv::Point org(x, Px(p.y()) + CapHeight(L.tick) / 2);
     Font halo = L.tick;
     halo.thickness += 2 * std::max(1, Px(1.2 * L.u));
     DrawText(roi, m.label, org, halo, kWhite);

@@ -207,6 +207,29 @@ TEST_F(RenderCliTest, MarksTheVerticalCurrentsOfTheSolveReport) {
   EXPECT_TRUE(dark(at(png, 10.0, 10.0))) << at(png, 10.0, 10.0);  // the cross's centre
   EXPECT_FALSE(dark(at(plain, 10.0, 10.0))) << at(plain, 10.0, 10.0);
   EXPECT_EQ(at(png, 30.0, 10.0), at(plain, 30.0, 10.0));  // floor 1's current
+
+  // Statistics that look like a report but are not one (a negative count,
+  // currents that are no list, a string for a number): no markers, and
+  // `map show` prints them as stored; neither fails.
+  for (const char* bad : {R"({"nodes": -3, "windows": 1, "tracks": [], "currents": []})",
+                          R"({"nodes": 3, "windows": 1, "tracks": [], "currents": {"floor": 0}})",
+                          R"({"nodes": 3, "windows": 1, "tracks": [], "currents": [{"east_m": "x"}]})",
+                          R"({"nodes": 3, "windows": 1, "tracks": [1e300]})"}) {
+    {
+      store::SiteDatabase db = store::SiteDatabase::Open(db_);
+      store::MapWrite w;
+      w.map = db.LoadMap(1);
+      w.statistics_json = bad;
+      ASSERT_GT(db.WriteMap(w), 2);
+    }
+    r = RunMagmap({"render", db_, "--layer", "intensity", "--size", "600x400", "--out", dir_.File("bad.png"),
+                   "--json"});
+    ASSERT_EQ(r.exit_code, 0) << bad << "\n" << r.err;
+    EXPECT_EQ(nlohmann::json::parse(r.out)["currents"], 0) << bad;
+    r = RunMagmap({"map", "show", db_});
+    ASSERT_EQ(r.exit_code, 0) << bad << "\n" << r.err;
+    EXPECT_NE(r.out.find("statistics  {"), std::string::npos) << bad << "\n" << r.out;
+  }
 }
 
 TEST_F(RenderCliTest, BadInputGivesOneLineAndNoPng) {

@@ -318,7 +318,7 @@ TEST(HeatmapTest, CurrentMarkersAreDrawnWhereTheCurrentIs) {
   FloorMap f = TestFloor();
   SetRamp(&f, layer::kIntensity, 0.1, 0.0, 45.0);
   HeatmapOptions o = Options(1200, 900);
-  o.currents = {{{20.0, 20.0}, true, "11.1 A"}, {{40.0, 20.0}, false, "3.0 A"}};
+  o.currents = {{{20.0, 20.0}, 11.1, "11.1 A"}, {{40.0, 20.0}, -3.0, "3.0 A"}, {{30.0, 30.0}, NAN, "? A"}};
   const Heatmap hm = RenderHeatmap(f, HeatmapLayer::kIntensity, o);
   const Heatmap plain = RenderHeatmap(f, HeatmapLayer::kIntensity, Options(1200, 900));
   const Rgb ink{33, 33, 33}, white{255, 255, 255};
@@ -334,15 +334,30 @@ TEST(HeatmapTest, CurrentMarkersAreDrawnWhereTheCurrentIs) {
   EXPECT_LE(ChannelDistance(at(down, 0, 0), ink), 40) << Str(at(down, 0, 0));   // the cross
   EXPECT_LE(ChannelDistance(at(down, 3, 3), ink), 90) << Str(at(down, 3, 3));
   EXPECT_LE(ChannelDistance(at(down, 0, 5), white), 40) << Str(at(down, 0, 5));
+  // Of unknown sense: the ring alone, white inside.
+  const Eigen::Vector2d unknown(30.0, 30.0);
+  EXPECT_LE(ChannelDistance(at(unknown, 0, 0), white), 40) << Str(at(unknown, 0, 0));
+  EXPECT_LE(ChannelDistance(at(unknown, 8, 0), ink), 90) << Str(at(unknown, 8, 0));
   // The label: dark pixels right of the marker that the plain map has not.
   int label_px = 0;
   for (int dy = -8; dy <= 8; ++dy)
     for (int dx = 12; dx <= 70; ++dx)
       label_px += ChannelDistance(at(up, dx, dy), ink) <= 40 ? 1 : 0;
   EXPECT_GT(label_px, 30);
-  // Outside the frame: nothing drawn.
-  o.currents = {{{500.0, 20.0}, true, "far"}};
+  // Outside the frame or not finite: nothing drawn.
+  o.currents = {{{500.0, 20.0}, 1.0, "far"}, {{NAN, 20.0}, 1.0, "nan"}};
   EXPECT_EQ(RenderHeatmap(f, HeatmapLayer::kIntensity, o).rgb, plain.rgb);
+  // Near the frame's right edge the label goes left of the ring.
+  o.currents = {{{64.0, 20.0}, 11.1, "11.1 A"}};
+  const Heatmap edge = RenderHeatmap(f, HeatmapLayer::kIntensity, o);
+  const Eigen::Vector2d e = edge.ToPixel({64.0, 20.0});
+  int left_px = 0;
+  for (int dy = -8; dy <= 8; ++dy)
+    for (int dx = -70; dx <= -12; ++dx) {
+      const int x = static_cast<int>(std::lround(e.x())) + dx, y = static_cast<int>(std::lround(e.y())) + dy;
+      left_px += ChannelDistance(edge.At(x, y), ink) <= 40 ? 1 : 0;
+    }
+  EXPECT_GT(left_px, 30);
 }
 
 TEST(HeatmapTest, NodesWithoutValueAreGrey) {

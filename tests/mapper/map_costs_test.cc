@@ -350,12 +350,14 @@ TEST(VerticalCurrentTest, CellCirculationsAddUpToMu0TimesTheCurrent) {
   EXPECT_NEAR(block(grad, 3, 5, 12), 0.0, 1e-9);
 }
 
-// Two currents 1.5 m apart with 1-m holes: the holes overlap, each shared
-// cell counts for the nearer current, so each reads its own current and no
-// cell (no circulation) is counted twice.
+// Two currents 0.85 m apart with 1-m holes: each lies in the other's hole.
+// Each shared cell counts for the current on it, else the nearer one, so
+// each reads its own current (counting every cell of its hole, b would read
+// 5.4 A; giving a shared cell to the first listed, 9.5 and -3.5 A) and no
+// cell (no circulation) is counted twice, whatever the order.
 TEST(VerticalCurrentTest, OverlappingHolesSplitTheirCells) {
   const GridSpec g = GridSpec::FromExtent(-10.0, -10.0, 10.0, 10.0, 0.5);
-  const Eigen::Vector2d a(-0.6, 0.1), b(0.9, 0.1);
+  const Eigen::Vector2d a(-0.3, 0.1), b(0.55, 0.1);
   const double Ia = 10.0, Ib = -4.0;
   std::vector<double> F(3 * g.NodeCount());
   for (std::size_t k = 0; k < g.NodeCount(); ++k) {
@@ -384,6 +386,10 @@ TEST(VerticalCurrentTest, OverlappingHolesSplitTheirCells) {
   EXPECT_EQ(m[0].cells + m[1].cells, in_union);
   EXPECT_GT(m[0].cells, 0u);
   EXPECT_GT(m[1].cells, 0u);
+  const std::vector<mapper_internal::HoleCurrent> swapped =
+      mapper_internal::MeasureHoleCurrents(g, F, {b, a}, 1.0);
+  EXPECT_NEAR(swapped[0].current_A, m[1].current_A, 1e-9);
+  EXPECT_EQ(swapped[1].cells, m[0].cells);
   // Apart, each has its whole hole; a hole off the grid has none.
   const std::vector<mapper_internal::HoleCurrent> apart =
       mapper_internal::MeasureHoleCurrents(g, F, {a, {6.0, 6.0}, {30.0, 0.0}}, 1.0);

@@ -245,8 +245,7 @@ void RunNavigate(const NavigateArgs& a) {
                         {"mean_correction_m", match->mean_correction_m},
                         {"updates_gated", match->updates_gated},
                         // NaN (no update on the map) is written as null.
-                        {"median_nis", std::isfinite(match->median_nis) ? nlohmann::json(match->median_nis)
-                                                                        : nlohmann::json(nullptr)},
+                        {"median_nis", JsonNumber(match->median_nis)},
                         {"fell_back", match->fell_back},
                         {"map_variance_scale", match->map_variance_scale},
                         {"message", match->message}};

@@ -213,7 +213,7 @@ void RunRender(const RenderArgs& a) {
       for (const VerticalCurrent& c : report->currents) {
         if (c.at.floor_index != floor_index) continue;
         opt.currents.push_back({{c.at.east_m, c.at.north_m},
-                                c.current_A >= 0.0,
+                                c.current_A,
                                 std::isfinite(c.current_A) ? fmt::format("{:.1f} A", std::abs(c.current_A)) : "? A"});
       }
     }

@@ -1,7 +1,11 @@
+// The map solve report: the statistics JSON of a map version and its text
+// (solve_report.h).
 #include "solve_report.h"
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -14,25 +18,102 @@
 namespace magmap::cli {
 namespace {
 
+// The reader's refusal: SolveReportFromJson turns it into nullopt.
+struct NotAReport : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
 
-// A number member: NaN when absent or null; throws on another type.
+// A number member: NaN when absent or null; another type is no report.
 double NumberAt(const nlohmann::json& j, const char* key) {
   const auto it = j.find(key);
   if (it == j.end() || it->is_null()) return NAN;
+  if (!it->is_number()) throw NotAReport(key);
   return it->get<double>();
 }
 
-template <typename T>
-T ValueAt(const nlohmann::json& j, const char* key, T fallback) {
+// A count member: 0 when absent; a negative, fractional or non-number
+// value is no report (nlohmann's get<size_t> would wrap or overflow).
+std::size_t CountAt(const nlohmann::json& j, const char* key) {
   const auto it = j.find(key);
-  return it == j.end() || it->is_null() ? fallback : it->get<T>();
+  if (it == j.end() || it->is_null()) return 0;
+  if (!it->is_number_unsigned()) throw NotAReport(key);
+  return it->get<std::size_t>();
+}
+
+// An integer member (a floor index, an iteration count) within int.
+int IntAt(const nlohmann::json& j, const char* key, int fallback) {
+  const auto it = j.find(key);
+  if (it == j.end() || it->is_null()) return fallback;
+  if (!it->is_number_integer()) throw NotAReport(key);
+  const std::int64_t v = it->get<std::int64_t>();
+  if (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max()) throw NotAReport(key);
+  return static_cast<int>(v);
+}
+
+std::string TextAt(const nlohmann::json& j, const char* key) {
+  const auto it = j.find(key);
+  if (it == j.end() || it->is_null()) return "";
+  if (!it->is_string()) throw NotAReport(key);
+  return it->get<std::string>();
+}
+
+bool FlagAt(const nlohmann::json& j, const char* key) {
+  const auto it = j.find(key);
+  if (it == j.end() || it->is_null()) return false;
+  if (!it->is_boolean()) throw NotAReport(key);
+  return it->get<bool>();
+}
+
+// An array member (empty when absent); anything else is no report.
+const nlohmann::json& ArrayAt(const nlohmann::json& j, const char* key) {
+  static const nlohmann::json kEmpty = nlohmann::json::array();
+  const auto it = j.find(key);
+  if (it == j.end() || it->is_null()) return kEmpty;
+  if (!it->is_array()) throw NotAReport(key);
+  return *it;
+}
+
+// An object member (empty when absent), or an element of an array.
+const nlohmann::json& ObjectAt(const nlohmann::json& j, const char* key) {
+  static const nlohmann::json kEmpty = nlohmann::json::object();
+  const auto it = j.find(key);
+  if (it == j.end() || it->is_null()) return kEmpty;
+  if (!it->is_object()) throw NotAReport(key);
+  return *it;
+}
+const nlohmann::json& AsObject(const nlohmann::json& e, const char* what) {
+  if (!e.is_object()) throw NotAReport(what);
+  return e;
+}
+
+// Numbers of an array member, null as NaN.
+std::vector<double> NumbersAt(const nlohmann::json& j, const char* key) {
+  std::vector<double> v;
+  for (const nlohmann::json& x : ArrayAt(j, key)) {
+    if (x.is_null()) {
+      v.push_back(NAN);
+    } else if (x.is_number()) {
+      v.push_back(x.get<double>());
+    } else {
+      throw NotAReport(key);
+    }
+  }
+  return v;
 }
 
 Eigen::Vector3d VectorAt(const nlohmann::json& j, const char* key) {
-  const std::vector<double> v = ValueAt<std::vector<double>>(j, key, {0.0, 0.0, 0.0});
-  if (v.size() != 3) throw std::invalid_argument(std::string(key) + " is not a 3-vector");
+  if (!j.contains(key)) return Eigen::Vector3d::Zero();
+  const std::vector<double> v = NumbersAt(j, key);
+  if (v.size() != 3) throw NotAReport(key);
   return {v[0], v[1], v[2]};
 }
+
+nlohmann::json Numbers(const std::vector<double>& v) {
+  nlohmann::json a = nlohmann::json::array();
+  for (double x : v) a.push_back(JsonNumber(x));
+  return a;
+}
+nlohmann::json Numbers(const Eigen::Vector3d& v) { return Numbers(std::vector<double>{v.x(), v.y(), v.z()}); }
 
 }  // namespace
 
@@ -46,26 +127,25 @@ nlohmann::json SolveReportJson(const MapSolveSummary& s) {
                         {"samples", t.samples},
                         {"rms_before_uT", JsonNumber(t.rms_before_uT)},
                         {"rms_after_uT", JsonNumber(t.rms_after_uT)},
-                        {"outlier_share", t.outlier_share}};
+                        {"outlier_share", JsonNumber(t.outlier_share)}};
     if (t.frame == MagFrame::kBody) {
       j["heading_observations"] = t.heading_observations;
-      j["heading_offset_deg"] = t.heading_offset_deg;
+      j["heading_offset_deg"] = JsonNumber(t.heading_offset_deg);
       j["heading_residual_rms_deg"] = JsonNumber(t.heading_residual_rms_deg);
-      j["mean_gyro_bias_deg_s"] = t.mean_gyro_bias_deg_s;
-      j["gyro_bias_deg_s"] = t.gyro_bias_deg_s;
-      j["knot_t_s"] = t.knot_t_s;
+      j["mean_gyro_bias_deg_s"] = JsonNumber(t.mean_gyro_bias_deg_s);
+      j["gyro_bias_deg_s"] = Numbers(t.gyro_bias_deg_s);
+      j["knot_t_s"] = Numbers(t.knot_t_s);
       j["iron_estimated"] = t.iron_estimated;
-      j["hard_iron_uT"] = {t.hard_iron_uT.x(), t.hard_iron_uT.y(), t.hard_iron_uT.z()};
+      j["hard_iron_uT"] = Numbers(t.hard_iron_uT);
       nlohmann::json S = nlohmann::json::array();
-      for (int r = 0; r < 3; ++r) S.push_back({t.soft_iron(r, 0), t.soft_iron(r, 1), t.soft_iron(r, 2)});
+      for (int r = 0; r < 3; ++r) S.push_back(Numbers(Eigen::Vector3d(t.soft_iron.row(r).transpose())));
       j["soft_iron"] = S;
       nlohmann::json episodes = nlohmann::json::array();
       for (const EpisodeSolution& e : t.episodes)
-        episodes.push_back({{"t_begin_s", e.t_begin_s},
-                            {"t_end_s", e.t_end_s},
+        episodes.push_back({{"t_begin_s", JsonNumber(e.t_begin_s)},
+                            {"t_end_s", JsonNumber(e.t_end_s)},
                             {"windows", e.windows},
-                            {"offset_body_uT",
-                             {e.offset_body_uT.x(), e.offset_body_uT.y(), e.offset_body_uT.z()}}});
+                            {"offset_body_uT", Numbers(e.offset_body_uT)}});
       j["episodes"] = episodes;
     }
     tracks.push_back(j);
@@ -73,9 +153,9 @@ nlohmann::json SolveReportJson(const MapSolveSummary& s) {
   nlohmann::json currents = nlohmann::json::array();
   for (const VerticalCurrent& c : s.currents)
     currents.push_back({{"floor", c.at.floor_index},
-                        {"east_m", c.at.east_m},
-                        {"north_m", c.at.north_m},
-                        {"current_A", c.current_A},
+                        {"east_m", JsonNumber(c.at.east_m)},
+                        {"north_m", JsonNumber(c.at.north_m)},
+                        {"current_A", JsonNumber(c.current_A)},
                         {"cells", c.cells}});
   return {{"success", s.success},
           {"message", s.message},
@@ -85,25 +165,25 @@ nlohmann::json SolveReportJson(const MapSolveSummary& s) {
           {"final_cost", JsonNumber(s.final_cost)},
           {"rms_before_uT", JsonNumber(s.rms_before_uT)},
           {"rms_after_uT", JsonNumber(s.rms_after_uT)},
-          {"outlier_share", s.outlier_share},
+          {"outlier_share", JsonNumber(s.outlier_share)},
           {"dropped_windows", s.dropped_windows},
           {"episodes", s.episodes},
           {"episode_windows", s.episode_windows},
           {"curvature_roughness_uT_per_m", JsonNumber(s.curvature_roughness_uT_per_m)},
-          {"roughness_candidates_uT_per_m", s.roughness_candidates_uT_per_m},
-          {"roughness_holdout_scores", s.roughness_holdout_scores},
+          {"roughness_candidates_uT_per_m", Numbers(s.roughness_candidates_uT_per_m)},
+          {"roughness_holdout_scores", Numbers(s.roughness_holdout_scores)},
           {"roughness_note", s.roughness_note},
           {"currents", currents},
           {"nodes", s.nodes},
           {"windows", s.windows},
           {"samples", s.samples},
           {"residual_blocks", s.residual_blocks},
-          {"mounting_offset_deg", s.mounting_offset_deg},
+          {"mounting_offset_deg", JsonNumber(s.mounting_offset_deg)},
           {"time_s",
-           {{"setup", s.setup_time_s},
-            {"solve", s.solve_time_s},
-            {"layers", s.layers_time_s},
-            {"total", s.total_time_s}}},
+           {{"setup", JsonNumber(s.setup_time_s)},
+            {"solve", JsonNumber(s.solve_time_s)},
+            {"layers", JsonNumber(s.layers_time_s)},
+            {"total", JsonNumber(s.total_time_s)}}},
           {"tracks", tracks}};
 }
 
@@ -113,72 +193,76 @@ std::optional<MapSolveSummary> SolveReportFromJson(const nlohmann::json& j) {
     return std::nullopt;
   try {
     MapSolveSummary s;
-    s.success = ValueAt(j, "success", false);
-    s.message = ValueAt<std::string>(j, "message", "");
-    s.linear_solver = ValueAt<std::string>(j, "linear_solver", "");
-    s.iterations = ValueAt(j, "iterations", 0);
+    s.success = FlagAt(j, "success");
+    s.message = TextAt(j, "message");
+    s.linear_solver = TextAt(j, "linear_solver");
+    s.iterations = IntAt(j, "iterations", 0);
     s.initial_cost = NumberAt(j, "initial_cost");
     s.final_cost = NumberAt(j, "final_cost");
     s.rms_before_uT = NumberAt(j, "rms_before_uT");
     s.rms_after_uT = NumberAt(j, "rms_after_uT");
-    s.outlier_share = ValueAt(j, "outlier_share", 0.0);
-    s.dropped_windows = ValueAt<std::size_t>(j, "dropped_windows", 0);
-    s.episodes = ValueAt<std::size_t>(j, "episodes", 0);
-    s.episode_windows = ValueAt<std::size_t>(j, "episode_windows", 0);
+    s.outlier_share = NumberAt(j, "outlier_share");
+    s.dropped_windows = CountAt(j, "dropped_windows");
+    s.episodes = CountAt(j, "episodes");
+    s.episode_windows = CountAt(j, "episode_windows");
     s.curvature_roughness_uT_per_m = NumberAt(j, "curvature_roughness_uT_per_m");
-    s.roughness_candidates_uT_per_m = ValueAt<std::vector<double>>(j, "roughness_candidates_uT_per_m", {});
-    s.roughness_holdout_scores = ValueAt<std::vector<double>>(j, "roughness_holdout_scores", {});
-    s.roughness_note = ValueAt<std::string>(j, "roughness_note", "");
-    for (const nlohmann::json& c : ValueAt(j, "currents", nlohmann::json::array())) {
+    s.roughness_candidates_uT_per_m = NumbersAt(j, "roughness_candidates_uT_per_m");
+    s.roughness_holdout_scores = NumbersAt(j, "roughness_holdout_scores");
+    s.roughness_note = TextAt(j, "roughness_note");
+    for (const nlohmann::json& e : ArrayAt(j, "currents")) {
+      const nlohmann::json& c = AsObject(e, "currents");
       VerticalCurrent v;
-      v.at.floor_index = ValueAt(c, "floor", 0);
+      v.at.floor_index = IntAt(c, "floor", 0);
       v.at.east_m = NumberAt(c, "east_m");
       v.at.north_m = NumberAt(c, "north_m");
       v.current_A = NumberAt(c, "current_A");
-      v.cells = ValueAt<std::size_t>(c, "cells", 0);
+      v.cells = CountAt(c, "cells");
       s.currents.push_back(v);
     }
-    s.nodes = ValueAt<std::size_t>(j, "nodes", 0);
-    s.windows = ValueAt<std::size_t>(j, "windows", 0);
-    s.samples = ValueAt<std::size_t>(j, "samples", 0);
-    s.residual_blocks = ValueAt<std::size_t>(j, "residual_blocks", 0);
-    s.mounting_offset_deg = ValueAt(j, "mounting_offset_deg", 0.0);
-    const nlohmann::json time = ValueAt(j, "time_s", nlohmann::json::object());
-    s.setup_time_s = ValueAt(time, "setup", 0.0);
-    s.solve_time_s = ValueAt(time, "solve", 0.0);
-    s.layers_time_s = ValueAt(time, "layers", 0.0);
-    s.total_time_s = ValueAt(time, "total", 0.0);
-    for (const nlohmann::json& tj : j.at("tracks")) {
+    s.nodes = CountAt(j, "nodes");
+    s.windows = CountAt(j, "windows");
+    s.samples = CountAt(j, "samples");
+    s.residual_blocks = CountAt(j, "residual_blocks");
+    s.mounting_offset_deg = NumberAt(j, "mounting_offset_deg");
+    const nlohmann::json& time = ObjectAt(j, "time_s");
+    s.setup_time_s = NumberAt(time, "setup");
+    s.solve_time_s = NumberAt(time, "solve");
+    s.layers_time_s = NumberAt(time, "layers");
+    s.total_time_s = NumberAt(time, "total");
+    for (const nlohmann::json& e : ArrayAt(j, "tracks")) {
+      const nlohmann::json& tj = AsObject(e, "tracks");
       TrackSolution t;
-      t.id = ValueAt<std::int64_t>(tj, "survey_id", 0);
-      t.name = ValueAt<std::string>(tj, "name", "");
-      const std::string frame = ValueAt<std::string>(tj, "frame", "body");
-      t.frame = frame == "world" ? MagFrame::kWorld : MagFrame::kBody;
-      t.windows = ValueAt<std::size_t>(tj, "windows", 0);
-      t.samples = ValueAt<std::size_t>(tj, "samples", 0);
+      const auto id = tj.find("survey_id");
+      if (id != tj.end() && !id->is_number_integer()) throw NotAReport("survey_id");
+      t.id = id == tj.end() ? 0 : id->get<std::int64_t>();
+      t.name = TextAt(tj, "name");
+      t.frame = TextAt(tj, "frame") == "world" ? MagFrame::kWorld : MagFrame::kBody;
+      t.windows = CountAt(tj, "windows");
+      t.samples = CountAt(tj, "samples");
       t.rms_before_uT = NumberAt(tj, "rms_before_uT");
       t.rms_after_uT = NumberAt(tj, "rms_after_uT");
-      t.outlier_share = ValueAt(tj, "outlier_share", 0.0);
+      t.outlier_share = NumberAt(tj, "outlier_share");
       if (t.frame == MagFrame::kBody) {
-        t.heading_observations = ValueAt<std::size_t>(tj, "heading_observations", 0);
-        t.heading_offset_deg = ValueAt(tj, "heading_offset_deg", 0.0);
+        t.heading_observations = CountAt(tj, "heading_observations");
+        t.heading_offset_deg = NumberAt(tj, "heading_offset_deg");
         t.heading_residual_rms_deg = NumberAt(tj, "heading_residual_rms_deg");
-        t.mean_gyro_bias_deg_s = ValueAt(tj, "mean_gyro_bias_deg_s", 0.0);
-        t.iron_estimated = ValueAt(tj, "iron_estimated", false);
+        t.mean_gyro_bias_deg_s = NumberAt(tj, "mean_gyro_bias_deg_s");
+        t.iron_estimated = FlagAt(tj, "iron_estimated");
         t.hard_iron_uT = VectorAt(tj, "hard_iron_uT");
-        for (const nlohmann::json& e : ValueAt(tj, "episodes", nlohmann::json::array())) {
+        for (const nlohmann::json& ee : ArrayAt(tj, "episodes")) {
+          const nlohmann::json& ej = AsObject(ee, "episodes");
           EpisodeSolution ep;
-          ep.t_begin_s = ValueAt(e, "t_begin_s", 0.0);
-          ep.t_end_s = ValueAt(e, "t_end_s", 0.0);
-          ep.windows = ValueAt<std::size_t>(e, "windows", 0);
-          ep.offset_body_uT = VectorAt(e, "offset_body_uT");
+          ep.t_begin_s = NumberAt(ej, "t_begin_s");
+          ep.t_end_s = NumberAt(ej, "t_end_s");
+          ep.windows = CountAt(ej, "windows");
+          ep.offset_body_uT = VectorAt(ej, "offset_body_uT");
           t.episodes.push_back(ep);
         }
       }
       s.tracks.push_back(std::move(t));
     }
     return s;
-  } catch (const std::exception&) {  // nlohmann's type errors, the 3-vector check
+  } catch (const std::exception&) {  // NotAReport; nlohmann's errors
     return std::nullopt;
   }
 }

@@ -16,8 +16,8 @@ nlohmann::json SolveReportJson(const MapSolveSummary& s);
 
 // The report back from its JSON: nullopt when `j` is not one (a map written
 // by another tool, a field of the wrong type); missing keys keep their
-// defaults, null numbers read as NaN. The per-knot heading series are not
-// read back (the text does not show them).
+// defaults, null numbers read as NaN. The per-knot heading series and the
+// soft iron are not read back (the text does not show them).
 std::optional<MapSolveSummary> SolveReportFromJson(const nlohmann::json& j);
 
 // The report's lines under a headline, each indented by two spaces: the

@@ -38,6 +38,7 @@
 // are drawn in the end colours and the colour bar gets a pointed end.
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -79,13 +80,15 @@ struct HeatmapTrack {
   std::vector<Eigen::Vector2d> points_en_m;
 };
 
-// A point over the map (site ENU, metres) with a label beside it: a vertical
-// current through the floor (the map solve's, `MapSolveSummary::currents`),
+// A vertical current through the floor (the map solve's,
+// `MapSolveSummary::currents`) at a point over the map (site ENU, metres),
 // drawn as the symbol of a current out of the floor (a ring with a dot:
-// upward) or into it (a ring with a cross: downward).
+// upward, current_A > 0), into it (a ring with a cross: downward) or of
+// unknown sense (the ring alone: current_A NaN or 0), its label beside it
+// (right of the ring, left of it near the frame's right edge).
 struct HeatmapCurrentMarker {
   Eigen::Vector2d at_en_m = Eigen::Vector2d::Zero();
-  bool upward = true;
+  double current_A = NAN;
   std::string label;  // e.g. "11.1 A"
 };
 
