@@ -148,10 +148,20 @@ MotionDirection MotionDirectionClassifier::Classify(const std::vector<double>& v
     return Eigen::Vector2d(k * r.dot(m), k * r_left.dot(m));
   };
   const Eigen::Vector2d d = along_left(full);
-  const double l1 = along_left(Covariance(vertical, vq, forward, left, 0, n / 2)).y();
-  const double l2 = along_left(Covariance(vertical, vq, forward, left, n / 2, n)).y();
+  const PhaseCovariance half1 = Covariance(vertical, vq, forward, left, 0, n / 2);
+  const PhaseCovariance half2 = Covariance(vertical, vq, forward, left, n / 2, n);
+  const double l1 = along_left(half1).y();
+  const double l2 = along_left(half2).y();
   MotionDirection out = MotionDirection::kForward;
-  const bool no_reversal = l1 * d.y() > 0.0 && l2 * d.y() > 0.0;
+  // Both halves push the same way, each with motion of its own: a half
+  // with a small share of the window's motion (the stand before the first
+  // step of a manoeuvre) says nothing about a reversal, its normalised
+  // correlation being that of the sensor noise (any sign, any size) or of
+  // a stir (about 0).
+  const double quiet = options_.quiet_half_fraction * std::max(half1.norm, half2.norm);
+  const bool no_reversal = l1 * d.y() > 0.0 && l2 * d.y() > 0.0 &&
+                           std::min(std::abs(l1), std::abs(l2)) >= 0.5 * options_.side_min &&
+                           std::min(half1.norm, half2.norm) >= quiet;
   if (d.x() >= options_.forward_min) {
     out = MotionDirection::kForward;
   } else if (std::abs(d.y()) >= options_.side_min && (no_reversal || std::abs(d.y()) >= std::abs(d.x()))) {

@@ -517,6 +517,37 @@ TEST(MotionDirectionTest, SideStepsAreNotTakenForBackwardStepsByABodyLockedForeA
     EXPECT_GE(t.first, kMinCorrectFrac * t.second) << MotionDirectionName(dir) << ": " << t.first << " of " << t.second;
 }
 
+// The first backward step after standing: its two-step window holds the
+// stand (no lateral motion) and the step with its hip sway. The still half
+// is no evidence that both halves push the same way, so the step is
+// backward, not a side step, whichever leg it starts on.
+TEST(MotionDirectionTest, AFirstBackwardStepFromAStandIsNotASideStep) {
+  std::mt19937 rng(5);
+  // Mostly backward, a little to the left (151 deg from forward): the
+  // window's lateral part reaches side_min, its along part is larger.
+  GaitWindow forward{1.0, 0.0}, backward{-0.8, 0.45};
+  int right = 0, total = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    MotionDirectionClassifier c;
+    std::vector<double> v, f, l;
+    int index = 0;
+    for (; index < 20; ++index) {
+      MakeGaitWindow(forward, index, &rng, &v, &f, &l);
+      c.Classify(v, f, l);
+    }
+    MakeGaitWindow(backward, index + trial % 2, &rng, &v, &f, &l);
+    std::normal_distribution<double> noise(0.0, 0.02);
+    for (std::size_t i = 0; i < v.size() / 2; ++i) {  // standing: gravity only, sensor noise
+      v[i] = noise(rng);
+      f[i] = noise(rng);
+      l[i] = noise(rng);
+    }
+    right += c.Classify(v, f, l) == MotionDirection::kBackward;
+    ++total;
+  }
+  EXPECT_GE(right, 0.9 * total) << right << " of " << total;
+}
+
 TEST(MotionDirectionTest, LearnsTheForwardDirectionAgainWhenThePhoneTurnsInTheHand) {
   std::mt19937 rng(11);
   MotionDirectionClassifier c;

@@ -40,8 +40,12 @@
 // So a step is: forward while a >= forward_min (the forward signature is
 // there, whatever the lateral does: turns add lateral acceleration); else a
 // side step when |l| >= side_min and either both halves of the window push
-// the same way or the lateral push outweighs the along one (|l| >= |a|: the
-// first step after a turn on the spot, whose first half is the turn);
+// the same way, each by at least side_min / 2 and neither quiet (a half
+// without motion, the stand before the first backward step of a
+// manoeuvre, is no evidence: counted as agreeing, it made that step a side
+// step), or the
+// lateral push outweighs the along one (|l| >= |a|: the first step after a
+// turn on the spot, whose first half is the turn);
 // else backward when a <= -backward_min; else forward (weak evidence).
 //
 // r, rho and the level are learnt from the walk itself (most steps are
@@ -71,6 +75,10 @@ struct MotionDirectionOptions {
   double forward_min = 0.5;          // a at or above: forward
   double side_min = 0.3;             // |l| at or above (and no reversal): side step
   double backward_min = 0.3;         // a at or below -this: backward
+  // A half of the window whose sqrt(sum v^2 sum |h|^2) is below this
+  // fraction of the other half's is quiet (a stand): no evidence that the
+  // halves push the same way.
+  double quiet_half_fraction = 0.25;
   double track_gain = 0.05;          // per-step weight of a forward step in r, rho, level
   int relearn_after_steps = 40;      // consecutive non-forward steps: learn r again
 };
