@@ -23,64 +23,60 @@ struct NotAReport : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// A number member: NaN when absent or null; another type is no report.
+// The member `key` of j, or nullptr when absent or null; NotAReport when
+// `is_kind` (one of nlohmann's is_* tests) refuses it.
+using KindTest = bool (nlohmann::json::*)() const noexcept;
+const nlohmann::json* MemberOf(const nlohmann::json& j, const char* key, KindTest is_kind) {
+  const auto it = j.find(key);
+  if (it == j.end() || it->is_null()) return nullptr;
+  if (!((*it).*is_kind)()) throw NotAReport(key);
+  return &*it;
+}
+
+// A number: NaN when absent or null.
 double NumberAt(const nlohmann::json& j, const char* key) {
-  const auto it = j.find(key);
-  if (it == j.end() || it->is_null()) return NAN;
-  if (!it->is_number()) throw NotAReport(key);
-  return it->get<double>();
+  const nlohmann::json* m = MemberOf(j, key, &nlohmann::json::is_number);
+  return m != nullptr ? m->get<double>() : NAN;
 }
 
-// A count member: 0 when absent; a negative, fractional or non-number
-// value is no report (nlohmann's get<size_t> would wrap or overflow).
+// A count: 0 when absent; negative or fractional is no report (nlohmann's
+// get<size_t> would wrap or overflow).
 std::size_t CountAt(const nlohmann::json& j, const char* key) {
-  const auto it = j.find(key);
-  if (it == j.end() || it->is_null()) return 0;
-  if (!it->is_number_unsigned()) throw NotAReport(key);
-  return it->get<std::size_t>();
+  const nlohmann::json* m = MemberOf(j, key, &nlohmann::json::is_number_unsigned);
+  return m != nullptr ? m->get<std::size_t>() : 0;
 }
 
-// An integer member (a floor index, an iteration count) within int.
+// An integer within int (a floor index, an iteration count).
 int IntAt(const nlohmann::json& j, const char* key, int fallback) {
-  const auto it = j.find(key);
-  if (it == j.end() || it->is_null()) return fallback;
-  if (!it->is_number_integer()) throw NotAReport(key);
-  const std::int64_t v = it->get<std::int64_t>();
+  const nlohmann::json* m = MemberOf(j, key, &nlohmann::json::is_number_integer);
+  if (m == nullptr) return fallback;
+  const std::int64_t v = m->get<std::int64_t>();
   if (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max()) throw NotAReport(key);
   return static_cast<int>(v);
 }
 
 std::string TextAt(const nlohmann::json& j, const char* key) {
-  const auto it = j.find(key);
-  if (it == j.end() || it->is_null()) return "";
-  if (!it->is_string()) throw NotAReport(key);
-  return it->get<std::string>();
+  const nlohmann::json* m = MemberOf(j, key, &nlohmann::json::is_string);
+  return m != nullptr ? m->get<std::string>() : std::string();
 }
 
 bool FlagAt(const nlohmann::json& j, const char* key) {
-  const auto it = j.find(key);
-  if (it == j.end() || it->is_null()) return false;
-  if (!it->is_boolean()) throw NotAReport(key);
-  return it->get<bool>();
+  const nlohmann::json* m = MemberOf(j, key, &nlohmann::json::is_boolean);
+  return m != nullptr && m->get<bool>();
 }
 
-// An array member (empty when absent); anything else is no report.
+// An array (empty when absent) and an object (empty when absent).
 const nlohmann::json& ArrayAt(const nlohmann::json& j, const char* key) {
   static const nlohmann::json kEmpty = nlohmann::json::array();
-  const auto it = j.find(key);
-  if (it == j.end() || it->is_null()) return kEmpty;
-  if (!it->is_array()) throw NotAReport(key);
-  return *it;
+  const nlohmann::json* m = MemberOf(j, key, &nlohmann::json::is_array);
+  return m != nullptr ? *m : kEmpty;
 }
-
-// An object member (empty when absent), or an element of an array.
 const nlohmann::json& ObjectAt(const nlohmann::json& j, const char* key) {
   static const nlohmann::json kEmpty = nlohmann::json::object();
-  const auto it = j.find(key);
-  if (it == j.end() || it->is_null()) return kEmpty;
-  if (!it->is_object()) throw NotAReport(key);
-  return *it;
+  const nlohmann::json* m = MemberOf(j, key, &nlohmann::json::is_object);
+  return m != nullptr ? *m : kEmpty;
 }
+// An element of an array that must be an object.
 const nlohmann::json& AsObject(const nlohmann::json& e, const char* what) {
   if (!e.is_object()) throw NotAReport(what);
   return e;
@@ -232,9 +228,8 @@ std::optional<MapSolveSummary> SolveReportFromJson(const nlohmann::json& j) {
     for (const nlohmann::json& e : ArrayAt(j, "tracks")) {
       const nlohmann::json& tj = AsObject(e, "tracks");
       TrackSolution t;
-      const auto id = tj.find("survey_id");
-      if (id != tj.end() && !id->is_number_integer()) throw NotAReport("survey_id");
-      t.id = id == tj.end() ? 0 : id->get<std::int64_t>();
+      const nlohmann::json* id = MemberOf(tj, "survey_id", &nlohmann::json::is_number_integer);
+      t.id = id != nullptr ? id->get<std::int64_t>() : 0;
       t.name = TextAt(tj, "name");
       t.frame = TextAt(tj, "frame") == "world" ? MagFrame::kWorld : MagFrame::kBody;
       t.windows = CountAt(tj, "windows");
