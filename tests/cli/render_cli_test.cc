@@ -173,17 +173,19 @@ TEST_F(RenderCliTest, DrawsTracksFromCsv) {
 // floor is marked (a ring with a cross: downward), the other floor's is not;
 // --no-currents leaves them out.
 TEST_F(RenderCliTest, MarksTheVerticalCurrentsOfTheSolveReport) {
-  {
+  // A new map version: version 1's layers with these statistics.
+  const auto write_version = [&](const std::string& statistics_json) {
     store::SiteDatabase db = store::SiteDatabase::Open(db_);
     store::MapWrite w;
     w.map = db.LoadMap(1);
-    w.label = "with currents";
-    w.statistics_json =
-        R"({"nodes": 3321, "windows": 100, "samples": 1000, "tracks": [], "currents": [)"
-        R"({"floor": 0, "east_m": 10.0, "north_m": 10.0, "current_A": -4.2, "cells": 12},)"
-        R"({"floor": 1, "east_m": 30.0, "north_m": 10.0, "current_A": 2.0, "cells": 12}]})";
-    ASSERT_EQ(db.WriteMap(w), 2);
-  }
+    w.statistics_json = statistics_json;
+    return db.WriteMap(w);
+  };
+  ASSERT_EQ(write_version(
+                R"({"nodes": 3321, "windows": 100, "samples": 1000, "tracks": [], "currents": [)"
+                R"({"floor": 0, "east_m": 10.0, "north_m": 10.0, "current_A": -4.2, "cells": 12},)"
+                R"({"floor": 1, "east_m": 30.0, "north_m": 10.0, "current_A": 2.0, "cells": 12}]})"),
+            2);
   const std::string out = dir_.File("currents.png"), plain_out = dir_.File("plain.png");
   RunResult r = RunMagmap({"render", db_, "--layer", "intensity", "--size", "1000x700", "--out", out, "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -215,13 +217,7 @@ TEST_F(RenderCliTest, MarksTheVerticalCurrentsOfTheSolveReport) {
                           R"({"nodes": 3, "windows": 1, "tracks": [], "currents": {"floor": 0}})",
                           R"({"nodes": 3, "windows": 1, "tracks": [], "currents": [{"east_m": "x"}]})",
                           R"({"nodes": 3, "windows": 1, "tracks": [1e300]})"}) {
-    {
-      store::SiteDatabase db = store::SiteDatabase::Open(db_);
-      store::MapWrite w;
-      w.map = db.LoadMap(1);
-      w.statistics_json = bad;
-      ASSERT_GT(db.WriteMap(w), 2);
-    }
+    ASSERT_GT(write_version(bad), 2);
     r = RunMagmap({"render", db_, "--layer", "intensity", "--size", "600x400", "--out", dir_.File("bad.png"),
                    "--json"});
     ASSERT_EQ(r.exit_code, 0) << bad << "\n" << r.err;

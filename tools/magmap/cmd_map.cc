@@ -168,7 +168,7 @@ void RunShow(const VersionArgs& a) {
   fmt::print("solver      {}\n", r.solver_settings_json);
   // The solve's report as `map solve` printed it; another writer's
   // statistics as they are stored (`--json` gives every field).
-  if (const std::optional<MapSolveSummary> report = SolveReportFromJson(ParsedJson(r.statistics_json))) {
+  if (const std::optional<MapSolveSummary> report = SolveReportFromText(r.statistics_json)) {
     fmt::print("solve       {} nodes, {} windows ({} samples), {} iterations, {:.2f} s\n", report->nodes,
                report->windows, report->samples, report->iterations, report->total_time_s);
     PrintSolveReport(*report);

@@ -208,8 +208,7 @@ void RunRender(const RenderArgs& a) {
   // The vertical currents the map solve was told of, on this floor, with the
   // current the map holds there (its statistics, `map solve`'s report).
   if (!a.no_currents) {
-    const nlohmann::json stats = nlohmann::json::parse(record.statistics_json, nullptr, false);
-    if (const std::optional<MapSolveSummary> report = SolveReportFromJson(stats)) {
+    if (const std::optional<MapSolveSummary> report = SolveReportFromText(record.statistics_json)) {
       for (const VerticalCurrent& c : report->currents) {
         if (c.at.floor_index != floor_index) continue;
         opt.currents.push_back({{c.at.east_m, c.at.north_m},

@@ -262,6 +262,10 @@ std::optional<MapSolveSummary> SolveReportFromJson(const nlohmann::json& j) {
   }
 }
 
+std::optional<MapSolveSummary> SolveReportFromText(const std::string& text) {
+  return SolveReportFromJson(nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false));
+}
+
 void PrintSolveReport(const MapSolveSummary& s) {
   fmt::print("  residual RMS {:.3f} -> {:.3f} uT per axis; robust-loss outliers {:.1f} %, "
              "{} windows dropped, {} kept in {} disturbance episodes\n",

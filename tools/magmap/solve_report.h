@@ -4,6 +4,7 @@
 #pragma once
 
 #include <optional>
+#include <string>
 
 #include <nlohmann/json.hpp>
 
@@ -19,6 +20,9 @@ nlohmann::json SolveReportJson(const MapSolveSummary& s);
 // defaults, null numbers read as NaN. The per-knot heading series and the
 // soft iron are not read back (the text does not show them).
 std::optional<MapSolveSummary> SolveReportFromJson(const nlohmann::json& j);
+// The same from the stored text (a map version's statistics_json); text
+// that is no JSON is no report either.
+std::optional<MapSolveSummary> SolveReportFromText(const std::string& text);
 
 // The report's lines under a headline, each indented by two spaces: the
 // residuals, the solver, the roughness, the vertical currents, the tracks.
