@@ -3,6 +3,7 @@
 magmap_add_library(mapper
   SOURCES
     src/colormap.cc
+    src/column_sources.cc
     src/field_tiles.cc
     src/heatmap.cc
     src/map_layers.cc

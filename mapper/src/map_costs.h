@@ -142,6 +142,40 @@ class LinearCombinationCost : public ceres::CostFunction {
   double inv_sigma_;
 };
 
+// A linear residual with dense Jacobians, r = sum_b J_b x_b - r0 (J_b and
+// r0 whitened): a smoothness, curl or prior stencil whose nodes lie within
+// reach of declared columns (column_sources.h). The stencil L applies to
+// the grid's field less the columns' field, r = sum_n L_n (F_n - sum_c
+// G_c(n) y_c) - r0, so its node blocks keep their L_n and each column c
+// reached gets the block J_c = -sum_n L_n G_c(n).
+class DenseLinearCost : public ceres::CostFunction {
+ public:
+  DenseLinearCost(std::vector<Eigen::MatrixXd> jacobians, Eigen::VectorXd r0)
+      : J_(std::move(jacobians)), r0_(std::move(r0)) {
+    set_num_residuals(static_cast<int>(r0_.size()));
+    for (const Eigen::MatrixXd& J : J_)
+      mutable_parameter_block_sizes()->push_back(static_cast<int>(J.cols()));
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    Eigen::Map<Eigen::VectorXd> r(residuals, r0_.size());
+    r = -r0_;
+    for (std::size_t b = 0; b < J_.size(); ++b)
+      r += J_[b] * Eigen::Map<const Eigen::VectorXd>(parameters[b], J_[b].cols());
+    if (jacobians != nullptr)
+      for (std::size_t b = 0; b < J_.size(); ++b)
+        if (jacobians[b] != nullptr)
+          Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+              jacobians[b], J_[b].rows(), J_[b].cols()) = J_[b];
+    return true;
+  }
+
+ private:
+  std::vector<Eigen::MatrixXd> J_;
+  Eigen::VectorXd r0_;
+};
+
 // The prior of a node toward the main (WMM) field, a sigma per axis:
 //   r_a = (F_a - F0_a) / sigma_a,   a = E, N, U.
 // The vertical sigma is the smaller one: with the hard iron estimated from

@@ -21,6 +21,7 @@
 
 #include "magmap/navcore/errors.h"
 #include "magmap/navcore/frames.h"
+#include "column_sources.h"
 #include "field_tiles.h"
 #include "map_costs.h"
 
@@ -30,6 +31,7 @@ namespace {
 using mapper_internal::BodyFieldEpisodeCost;
 using mapper_internal::BodyFieldSampleCost;
 using mapper_internal::CurlFreeCost;
+using mapper_internal::DenseLinearCost;
 using mapper_internal::LinearCombinationCost;
 using mapper_internal::NodePriorCost;
 using mapper_internal::SoftIronAxisScaleCost;
@@ -97,6 +99,16 @@ struct TrackState {
     *k = std::clamp(static_cast<int>(std::floor(x)), 0, last);
     *u = std::clamp(x - *k, 0.0, 1.0);
   }
+};
+
+// A declared column on a solved floor (MapSolverOptions::magnetic_columns,
+// column_sources.h): its model and its pieces' moments (a Ceres parameter
+// block, sized before the problem is built).
+struct ColumnState {
+  std::size_t option = 0;  // its index in the options
+  int floor = 0;           // slot in floors
+  mapper_internal::ColumnModel model;
+  std::vector<double> y;  // 3 per piece, A m^2 (ENU)
 };
 
 // Whether any track has device-frame windows (heading knots and iron to
@@ -585,7 +597,8 @@ double SelectRoughness(const std::vector<FloorState>& floors,
 
 // The joint nonlinear problem in Ceres (every unknown at once).
 void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& states,
-                    std::vector<Window>& windows, const Eigen::Vector3d& wmm_field_enu_uT,
+                    std::vector<Window>& windows, std::vector<ColumnState>& columns,
+                    const Eigen::Vector3d& wmm_field_enu_uT,
                     const MapSolverOptions& options, LinearSolver ls, Clock::time_point t_start,
                     double& mount_delta, std::vector<char>& dropped, MapSolveSummary& sum) {
   // ---- The problem ----------------------------------------------------------
@@ -659,43 +672,135 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
                      options.curvature_roughness_uT_per_m)
           : options.curvature_roughness_uT_per_m;
   const double sqrt2 = std::sqrt(2.0);
-  for (FloorState& fl : floors) {
+  // The declared columns: each node within reach of some gets the field
+  // matrices G_c(node) (column_sources.h), and every stencil with such a
+  // node applies to the field less the columns' (DenseLinearCost).
+  for (ColumnState& c : columns)
+    problem.AddResidualBlock(
+        new LinearCombinationCost({1.0}, c.model.Parameters(), {}, options.column_moment_sigma_Am2),
+        nullptr, {c.y.data()});
+  for (std::size_t fi = 0; fi < floors.size(); ++fi) {
+    FloorState& fl = floors[fi];
     const GridSpec& g = fl.spec.grid;
+    std::vector<std::vector<std::pair<std::size_t, Eigen::MatrixXd>>> near;
+    for (std::size_t ci = 0; ci < columns.size(); ++ci) {
+      if (columns[ci].floor != static_cast<int>(fi)) continue;
+      if (near.empty()) near.resize(g.NodeCount());
+      const ColumnLocation& at = options.magnetic_columns[columns[ci].option];
+      const double reach = options.column_reach_m;
+      const int i0 = std::max(0, static_cast<int>(std::floor((at.east_m - reach - g.origin_east_m) / g.spacing_m)));
+      const int i1 = std::min(g.nx - 1, static_cast<int>(std::ceil((at.east_m + reach - g.origin_east_m) / g.spacing_m)));
+      const int j0 = std::max(0, static_cast<int>(std::floor((at.north_m - reach - g.origin_north_m) / g.spacing_m)));
+      const int j1 = std::min(g.ny - 1, static_cast<int>(std::ceil((at.north_m + reach - g.origin_north_m) / g.spacing_m)));
+      for (int j = j0; j <= j1; ++j)
+        for (int i = i0; i <= i1; ++i) {
+          const Eigen::Vector2d p(g.origin_east_m + i * g.spacing_m, g.origin_north_m + j * g.spacing_m);
+          if (columns[ci].model.Reaches(p))
+            near[g.Index(i, j)].emplace_back(ci, columns[ci].model.FieldMatrix(p));
+        }
+    }
+    // A stencil: r = sum_n L_n F_n - r0 (whitened). Without a column near
+    // its nodes, `plain` (the same residual); else the DenseLinearCost.
+    // `stencil` gives L (one matrix per node) and r0, asked for only then.
+    const auto add_stencil = [&](const std::vector<std::size_t>& nodes,
+                                 ceres::LossFunction* stencil_loss, auto&& plain, auto&& stencil) {
+      std::vector<double*> blocks;
+      for (std::size_t n : nodes) blocks.push_back(fl.Node(n));
+      bool any = false;
+      for (std::size_t n : nodes) any = any || (!near.empty() && !near[n].empty());
+      if (!any) {
+        problem.AddResidualBlock(plain(), stencil_loss, blocks);
+        return;
+      }
+      const auto [L, r0] = stencil();
+      std::vector<Eigen::MatrixXd> J = L;
+      std::vector<std::size_t> reached;
+      std::vector<Eigen::MatrixXd> Jc;
+      for (std::size_t b = 0; b < nodes.size(); ++b)
+        for (const auto& [ci, G] : near[nodes[b]]) {
+          const auto it = std::find(reached.begin(), reached.end(), ci);
+          std::size_t slot = static_cast<std::size_t>(it - reached.begin());
+          if (it == reached.end()) {
+            reached.push_back(ci);
+            Jc.push_back(Eigen::MatrixXd::Zero(L[b].rows(), G.cols()));
+          }
+          Jc[slot] -= L[b] * G;
+        }
+      for (std::size_t k = 0; k < reached.size(); ++k) {
+        J.push_back(Jc[k]);
+        blocks.push_back(columns[reached[k]].y.data());
+      }
+      problem.AddResidualBlock(new DenseLinearCost(std::move(J), r0), stencil_loss, blocks);
+    };
+    const Eigen::Matrix3d I3 = Eigen::Matrix3d::Identity();
+    const Eigen::VectorXd zero3 = Eigen::VectorXd::Zero(3);
     const std::vector<Eigen::Vector2d> holes = CurlHoles(fl, options);
     const double s = g.spacing_m;
     const double rho = rho_build;
     const double gamma = options.gradient_roughness_uT;
     const Eigen::Vector3d prior_sigma(options.wmm_prior_sigma_uT, options.wmm_prior_sigma_uT,
                                       PriorSigmaUp_uT(states, options));
+    using Stencil = std::pair<std::vector<Eigen::MatrixXd>, Eigen::VectorXd>;
+    // c_n I per node, r0 = 0: the membrane and thin-plate stencils.
+    const auto diagonal = [&](std::vector<double> c) {
+      return [c = std::move(c), &I3, &zero3] {
+        Stencil st{{}, zero3};
+        for (double k : c) st.first.emplace_back(k * I3);
+        return st;
+      };
+    };
     for (int j = 0; j < g.ny; ++j)
       for (int i = 0; i < g.nx; ++i) {
-        double* c = fl.Node(g.Index(i, j));
-        problem.AddResidualBlock(new NodePriorCost(wmm_field_enu_uT, prior_sigma), nullptr, {c});
+        const std::size_t c = g.Index(i, j);
+        add_stencil(
+            {c}, nullptr, [&] { return new NodePriorCost(wmm_field_enu_uT, prior_sigma); },
+            [&] {
+              return Stencil{{Eigen::MatrixXd(prior_sigma.cwiseInverse().asDiagonal())},
+                             wmm_field_enu_uT.cwiseQuotient(prior_sigma)};
+            });
+        const auto membrane = [&] { return new LinearCombinationCost({-1.0, 1.0}, 3, {}, gamma); };
         if (i + 1 < g.nx)
-          problem.AddResidualBlock(new LinearCombinationCost({-1.0, 1.0}, 3, {}, gamma), nullptr,
-                                   {c, fl.Node(g.Index(i + 1, j))});
+          add_stencil({c, g.Index(i + 1, j)}, nullptr, membrane,
+                      diagonal({-1.0 / gamma, 1.0 / gamma}));
         if (j + 1 < g.ny)
-          problem.AddResidualBlock(new LinearCombinationCost({-1.0, 1.0}, 3, {}, gamma), nullptr,
-                                   {c, fl.Node(g.Index(i, j + 1))});
+          add_stencil({c, g.Index(i, j + 1)}, nullptr, membrane,
+                      diagonal({-1.0 / gamma, 1.0 / gamma}));
+        const double k2 = 1.0 / (s * rho);
+        const auto second = [&] {
+          return new LinearCombinationCost({1.0, -2.0, 1.0}, 3, {}, s * rho);
+        };
         if (i > 0 && i + 1 < g.nx)
-          problem.AddResidualBlock(new LinearCombinationCost({1.0, -2.0, 1.0}, 3, {}, s * rho),
-                                   curvature_scale.get(),
-                                   {fl.Node(g.Index(i - 1, j)), c, fl.Node(g.Index(i + 1, j))});
+          add_stencil({g.Index(i - 1, j), c, g.Index(i + 1, j)}, curvature_scale.get(), second,
+                      diagonal({k2, -2.0 * k2, k2}));
         if (j > 0 && j + 1 < g.ny)
-          problem.AddResidualBlock(new LinearCombinationCost({1.0, -2.0, 1.0}, 3, {}, s * rho),
-                                   curvature_scale.get(),
-                                   {fl.Node(g.Index(i, j - 1)), c, fl.Node(g.Index(i, j + 1))});
+          add_stencil({g.Index(i, j - 1), c, g.Index(i, j + 1)}, curvature_scale.get(), second,
+                      diagonal({k2, -2.0 * k2, k2}));
         if (i + 1 < g.nx && j + 1 < g.ny) {
-          problem.AddResidualBlock(
-              new LinearCombinationCost({1.0, -1.0, -1.0, 1.0}, 3, {}, s * rho / sqrt2),
-              curvature_scale.get(),
-              {c, fl.Node(g.Index(i + 1, j)), fl.Node(g.Index(i, j + 1)),
-               fl.Node(g.Index(i + 1, j + 1))});
+          const std::vector<std::size_t> cell = {c, g.Index(i + 1, j), g.Index(i, j + 1),
+                                                 g.Index(i + 1, j + 1)};
+          const double km = sqrt2 / (s * rho);
+          add_stencil(
+              cell, curvature_scale.get(),
+              [&] {
+                return new LinearCombinationCost({1.0, -1.0, -1.0, 1.0}, 3, {}, s * rho / sqrt2);
+              },
+              diagonal({km, -km, -km, km}));
           if (options.curl_sigma_uT > 0.0 &&
               !mapper_internal::CellInCurlHole(g, i, j, holes, options.current_radius_m))
-            problem.AddResidualBlock(new CurlFreeCost(options.curl_sigma_uT), nullptr,
-                                     {c, fl.Node(g.Index(i + 1, j)), fl.Node(g.Index(i, j + 1)),
-                                      fl.Node(g.Index(i + 1, j + 1))});
+            add_stencil(
+                cell, nullptr, [&] { return new CurlFreeCost(options.curl_sigma_uT); },
+                [&] {
+                  // CurlFreeCost's row per block (00, 10, 01, 11): k (kE_b, kN_b, 0).
+                  const double kc = 0.5 / options.curl_sigma_uT;
+                  const double kE[4] = {1.0, 1.0, -1.0, -1.0}, kN[4] = {-1.0, 1.0, -1.0, 1.0};
+                  Stencil st{std::vector<Eigen::MatrixXd>(4, Eigen::MatrixXd::Zero(1, 3)),
+                             Eigen::VectorXd::Zero(1)};
+                  for (std::size_t b = 0; b < 4; ++b) {
+                    st.first[b](0, 0) = kc * kE[b];
+                    st.first[b](0, 1) = kc * kN[b];
+                  }
+                  return st;
+                });
         }
       }
   }
@@ -1264,7 +1369,11 @@ MapSolverOptions::Problem MapSolverOptions::Validate() const {
       {"soft_iron_scale_sigma", soft_iron_scale_sigma},
       {"loss_scale", loss_scale},
       {"episode_offset_sigma_uT", episode_offset_sigma_uT},
-      {"current_radius_m", current_radius_m}};
+      {"current_radius_m", current_radius_m},
+      {"column_piece_m", column_piece_m},
+      {"column_moment_sigma_Am2", column_moment_sigma_Am2},
+      {"column_reach_m", column_reach_m},
+      {"column_core_m", column_core_m}};
   for (const auto& [name, v] : positive)
     if (!(v > 0.0 && std::isfinite(v))) return {name, "must be > 0"};
   const std::pair<const char*, double> non_negative[] = {
@@ -1300,6 +1409,14 @@ MapSolverOptions::Problem MapSolverOptions::Validate() const {
   for (const CurrentLocation& c : vertical_currents)
     if (!std::isfinite(c.east_m) || !std::isfinite(c.north_m))
       return {"vertical_currents", "a location is not finite"};
+  for (const ColumnLocation& c : magnetic_columns) {
+    if (!std::isfinite(c.east_m) || !std::isfinite(c.north_m) || !std::isfinite(c.bottom_m) ||
+        !std::isfinite(c.top_m))
+      return {"magnetic_columns", "a location or height is not finite"};
+    if (!(c.top_m > c.bottom_m)) return {"magnetic_columns", "top_m must be above bottom_m"};
+  }
+  if (!magnetic_columns.empty() && select_roughness)
+    return {"magnetic_columns", "the roughness by hold-out (select_roughness) cannot fit columns"};
   return {};
 }
 
@@ -1351,6 +1468,15 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
       if (floors[k].spec.floor_index == index) return static_cast<int>(k);
     return -1;
   };
+  // The declared columns on the solved floors (column_sources.h).
+  std::vector<ColumnState> columns;
+  for (std::size_t k = 0; k < options.magnetic_columns.size(); ++k) {
+    const int slot = floor_slot(options.magnetic_columns[k].floor_index);
+    if (slot < 0) continue;
+    ColumnState c{k, slot, mapper_internal::ColumnModel(options.magnetic_columns[k], options), {}};
+    c.y.assign(static_cast<std::size_t>(c.model.Parameters()), 0.0);
+    columns.push_back(std::move(c));
+  }
 
   std::vector<TrackState> states(tracks.size());
   std::vector<Window> windows;
@@ -1503,16 +1629,35 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
     ls = world_only || floor_nodes > options.tile_above_nodes ? LinearSolver::kTiled
          : sum.nodes > options.cgnr_above_nodes              ? LinearSolver::kCgnr
                                                                : LinearSolver::kSparseCholesky;
+  if (!columns.empty()) {
+    // The columns are parameters of the joint problem only (the tiled
+    // solve's normal equations have no column unknowns): world-frame
+    // surveys then take the joint solve too.
+    if (ls == LinearSolver::kTiled && (options.linear_solver == LinearSolver::kTiled ||
+                                       floor_nodes > options.tile_above_nodes))
+      throw InputError("", 0, "magnetic_columns",
+                       "declared columns need the joint solve, and this one is tiled (" +
+                           std::to_string(floor_nodes) + " nodes on a floor, tile_above_nodes " +
+                           std::to_string(options.tile_above_nodes) + ")");
+    if (ls == LinearSolver::kTiled) ls = LinearSolver::kSparseCholesky;
+  }
   if (ls == LinearSolver::kTiled)
     SolveTiled(floors, states, windows, tracks, floor_specs, wmm_field_enu_uT, options, t_start,
                wsq_before, mount_delta, sum);
   else
-    SolveWithCeres(floors, states, windows, wmm_field_enu_uT, options, ls, t_start, mount_delta,
+    SolveWithCeres(floors, states, windows, columns, wmm_field_enu_uT, options, ls, t_start,
+                   mount_delta,
                    dropped, sum);
 
   // ---- Results --------------------------------------------------------------
   const Clock::time_point t_layers = Clock::now();
   MeasureVerticalCurrents(floors, options, &sum);
+  for (const ColumnState& c : columns) {
+    MagneticColumn m;
+    m.at = options.magnetic_columns[c.option];
+    for (std::size_t k = 0; k < c.y.size(); ++k) m.moment_Am2[static_cast<int>(k % 3)] += c.y[k];
+    sum.columns.push_back(m);
+  }
   std::vector<double> wsq;
   sum.rms_after_uT = window_residuals(&wsq);
   const double outlier_s = 9.0 * options.loss_scale * options.loss_scale;  // |r| > 3 scales

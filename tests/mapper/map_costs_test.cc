@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "magmap/navcore/frames.h"
+#include "column_sources.h"
 #include "field_tiles.h"
 #include "map_costs.h"
 
@@ -20,7 +21,9 @@ namespace {
 
 using mapper_internal::BodyFieldEpisodeCost;
 using mapper_internal::BodyFieldSampleCost;
+using mapper_internal::ColumnModel;
 using mapper_internal::CurlFreeCost;
+using mapper_internal::DenseLinearCost;
 using mapper_internal::LinearCombinationCost;
 using mapper_internal::NodePriorCost;
 using mapper_internal::SoftIronAxisScaleCost;
@@ -212,6 +215,74 @@ TEST(MapCostsTest, LinearCombinationJacobiansAndValue) {
   const double* q[3] = {f0.data(), f1.data(), f2.data()};
   ASSERT_TRUE(second.Evaluate(q, r, nullptr));
   for (double x : r) EXPECT_NEAR(x, 0.0, 1e-12);
+}
+
+// r = sum_b J_b x_b - r0 with blocks of different sizes (a stencil's
+// nodes and a column's pieces).
+TEST(MapCostsTest, DenseLinearJacobiansAndValue) {
+  std::mt19937 rng(9);
+  std::vector<Eigen::MatrixXd> J = {Eigen::MatrixXd::Random(2, 3), Eigen::MatrixXd::Random(2, 3),
+                                    Eigen::MatrixXd::Random(2, 12)};
+  const Eigen::VectorXd r0 = Eigen::Vector2d(0.5, -2.0);
+  const DenseLinearCost cost(J, r0);
+  ASSERT_EQ(cost.num_residuals(), 2);
+  ASSERT_EQ(cost.parameter_block_sizes(), (std::vector<int32_t>{3, 3, 12}));
+  std::vector<std::vector<double>> params = {Random(rng, 3, 10.0), Random(rng, 3, 10.0),
+                                             Random(rng, 12, 50.0)};
+  std::string log;
+  EXPECT_TRUE(CheckGradients(cost, &params, &log)) << log;
+  const double* p[3] = {params[0].data(), params[1].data(), params[2].data()};
+  double r[2];
+  ASSERT_TRUE(cost.Evaluate(p, r, nullptr));
+  Eigen::Vector2d want = -r0;
+  for (std::size_t b = 0; b < 3; ++b)
+    want += J[b] * Eigen::Map<const Eigen::VectorXd>(params[b].data(), J[b].cols());
+  EXPECT_NEAR(r[0], want[0], 1e-12);
+  EXPECT_NEAR(r[1], want[1], 1e-12);
+}
+
+// A column's field per unit moment: one short piece is a point dipole; a
+// column whose pieces share one vertical moment density lambda is two
+// poles at its ends, B = mu0 / (4 pi) lambda (r_top / |r_top|^3 -
+// r_bottom / |r_bottom|^3); beyond the reach nothing, and the taper is
+// continuous.
+TEST(ColumnModelTest, PiecesAreDipoleLinesAndTheReachTapers) {
+  MapSolverOptions o;
+  o.column_core_m = 1e-4;
+  o.column_reach_m = 30.0;  // no taper within 20 m
+  const Eigen::Vector2d p(2.0, 1.0);
+  {
+    o.column_piece_m = 0.1;
+    const ColumnModel short_one({0, 0.0, 0.0, -0.05, 0.05}, o);
+    ASSERT_EQ(short_one.Pieces(), 1);
+    const Eigen::Vector3d m(3.0, -2.0, 7.0);
+    const Eigen::Vector3d b = short_one.FieldMatrix(p) * m;
+    const Eigen::Vector3d r(p.x(), p.y(), 0.0);
+    const double n = r.norm();
+    const Eigen::Vector3d dip = 0.1 * (3.0 * r * m.dot(r) / std::pow(n, 5) - m / std::pow(n, 3));
+    EXPECT_LT((b - dip).norm(), 1e-3 * dip.norm()) << b.transpose() << " / " << dip.transpose();
+  }
+  o.column_piece_m = 0.5;
+  const ColumnModel col({0, 0.0, 0.0, -1.5, 2.5}, o);
+  ASSERT_EQ(col.Pieces(), 8);
+  const double lambda = 20.0;  // A m^2 per metre, up
+  Eigen::VectorXd y = Eigen::VectorXd::Zero(col.Parameters());
+  for (int k = 0; k < col.Pieces(); ++k) y[3 * k + 2] = lambda * 0.5;
+  const Eigen::Vector3d b = col.FieldMatrix(p) * y;
+  const Eigen::Vector3d rt(p.x(), p.y(), -2.5), rb(p.x(), p.y(), 1.5);
+  const Eigen::Vector3d poles =
+      0.1 * lambda * (rt / std::pow(rt.norm(), 3) - rb / std::pow(rb.norm(), 3));
+  EXPECT_LT((b - poles).norm(), 0.005 * poles.norm()) << b.transpose() << " / " << poles.transpose();
+  // The reach: zero beyond it, the taper a smooth step over its last third.
+  o.column_reach_m = 6.0;
+  const ColumnModel reach({0, 0.0, 0.0, -1.5, 2.5}, o);
+  EXPECT_TRUE(reach.Reaches({5.9, 0.0}));
+  EXPECT_FALSE(reach.Reaches({6.1, 0.0}));
+  EXPECT_EQ(reach.FieldMatrix({6.0, 0.5}).norm(), 0.0);
+  const double inside = reach.FieldMatrix({3.99, 0.0}).norm(), full = col.FieldMatrix({3.99, 0.0}).norm();
+  EXPECT_NEAR(inside, full, 1e-12 + 1e-9 * full);  // before the taper: untouched
+  const double mid = reach.FieldMatrix({5.0, 0.0}).norm(), mid_full = col.FieldMatrix({5.0, 0.0}).norm();
+  EXPECT_NEAR(mid, 0.5 * mid_full, 1e-9 * mid_full);  // halfway through the taper: half
 }
 
 TEST(MapCostsTest, TravelHeadingJacobiansAndWrap) {

@@ -177,6 +177,117 @@ TEST(MapSolverTest, ADeclaredVerticalCurrentIsKeptOutOfTheCurlTerm) {
   EXPECT_LT(rms_none_declared, 1.1 * rms_none);
 }
 
+// A steel column between two lanes 2.5 m apart (at (8, 3.75), lanes at y =
+// 2.5 and 5): 16 pieces of 0.25 m from 1.6 m below the walking plane to
+// 2.2 m above it, each with the axial moment the earth field induces (7.5
+// A m^2, down) and a remanent one of its own (6 A m^2 per axis, seeded).
+// The column alone (the map's error is then the column's); without it, the
+// default dipoles below the plane.
+const Eigen::Vector2d kColumn_m(8.0, 3.75);
+SynthOptions ColumnSurvey(bool with_column) {
+  SynthOptions so;
+  so.lane_spacing_m = 2.5;
+  so.lanes = 4;  // y = 0, 2.5, 5, 7.5
+  if (!with_column) return so;
+  so.dipoles.clear();
+  std::mt19937 rng(5);
+  std::normal_distribution<double> rem(0.0, 6.0);
+  for (int k = 0; k < 16; ++k) {
+    const double z = -1.6 + 0.125 + 0.25 * k;
+    so.dipoles.push_back({{kColumn_m.x(), kColumn_m.y(), z},
+                          Eigen::Vector3d(rem(rng), rem(rng), -7.5 + rem(rng))});
+  }
+  return so;
+}
+
+// The map's field error (vector RMS, uT) against `truth` at the nodes
+// within [r0, r1) m of the column, x within 4 m of it, y between the lanes
+// at 0 and 7.5.
+double ColumnBandError_uT(const SynthOptions& truth, const FloorMap& f, double r0, double r1) {
+  const std::vector<double>& fe = f.FindLayer(layer::kFieldEast)->values;
+  const std::vector<double>& fn = f.FindLayer(layer::kFieldNorth)->values;
+  const std::vector<double>& fu = f.FindLayer(layer::kFieldUp)->values;
+  double s2 = 0.0;
+  int n = 0;
+  for (std::size_t k = 0; k < f.grid.NodeCount(); ++k) {
+    const Eigen::Vector2d p = f.grid.NodePosition(k);
+    const double r = (p - kColumn_m).norm();
+    if (r < r0 || r >= r1 || std::abs(p.x() - kColumn_m.x()) > 4.0 || p.y() < 0.0 || p.y() > 7.5)
+      continue;
+    const Eigen::Vector3d t = SynthField(truth, Eigen::Vector3d(p.x(), p.y(), 0.0));
+    s2 += (Eigen::Vector3d(fe[k], fn[k], fu[k]) - t).squaredNorm();
+    ++n;
+  }
+  return std::sqrt(s2 / n);
+}
+
+// Undeclared, the smoothness carries the column's near field, which the
+// lanes see 1.25 m from it, too far between and beyond them; declared, the
+// solve fits its pieces' moments and the field falls off as the column's
+// does. Declared where there is no column, the map is no worse.
+TEST(MapSolverTest, ADeclaredColumnIsFittedAsASource) {
+  const SynthOptions so = ColumnSurvey(true), none = ColumnSurvey(false);
+  MapSolverOptions declared;
+  declared.magnetic_columns = {{0, kColumn_m.x(), kColumn_m.y(), -1.6, 2.2}};
+  const SynthErrors with = SolveSynth(so, declared);
+  const SynthErrors without = SolveSynth(so, MapSolverOptions{});
+  const SynthErrors none_declared = SolveSynth(none, declared);
+  const SynthErrors none_undeclared = SolveSynth(none, MapSolverOptions{});
+  ASSERT_TRUE(with.solution.summary.success) << with.solution.summary.message;
+  ASSERT_EQ(with.solution.summary.columns.size(), 1u);
+  ASSERT_EQ(none_declared.solution.summary.columns.size(), 1u);
+  const Eigen::Vector3d m = with.solution.summary.columns.front().moment_Am2;
+  const Eigen::Vector3d m_none = none_declared.solution.summary.columns.front().moment_Am2;
+  const auto band = [](const SynthOptions& t, const SynthErrors& e, double r0, double r1) {
+    return ColumnBandError_uT(t, e.solution.map.floors.front(), r0, r1);
+  };
+  // Between the lanes beside it (0.75-1.5 m), and beyond them (1.5-3 m,
+  // where a route between the next lanes passes).
+  const double near_with = band(so, with, 0.75, 1.5), near_without = band(so, without, 0.75, 1.5);
+  const double far_with = band(so, with, 1.5, 3.0), far_without = band(so, without, 1.5, 3.0);
+  const double none_with = band(none, none_declared, 0.75, 3.0),
+               none_without = band(none, none_undeclared, 0.75, 3.0);
+  std::printf("column moment (%.1f, %.1f, %.1f) A m^2 (none: |%.1f|); error 0.75-1.5 m %.3f "
+              "declared, %.3f undeclared; 1.5-3 m %.3f / %.3f; no column %.3f / %.3f uT\n",
+              m.x(), m.y(), m.z(), m_none.norm(), near_with, near_without, far_with, far_without,
+              none_with, none_without);
+  EXPECT_LT(near_with, 0.3 * near_without);
+  EXPECT_LT(far_with, 0.5 * far_without);
+  EXPECT_LT(none_with, 1.1 * none_without);
+}
+
+// World-frame samples of the same column: the tiled solve, their usual
+// path, has no column unknowns, so with columns declared they take the
+// joint one (and a tiled solve asked for is refused).
+TEST(MapSolverTest, ColumnsTakeTheJointSolve) {
+  const SynthOptions so = ColumnSurvey(true);
+  test::SynthSurvey s = MakeSynthSurvey(so);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.3);
+  for (std::size_t k = 0; k < s.log.mag_uT.size(); ++k)
+    s.log.mag_uT[k].v = SynthField(so, Eigen::Vector3d(s.path[k].x(), s.path[k].y(), 0.0)) +
+                        Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+  s.log.gyro_radps.clear();
+  const SurveyTrack track = BuildSurveyTrack(s.log, TrackOptions{}, nullptr);
+  ASSERT_EQ(track.frame, MagFrame::kWorld);
+  MapSolverOptions declared;
+  declared.magnetic_columns = {{0, kColumn_m.x(), kColumn_m.y(), -1.6, 2.2}};
+  const MapSolution with = SolveSurveyMap({track}, {{0, 0.0, SynthGrid()}}, so.earth_enu_uT, declared);
+  const MapSolution without =
+      SolveSurveyMap({track}, {{0, 0.0, SynthGrid()}}, so.earth_enu_uT, MapSolverOptions{});
+  EXPECT_NE(with.summary.linear_solver.find("sparse_normal_cholesky"), std::string::npos)
+      << with.summary.linear_solver;
+  EXPECT_NE(without.summary.linear_solver.find("tiled"), std::string::npos);
+  const double e_with = ColumnBandError_uT(so, with.map.floors.front(), 0.75, 1.5);
+  const double e_without = ColumnBandError_uT(so, without.map.floors.front(), 0.75, 1.5);
+  std::printf("world frame: error 0.75-1.5 m from the column %.3f declared, %.3f undeclared\n",
+              e_with, e_without);
+  EXPECT_LT(e_with, 0.3 * e_without);
+  declared.linear_solver = LinearSolver::kTiled;
+  EXPECT_THROW(SolveSurveyMap({track}, {{0, 0.0, SynthGrid()}}, so.earth_enu_uT, declared),
+               InputError);
+}
+
 // The same riser seen by world-frame samples (the tiled path, and its
 // roughness by hold-out): the holes are in those solves too.
 TEST(MapSolverTest, TiledSolveKeepsADeclaredCurrentOutOfTheCurlTerm) {

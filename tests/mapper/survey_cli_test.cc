@@ -229,6 +229,36 @@ TEST_F(SurveyCliTest, FailedSolveLeavesThePreviousMapIntact) {
   EXPECT_NE(r.err.find(":2: field 'vertical_currents[0]': floor 7: the site has no such floor"),
             std::string::npos)
       << r.err;
+  // Declared columns: the same rules, and a top below the foot.
+  r = solve_with("magnetic_columns:\n  - {east_m: 10, north_m: 4, bottom_m: -1.6, top_m: 2.2}\n"
+                 "  - {east_m: 12, north_m: 4, bottom_m: 1, top_m: 0.5}\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":3: field 'magnetic_columns[1].top_m': must be above bottom_m"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(CountLines(r.err), 1) << r.err;
+  r = solve_with("magnetic_columns:\n  - {east_m: 10}\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":2: field 'magnetic_columns[0]': each column needs east_m and north_m"),
+            std::string::npos)
+      << r.err;
+  r = solve_with("magnetic_columns:\n  - {east_m: 10, north_m: 4, height_m: 3}\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":2: field 'magnetic_columns[0]': unknown key 'height_m'"), std::string::npos)
+      << r.err;
+  r = solve_with("magnetic_columns:\n  - {east_m: 10, north_m: 4}\n  - {east_m: 10, north_m: 90}\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":3: field 'magnetic_columns[1]': (10, 90) lies outside the grid of floor 0"),
+            std::string::npos)
+      << r.err;
+  r = solve_with("column_reach_m: 0\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":1: field 'column_reach_m': must be > 0"), std::string::npos) << r.err;
+  // The hold-out fits have no column unknowns: refused with columns.
+  r = solve_with("select_roughness: true\nmagnetic_columns:\n  - {east_m: 10, north_m: 4}\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("field 'magnetic_columns': the roughness by hold-out"), std::string::npos)
+      << r.err;
 
   r = RunMagmap({"map", "list", db, "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -295,6 +325,24 @@ TEST_F(SurveyCliTest, SolveChoosesTheRoughnessByHoldOutOnRequest) {
   EXPECT_NE(r.out.find(line), std::string::npos) << line << "\n" << r.out;
   EXPECT_NE(r.out.find("  survey 1 '"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("statistics  {"), std::string::npos) << "not the raw JSON: " << r.out;
+  // A declared column: its fitted moment in the report, the count in the
+  // text of `map show`, the column in the map's settings.
+  std::ofstream(cfg) << "magnetic_columns:\n  - {east_m: 20, north_m: 4, bottom_m: -1.5, top_m: 2}\n";
+  r = RunMagmap({"map", "solve", db, "--floor", "0", "--config", cfg, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json col = nlohmann::json::parse(r.out)["columns"];
+  ASSERT_EQ(col.size(), 1u) << col;
+  EXPECT_EQ(col[0]["east_m"], 20.0);
+  EXPECT_EQ(col[0]["bottom_m"], -1.5);
+  ASSERT_EQ(col[0]["moment_Am2"].size(), 3u) << col;
+  for (const nlohmann::json& x : col[0]["moment_Am2"]) EXPECT_TRUE(x.is_number()) << col;
+  r = RunMagmap({"map", "show", db});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("magnetic columns: 1 fitted, |moment| median"), std::string::npos) << r.out;
+  r = RunMagmap({"map", "show", db, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["solver_settings"]["magnetic_columns"][0]["top_m"], 2.0)
+      << r.out;
   std::ofstream(cfg) << "select_roughness: true\nroughness_factor_max: 0.5\n";
   r = RunMagmap({"map", "solve", db, "--config", cfg});
   EXPECT_EQ(r.exit_code, 2);

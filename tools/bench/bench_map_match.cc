@@ -25,7 +25,10 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include <fmt/core.h>
 
 #include "bench_registry.h"
 #include "bench_tracks.h"
@@ -65,6 +68,9 @@ struct WorldSpec {
   // MapMatcherOptions::single_floor_for_all): right for a one-floor
   // building, wrong for one floor of a taller one.
   bool single_floor_for_all = true;
+  // The scenario's steel columns told to the map solve
+  // (MapSolverOptions::magnetic_columns, from the plans: PlanColumns).
+  bool declare_columns = false;
 };
 
 // The site, its solved map and the navigation route's simulation.
@@ -118,6 +124,8 @@ MatchWorld BuildWorld(const WorldSpec& spec, bool quick) {
   w.solve_s = TimeSeconds([&] {
     MapSolverOptions opt;
     opt.vertical_currents = PlanCurrents(w.scenario, spec.floor, spec.floor_height_m);
+    if (spec.declare_columns)
+      opt.magnetic_columns = PlanColumns(w.scenario, spec.floor, spec.floor_height_m);
     sol = SolveSurveyMap({track}, {{spec.floor, spec.floor_height_m, grid}}, w.scene->earth().f0_enu_uT,
                          opt);
   });
@@ -157,6 +165,8 @@ MatchWorld BuildWorld(const WorldSpec& spec, bool quick) {
 }
 
 const WorldSpec kDemoSpec{"demo-building.yaml", "survey", "navigation", 0, 0.0};
+const WorldSpec kDemoColumnsSpec{"demo-building.yaml", "survey", "navigation", 0, 0.0,
+                                 NAN, NAN, NAN, NAN, 0.5, false, 200.0, 60.0, true, true};
 // Building B's first floor: the survey lanes (72..98, 13.25..38.25) and
 // about 3 m more. Until session 8 the lanes stopped at y = 35.75 and the
 // tour's north corridor (y = 38) lay 2.25 m beyond the last lane: the
@@ -170,6 +180,14 @@ const WorldSpec kCampusSpec{"campus.yaml", "survey-b", "tour", 1, 3.6,
 
 // Built once per case and size, on first use (the map solve dominates).
 const MatchWorld& World(const WorldSpec& spec, bool quick) {
+  if (&spec == &kDemoColumnsSpec) {
+    if (quick) {
+      static const MatchWorld small = BuildWorld(spec, true);
+      return small;
+    }
+    static const MatchWorld full = BuildWorld(spec, false);
+    return full;
+  }
   if (&spec == &kCampusSpec) {
     if (quick) {
       static const MatchWorld small = BuildWorld(spec, true);
@@ -544,6 +562,60 @@ MAGMAP_BENCH_CASE({"Map matching", "demo building, navigation route, no GNSS aft
                    "(MapFieldReference), and MatchToMap over it (defaults: 5000 particles, 0.5 m "
                    "updates, 30 m smoothing lag, seed 1)",
                    BenchDemoRoute});
+// The map's |F| error (RMS, uT, against the truth field) at the nodes
+// within [r0, r1) m of the scenario's columns, where the survey reached
+// (coverage <= 1.3 m: between the lanes beside a column, or beyond them).
+double ColumnBandError_uT(const MatchWorld& w, double r0, double r1) {
+  const FloorMap& fm = w.map.floors.front();
+  const FloorMap& tm = w.truth_map.floors.front();
+  const std::vector<ColumnLocation> cols = PlanColumns(w.scenario, w.spec.floor, w.spec.floor_height_m);
+  const std::vector<double>& cov = fm.FindLayer(layer::kCoverage)->values;
+  double s2 = 0.0;
+  int n = 0;
+  for (std::size_t k = 0; k < fm.grid.NodeCount(); ++k) {
+    if (!(cov[k] <= 1.3)) continue;
+    const Eigen::Vector2d p = fm.grid.NodePosition(k);
+    double d = std::numeric_limits<double>::infinity();
+    for (const ColumnLocation& c : cols) d = std::min(d, std::hypot(p.x() - c.east_m, p.y() - c.north_m));
+    if (d < r0 || d >= r1) continue;
+    const auto mag = [&](const FloorMap& f) {
+      return std::sqrt(std::pow(f.FindLayer(layer::kFieldEast)->values[k], 2) +
+                       std::pow(f.FindLayer(layer::kFieldNorth)->values[k], 2) +
+                       std::pow(f.FindLayer(layer::kFieldUp)->values[k], 2));
+    };
+    s2 += std::pow(mag(fm) - mag(tm), 2);
+    ++n;
+  }
+  return n > 0 ? std::sqrt(s2 / n) : NAN;
+}
+
+// The same survey solved with the building's columns declared (the plans'
+// structural grid): the map near the columns, and what it gives the
+// navigation route (which passes 2.5 m from the column rows).
+std::vector<Measurement> BenchDemoColumns(const BenchContext& ctx) {
+  const MatchWorld& w = World(kDemoColumnsSpec, ctx.quick);
+  const MatchWorld& plain = World(kDemoSpec, ctx.quick);
+  const Track truth = SimTruthTrack(w.nav);
+  const CaseRuns r = RunCase(w, truth);
+  std::vector<Measurement> m;
+  ErrorRows(r, truth, "", {false, false, false}, &m);
+  OtherWalkRows(w, r, truth, ctx.quick, &m);
+  MapRows(w, r, &m);
+  m.push_back(Info("columns declared", static_cast<double>(w.solve.columns.size()), ""));
+  for (const auto& [r0, r1] : {std::pair{0.75, 1.5}, std::pair{1.5, 2.25}, std::pair{2.25, 3.0}}) {
+    const std::string band = fmt::format("map {:.2f}-{:.2f} m from a column: RMS error of |F|", r0, r1);
+    m.push_back(Info(band + ", columns declared", ColumnBandError_uT(w, r0, r1), "uT"));
+    m.push_back(Info(band + ", undeclared (the case above)", ColumnBandError_uT(plain, r0, r1), "uT"));
+  }
+  return m;
+}
+
+MAGMAP_BENCH_CASE({"Map matching", "demo building, the plan's columns declared to the map solve",
+                   "as the demo building case, with the 30 frame columns and 4 shaft posts of "
+                   "maps/demo-building.yaml declared (MapSolverOptions::magnetic_columns: "
+                   "position, foot and top from the scenario, as the plans give them); the map "
+                   "near the columns against the truth field, with and without",
+                   BenchDemoColumns});
 MAGMAP_BENCH_CASE({"Map matching", "campus tour, map of building B floor 1",
                    "maps/campus.yaml: the survey-b lanes (2.5 m apart, off the column rows, "
                    "y = 13.25..38.25 up to the north corridor; truth reference with its floor, "

@@ -32,6 +32,15 @@ inline std::vector<CurrentLocation> PlanCurrents(const sim::Scenario& sc, int fl
   return out;
 }
 
+// The same for the scenario's steel columns (MapSolverOptions::magnetic_columns).
+inline std::vector<ColumnLocation> PlanColumns(const sim::Scenario& sc, int floor_index,
+                                               double floor_height_m) {
+  std::vector<ColumnLocation> out;
+  for (const sim::PlanColumn& c : sim::ColumnsOnFloor(sc, floor_height_m))
+    out.push_back({floor_index, c.at_m.x(), c.at_m.y(), c.bottom_m, c.top_m});
+  return out;
+}
+
 // Every 10th truth sample of a simulated route (lat/lon, facing azimuth).
 inline Track SimTruthTrack(const sim::RouteSimulation& rs) {
   Track truth;

@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <memory>
 #include <set>
@@ -142,7 +143,52 @@ struct SolveConfig {
   MapSolverOptions solver;
   TrackOptions track;
   std::vector<std::size_t> current_lines;  // of solver.vertical_currents, in the file
+  std::vector<std::size_t> column_lines;   // of solver.magnetic_columns, in the file
 };
+
+// A list option of places (vertical_currents, magnetic_columns): a YAML
+// sequence of mappings whose keys are `keys` (floor an integer, the others
+// metres), `required` among them; empty (~ or []): none. Calls `take` with
+// each entry's values (a key left out keeps `defaults`' value) and line.
+void ApplyPlaceList(const std::string& path, const std::string& key, const char* noun,
+                    const YAML::Node& v, const std::vector<std::string>& keys, const std::vector<std::string>& required,
+                    const std::function<void(const std::map<std::string, double>&, std::size_t)>& take) {
+  const auto join = [](const std::vector<std::string>& words, const char* sep) {
+    std::string out;
+    for (const std::string& x : words) out += (out.empty() ? "" : sep) + x;
+    return out;
+  };
+  const std::string all = join(keys, ", ");
+  const std::string needs = join(required, " and ");
+  if (!v.IsNull() && !v.IsSequence())
+    throw InputError(path, static_cast<std::size_t>(v.Mark().line + 1), key,
+                     "expected a list of {" + all + "}");
+  std::size_t idx = 0;
+  for (const YAML::Node& e : v) {
+    const std::size_t at = static_cast<std::size_t>(e.Mark().line + 1);
+    const std::string field = fmt::format("{}[{}]", key, idx++);
+    if (!e.IsMap()) throw InputError(path, at, field, fmt::format("each {} needs {}", noun, needs));
+    std::map<std::string, double> values;
+    for (const auto& ek : e) {
+      const std::string k = ek.first.as<std::string>("");
+      const std::string sub = field + "." + k;
+      if (std::find(keys.begin(), keys.end(), k) == keys.end())
+        throw InputError(path, at, field, "unknown key '" + k + "' (" + all + ")");
+      if (values.count(k) != 0) throw InputError(path, at, sub, "given twice");
+      try {
+        values[k] = k == "floor" ? static_cast<double>(ek.second.as<int>()) : ek.second.as<double>();
+      } catch (const YAML::Exception&) {
+        throw InputError(path, at, sub, k == "floor" ? "expected a floor index (integer)"
+                                                     : "expected metres (a number)");
+      }
+      if (!std::isfinite(values[k])) throw InputError(path, at, sub, "must be finite");
+    }
+    for (const std::string& r : required)
+      if (values.count(r) == 0)
+        throw InputError(path, at, field, fmt::format("each {} needs {}", noun, needs));
+    take(values, at);
+  }
+}
 
 // Applies the keys of a flat YAML mapping; InputError (with the line) for
 // an unknown key or a bad value.
@@ -175,6 +221,10 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
       {"soft_iron_axis_scale_sigma", &s.soft_iron_axis_scale_sigma},
       {"model_sigma_uT", &s.model_sigma_uT},
       {"current_radius_m", &s.current_radius_m},
+      {"column_piece_m", &s.column_piece_m},
+      {"column_moment_sigma_Am2", &s.column_moment_sigma_Am2},
+      {"column_reach_m", &s.column_reach_m},
+      {"column_core_m", &s.column_core_m},
       {"curl_sigma_uT", &s.curl_sigma_uT},
       {"position_gradient_uT_per_m", &s.position_gradient_uT_per_m},
       {"knot_interval_s", &s.knot_interval_s},
@@ -251,43 +301,39 @@ void ApplyConfig(const std::string& path, SolveConfig* c) {
       } else if (key == "tile_above_nodes") {
         s.tile_above_nodes = v.as<std::size_t>();
       } else if (key == "vertical_currents") {
-        // A list of {floor, east_m, north_m} (floor 0 when left out); empty
-        // (~ or []): none.
-        if (!v.IsNull() && !v.IsSequence())
-          throw InputError(path, line, key, "expected a list of {floor, east_m, north_m}");
+        // A list of {floor, east_m, north_m} (floor 0 when left out).
         s.vertical_currents.clear();
         c->current_lines.clear();
-        std::size_t idx = 0;
-        for (const YAML::Node& e : v) {
-          const std::size_t at = static_cast<std::size_t>(e.Mark().line + 1);
-          const std::string field = fmt::format("{}[{}]", key, idx++);
-          if (!e.IsMap())
-            throw InputError(path, at, field, "each current needs east_m and north_m");
-          CurrentLocation loc;
-          std::set<std::string> seen;
-          for (const auto& ek : e) {
-            const std::string k = ek.first.as<std::string>("");
-            const std::string sub = field + "." + k;
-            if (k != "floor" && k != "east_m" && k != "north_m")
-              throw InputError(path, at, field, "unknown key '" + k + "' (floor, east_m, north_m)");
-            if (!seen.insert(k).second) throw InputError(path, at, sub, "given twice");
-            try {
-              if (k == "floor")
-                loc.floor_index = ek.second.as<int>();
-              else
-                (k == "east_m" ? loc.east_m : loc.north_m) = ek.second.as<double>();
-            } catch (const YAML::Exception&) {
-              throw InputError(path, at, sub, k == "floor" ? "expected a floor index (integer)"
-                                                           : "expected metres (a number)");
-            }
-          }
-          if (seen.count("east_m") == 0 || seen.count("north_m") == 0)
-            throw InputError(path, at, field, "each current needs east_m and north_m");
-          if (!std::isfinite(loc.east_m) || !std::isfinite(loc.north_m))
-            throw InputError(path, at, field, "east_m and north_m must be finite");
-          s.vertical_currents.push_back(loc);
-          c->current_lines.push_back(at);
-        }
+        ApplyPlaceList(path, key, "current", v, {"floor", "east_m", "north_m"}, {"east_m", "north_m"},
+                       [&](const std::map<std::string, double>& e, std::size_t at) {
+                         CurrentLocation loc;
+                         if (e.count("floor") != 0) loc.floor_index = static_cast<int>(e.at("floor"));
+                         loc.east_m = e.at("east_m");
+                         loc.north_m = e.at("north_m");
+                         s.vertical_currents.push_back(loc);
+                         c->current_lines.push_back(at);
+                       });
+      } else if (key == "magnetic_columns") {
+        // A list of {floor, east_m, north_m, bottom_m, top_m} (floor 0,
+        // the heights ColumnLocation's, when left out).
+        s.magnetic_columns.clear();
+        c->column_lines.clear();
+        ApplyPlaceList(
+            path, key, "column", v, {"floor", "east_m", "north_m", "bottom_m", "top_m"},
+            {"east_m", "north_m"}, [&](const std::map<std::string, double>& e, std::size_t at) {
+              ColumnLocation col;
+              if (e.count("floor") != 0) col.floor_index = static_cast<int>(e.at("floor"));
+              col.east_m = e.at("east_m");
+              col.north_m = e.at("north_m");
+              if (e.count("bottom_m") != 0) col.bottom_m = e.at("bottom_m");
+              if (e.count("top_m") != 0) col.top_m = e.at("top_m");
+              if (!(col.top_m > col.bottom_m))
+                throw InputError(path, at,
+                                 fmt::format("{}[{}].top_m", key, s.magnetic_columns.size()),
+                                 "must be above bottom_m");
+              s.magnetic_columns.push_back(col);
+              c->column_lines.push_back(at);
+            });
       } else if (key == "tile_core_nodes" || key == "tile_overlap_nodes") {
         (key == "tile_core_nodes" ? s.tile_core_nodes : s.tile_overlap_nodes) = v.as<int>();
       } else {
@@ -314,6 +360,17 @@ nlohmann::json CurrentsJson(const std::vector<CurrentLocation>& currents) {
   return j;
 }
 
+nlohmann::json ColumnsJson(const std::vector<ColumnLocation>& columns) {
+  nlohmann::json j = nlohmann::json::array();
+  for (const ColumnLocation& c : columns)
+    j.push_back({{"floor", c.floor_index},
+                 {"east_m", c.east_m},
+                 {"north_m", c.north_m},
+                 {"bottom_m", c.bottom_m},
+                 {"top_m", c.top_m}});
+  return j;
+}
+
 nlohmann::json SettingsJson(const SolveConfig& c) {
   const MapSolverOptions& s = c.solver;
   const TrackOptions& t = c.track;
@@ -329,6 +386,11 @@ nlohmann::json SettingsJson(const SolveConfig& c) {
           {"current_radius_m", s.current_radius_m},
           {"curl_sigma_uT", s.curl_sigma_uT},
           {"vertical_currents", CurrentsJson(s.vertical_currents)},
+          {"magnetic_columns", ColumnsJson(s.magnetic_columns)},
+          {"column_piece_m", s.column_piece_m},
+          {"column_moment_sigma_Am2", s.column_moment_sigma_Am2},
+          {"column_reach_m", s.column_reach_m},
+          {"column_core_m", s.column_core_m},
           {"position_gradient_uT_per_m", s.position_gradient_uT_per_m},
           {"knot_interval_s", s.knot_interval_s},
           {"gyro_bias_rw_radps_per_sqrt_s", s.gyro_bias_rw_radps_per_sqrt_s},
@@ -550,24 +612,26 @@ void RunSolve(const SolveArgs& a) {
 
   SolveConfig cfg;
   if (!a.config.empty()) ApplyConfig(a.config, &cfg);
-  // The declared currents against the site's floors and their grids
-  // (before any survey is loaded; floors not solved now included).
-  std::vector<FloorGridSpec> site_grids;
-  for (const store::FloorInfo& f : all_floors) site_grids.push_back({f.index, f.height_m, f.grid});
-  for (std::size_t k = 0; k < cfg.solver.vertical_currents.size(); ++k) {
-    const CurrentLocation& c = cfg.solver.vertical_currents[k];
-    if (std::none_of(all_floors.begin(), all_floors.end(),
-                     [&](const store::FloorInfo& f) { return f.index == c.floor_index; }))
-      throw InputError(a.config, cfg.current_lines[k], fmt::format("vertical_currents[{}]", k),
-                       fmt::format("floor {}: the site has no such floor", c.floor_index));
-  }
-  if (const int k = CurrentOutsideItsGrid(cfg.solver.vertical_currents, site_grids); k >= 0) {
-    const CurrentLocation& c = cfg.solver.vertical_currents[static_cast<std::size_t>(k)];
-    throw InputError(a.config, cfg.current_lines[static_cast<std::size_t>(k)],
-                     fmt::format("vertical_currents[{}]", k),
-                     fmt::format("({:g}, {:g}) lies outside the grid of floor {}", c.east_m,
-                                 c.north_m, c.floor_index));
-  }
+  // Each declared place (a current, a column) on a floor of the site and
+  // inside that floor's grid, else the error at its line (before any
+  // survey is loaded; floors not solved now included).
+  const auto check_places = [&](const char* key, const auto& places,
+                                const std::vector<std::size_t>& lines) {
+    for (std::size_t k = 0; k < places.size(); ++k) {
+      const auto& c = places[k];
+      const auto f = std::find_if(all_floors.begin(), all_floors.end(),
+                                  [&](const store::FloorInfo& fi) { return fi.index == c.floor_index; });
+      if (f == all_floors.end())
+        throw InputError(a.config, lines[k], fmt::format("{}[{}]", key, k),
+                         fmt::format("floor {}: the site has no such floor", c.floor_index));
+      if (!f->grid.Contains(Eigen::Vector2d(c.east_m, c.north_m)))
+        throw InputError(a.config, lines[k], fmt::format("{}[{}]", key, k),
+                         fmt::format("({:g}, {:g}) lies outside the grid of floor {}", c.east_m,
+                                     c.north_m, c.floor_index));
+    }
+  };
+  check_places("vertical_currents", cfg.solver.vertical_currents, cfg.current_lines);
+  check_places("magnetic_columns", cfg.solver.magnetic_columns, cfg.column_lines);
   SetFloorHeights(all_floors, &cfg.track);
   for (const FloorGridSpec& f : floors) cfg.track.floors.push_back(f.floor_index);
   // Windows at most a quarter of the finest grid spacing long.

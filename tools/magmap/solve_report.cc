@@ -153,6 +153,14 @@ nlohmann::json SolveReportJson(const MapSolveSummary& s) {
                         {"north_m", JsonNumber(c.at.north_m)},
                         {"current_A", JsonNumber(c.current_A)},
                         {"cells", c.cells}});
+  nlohmann::json columns = nlohmann::json::array();
+  for (const MagneticColumn& c : s.columns)
+    columns.push_back({{"floor", c.at.floor_index},
+                       {"east_m", JsonNumber(c.at.east_m)},
+                       {"north_m", JsonNumber(c.at.north_m)},
+                       {"bottom_m", JsonNumber(c.at.bottom_m)},
+                       {"top_m", JsonNumber(c.at.top_m)},
+                       {"moment_Am2", Numbers(c.moment_Am2)}});
   return {{"success", s.success},
           {"message", s.message},
           {"linear_solver", s.linear_solver},
@@ -170,6 +178,7 @@ nlohmann::json SolveReportJson(const MapSolveSummary& s) {
           {"roughness_holdout_scores", Numbers(s.roughness_holdout_scores)},
           {"roughness_note", s.roughness_note},
           {"currents", currents},
+          {"columns", columns},
           {"nodes", s.nodes},
           {"windows", s.windows},
           {"samples", s.samples},
@@ -214,6 +223,17 @@ std::optional<MapSolveSummary> SolveReportFromJson(const nlohmann::json& j) {
       v.current_A = NumberAt(c, "current_A");
       v.cells = CountAt(c, "cells");
       s.currents.push_back(v);
+    }
+    for (const nlohmann::json& e : ArrayAt(j, "columns")) {
+      const nlohmann::json& c = AsObject(e, "columns");
+      MagneticColumn m;
+      m.at.floor_index = IntAt(c, "floor", 0);
+      m.at.east_m = NumberAt(c, "east_m");
+      m.at.north_m = NumberAt(c, "north_m");
+      m.at.bottom_m = NumberAt(c, "bottom_m");
+      m.at.top_m = NumberAt(c, "top_m");
+      m.moment_Am2 = VectorAt(c, "moment_Am2");
+      s.columns.push_back(m);
     }
     s.nodes = CountAt(j, "nodes");
     s.windows = CountAt(j, "windows");
@@ -286,6 +306,20 @@ void PrintSolveReport(const MapSolveSummary& s) {
                "({} cells without the curl-free term)\n",
                c.at.east_m, c.at.north_m, c.at.floor_index, std::abs(c.current_A),
                c.current_A >= 0.0 ? "up" : "down", c.cells);
+  if (!s.columns.empty()) {
+    // One line for all of them (a building has tens): the spread of the
+    // moments the solve gave them; `--json` has each.
+    std::vector<double> m, up;
+    for (const MagneticColumn& c : s.columns) {
+      m.push_back(c.moment_Am2.norm());
+      up.push_back(c.moment_Am2.z());
+    }
+    std::sort(m.begin(), m.end());
+    std::sort(up.begin(), up.end());
+    fmt::print("  magnetic columns: {} fitted, |moment| median {:.0f} A m^2 ({:.0f} to {:.0f}), "
+               "vertical moment median {:.0f} A m^2\n",
+               m.size(), m[m.size() / 2], m.front(), m.back(), up[up.size() / 2]);
+  }
   for (const TrackSolution& t : s.tracks) {
     fmt::print("  survey {} '{}' ({}): {} windows, RMS {:.3f} -> {:.3f} uT, outliers {:.1f} %",
                t.id, t.name, MagFrameName(t.frame), t.windows, t.rms_before_uT, t.rms_after_uT,

@@ -189,4 +189,14 @@ std::vector<Eigen::Vector2d> RisersOnFloor(const Scenario& s, double floor_heigh
   return ConductorCrossings(s, floor_height_m + s.site.grid.height_above_floor_m);
 }
 
+std::vector<PlanColumn> ColumnsOnFloor(const Scenario& s, double floor_height_m) {
+  const double z = floor_height_m + s.site.grid.height_above_floor_m;
+  std::vector<PlanColumn> out;
+  for (const ColumnSpec& c : s.sources.columns) {
+    if (!(c.base_m < z && c.base_m + c.height_m > z)) continue;
+    for (const Eigen::Vector2d& p : c.positions_m) out.push_back({p, c.base_m - z, c.base_m + c.height_m - z});
+  }
+  return out;
+}
+
 }  // namespace magmap::sim

@@ -87,6 +87,19 @@ struct CurrentLocation {
   double north_m = 0.0;
 };
 
+// A magnetised steel column (or post) through a floor's walking plane, site
+// frame (MapSolverOptions::magnetic_columns): where it stands and how far
+// it reaches below and above the plane the survey device is carried in
+// (m, up positive; a column from the slab to the ceiling, with the device
+// carried 1.3 m above the floor, is about -1.6 to +2.2).
+struct ColumnLocation {
+  int floor_index = 0;
+  double east_m = 0.0;
+  double north_m = 0.0;
+  double bottom_m = -1.6;
+  double top_m = 2.2;
+};
+
 struct MapSolverOptions {
   // Map prior. Smoothness discretises the energies
   //   int |d2F|^2 dA / rho^2   (thin plate; rho: curvature roughness, uT/m)
@@ -152,6 +165,25 @@ struct MapSolverOptions {
   // few amperes does (the same docs section).
   std::vector<CurrentLocation> vertical_currents;
   double current_radius_m = 1.0;
+  // Magnetised steel columns the site is known to have (the structural
+  // grid of the building's plans). A column's field falls as 1/r^3: the
+  // lanes beside it see its near field, and the smoothness prior carries
+  // that field too far between the lanes (demo building: 2.5-2.8 uT of map
+  // error 2.5 m from a column, where the route passes; docs/
+  // ARCHITECTURE.md, "Magnetised columns"). A declared column is a source
+  // of the solve: column_piece_m pieces from bottom_m to top_m, each with a
+  // moment (3 unknowns, A m^2) and a prior of column_moment_sigma_Am2 per
+  // axis toward none, whose field (within column_reach_m, tapered to 0
+  // over its last third; a softened dipole line of column_core_m) the
+  // smoothness, curl and prior terms take out of the grid's before they
+  // apply (column_sources.h). The grid still holds the whole field, the
+  // columns' included. Joint solve only: the tiled path and the roughness
+  // by hold-out refuse them (InputError).
+  std::vector<ColumnLocation> magnetic_columns;
+  double column_piece_m = 0.5;
+  double column_moment_sigma_Am2 = 50.0;
+  double column_reach_m = 6.0;
+  double column_core_m = 0.2;
   // Noise of a window beyond the sensor's: what a bilinear grid cannot
   // represent, and the field change across the position uncertainty.
   double model_sigma_uT = 0.3;
@@ -260,7 +292,9 @@ struct MapSolverOptions {
   // their term out; num_threads 0 is one thread); drop_outlier_scales 0
   // (off) or >= 1, roughness_factor_max >= 1, heading_sigma_factor_max >=
   // heading_sigma_factor_min, at least 8 tile core nodes, current
-  // locations finite and current_radius_m > 0. SolveSurveyMap throws
+  // locations finite and current_radius_m > 0, column places finite with
+  // top_m above bottom_m, the column_* numbers > 0, and no
+  // select_roughness with columns declared. SolveSurveyMap throws
   // InputError (field: the option) when there is a problem.
   struct Problem {
     std::string field, message;  // both empty: none
@@ -314,6 +348,12 @@ struct VerticalCurrent {
   std::size_t cells = 0;  // cells without the curl-free term
 };
 
+// A column of MapSolverOptions::magnetic_columns as the solve fitted it.
+struct MagneticColumn {
+  ColumnLocation at;
+  Eigen::Vector3d moment_Am2 = Eigen::Vector3d::Zero();  // sum of its pieces', ENU
+};
+
 struct MapSolveSummary {
   bool success = false;
   std::string message;       // Ceres' termination text or the failure
@@ -338,6 +378,7 @@ struct MapSolveSummary {
   // With select_roughness, why no selection was made (empty when it was).
   std::string roughness_note;
   std::vector<VerticalCurrent> currents;  // MapSolverOptions::vertical_currents on the solved floors
+  std::vector<MagneticColumn> columns;    // MapSolverOptions::magnetic_columns on the solved floors
   std::size_t nodes = 0;
   std::size_t windows = 0;
   std::size_t samples = 0;

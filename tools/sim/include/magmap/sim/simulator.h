@@ -59,4 +59,15 @@ std::vector<Eigen::Vector2d> ConductorCrossings(const Scenario& s, double z_m);
 // The same at the survey height above a floor (site.grid.height_above_floor_m).
 std::vector<Eigen::Vector2d> RisersOnFloor(const Scenario& s, double floor_height_m);
 
+// A steel column of the scenario that stands through a floor's survey
+// plane (site.grid.height_above_floor_m above the floor), as the site's
+// plans show it: where, and its foot and top relative to that plane (the
+// map solve is told of those, MapSolverOptions::magnetic_columns).
+struct PlanColumn {
+  Eigen::Vector2d at_m = Eigen::Vector2d::Zero();
+  double bottom_m = 0.0;
+  double top_m = 0.0;
+};
+std::vector<PlanColumn> ColumnsOnFloor(const Scenario& s, double floor_height_m);
+
 }  // namespace magmap::sim
