@@ -87,6 +87,10 @@ void MotionDirectionClassifier::SetReferenceFrom(const Eigen::Matrix2d& m) {
 MotionDirection MotionDirectionClassifier::Classify(const std::vector<double>& vertical,
                                                     const std::vector<double>& forward,
                                                     const std::vector<double>& left) {
+  // A provisional previous step is judged again by this one only.
+  const bool was_provisional = provisional_;
+  provisional_ = false;
+  revised_ = false;
   const std::size_t n = std::min(vertical.size(), std::min(forward.size(), left.size()));
   if (n < 8) return MotionDirection::kForward;
   // The quadrature of v: its derivative (central differences), scaled to
@@ -168,6 +172,17 @@ MotionDirection MotionDirectionClassifier::Classify(const std::vector<double>& v
     out = d.y() > 0.0 ? MotionDirection::kLeft : MotionDirection::kRight;
   } else if (d.x() <= -options_.backward_min) {
     out = MotionDirection::kBackward;
+  }
+  // The previous step, provisional, judged by this window (which holds it
+  // as its first half): a side step by the reversal test makes it one.
+  const bool side = out == MotionDirection::kLeft || out == MotionDirection::kRight;
+  if (was_provisional && side && no_reversal && provisional_dir_ != out) {
+    revised_ = true;
+    revised_dir_ = out;
+  }
+  if (out != MotionDirection::kForward && half1.norm < quiet) {
+    provisional_ = true;
+    provisional_dir_ = out;
   }
   // Follow a slow change of carriage: steps within 45 degrees of r.
   if (d.x() > 0.0 && d.x() >= std::abs(d.y())) {

@@ -481,6 +481,13 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
   double t_prev_gyro = NAN;
   double last_step_t = -1e9, last_step_interval = 0.55;
   double last_step_model_length_m = 0.0, last_step_model_interval_s = 0.0;  // for GNSS speed
+  // The last step as it was propagated (its point, class, model length and
+  // heading offset without the class's): a provisional class the next step
+  // revises (MotionDirectionClassifier::RevisedPrevious) is moved then.
+  std::size_t last_step_point = 0;
+  MotionDirection last_step_dir = MotionDirection::kForward;
+  double last_step_length_m = 0.0, last_step_w_rad = 0.0;
+  bool last_step_valid = false;
   double walk_start_t = -1e9;  // first step of the current walk
   double last_epoch_t = -1e9;
   double last_compass_t = -1e9;
@@ -708,13 +715,39 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
         const double win = std::min(1.5, std::max(0.6, 2.0 * std::min(interval, last_step_interval)));
         acc_win.Extract(step.t_s - win + 0.1, step.t_s + 0.1, &wv, &wf, &wl);
         const MotionDirection dir = classifier.Classify(wv, wf, wl);
+        const auto direction_factor = [&](MotionDirection d) {
+          return d == MotionDirection::kBackward ? opt.step_length.backward_factor
+                 : d == MotionDirection::kForward ? 1.0
+                                                   : opt.step_length.side_factor;
+        };
+        MotionDirection revised = MotionDirection::kForward;
+        if (last_step_valid && classifier.RevisedPrevious(&revised)) {
+          // The previous step, moved one step late: its displacement taken
+          // back (no noise: it was added then) and put along the revised
+          // class, with that class's length factor.
+          PdrNoise none = noise;
+          none.step_length_sigma_frac = 0.0;
+          none.step_azimuth_sigma_rad = 0.0;
+          const double new_length =
+              last_step_length_m / direction_factor(last_step_dir) * direction_factor(revised);
+          filter.PropagateStep(-last_step_length_m, last_step_w_rad + MotionDirectionOffset(last_step_dir),
+                               none);
+          filter.PropagateStep(new_length, last_step_w_rad + MotionDirectionOffset(revised), noise);
+          const double scale = filter.x()(Slot::kStepScale);
+          sum.distance_m += scale * (new_length - last_step_length_m);
+          for (const auto& [d, k] : {std::pair{last_step_dir, -1}, std::pair{revised, 1}}) {
+            if (d == MotionDirection::kBackward) sum.steps_backward += k;
+            if (d == MotionDirection::kLeft) sum.steps_left += k;
+            if (d == MotionDirection::kRight) sum.steps_right += k;
+          }
+          TrajectoryPoint& p = result.points[last_step_point];
+          p.direction = revised;
+          p.step_length_m = scale * new_length;
+          ++sum.steps_revised;
+        }
         if (step.interval_s > 0.0) last_step_interval = step.interval_s;
         if (step.first_of_walk || t - last_step_t > 1.5) walk_start_t = step.t_s;
-        double length =
-            opt.step_length.Length(step) *
-            (dir == MotionDirection::kBackward ? opt.step_length.backward_factor
-             : dir == MotionDirection::kForward ? 1.0
-                                                : opt.step_length.side_factor);
+        double length = opt.step_length.Length(step) * direction_factor(dir);
         // A stair step: the barometer's rise over the step (its vertical
         // speed times the step's interval, within a walk) times the
         // stair's run per rise (step_length.h).
@@ -732,8 +765,8 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
         }
         last_step_model_length_m = length;
         last_step_model_interval_s = step.interval_s;
-        const double w = swing_correction_over(t, interval) + opt.mounting_offset_rad +
-                         MotionDirectionOffset(dir);
+        const double w_base = swing_correction_over(t, interval) + opt.mounting_offset_rad;
+        const double w = w_base + MotionDirectionOffset(dir);
         const Eigen::Vector2d before = filter.x().head<2>();
         filter.PropagateStep(length, w, noise);
         step_velocity = (filter.x().head<2>() - before) / std::max(0.2, interval);
@@ -747,6 +780,11 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
         bool map_used = false;
         const CompassDecision cd = compass_epoch(t, &map_used);
         emit(t, true, dir, filter.x()(Slot::kStepScale) * length, cd, map_used);
+        last_step_point = result.points.size() - 1;
+        last_step_dir = dir;
+        last_step_length_m = length;
+        last_step_w_rad = w_base;
+        last_step_valid = true;
       }
     } else if (tg == t) {
       const Eigen::Vector3d w_body = log.gyro_radps[ig++].v - opt.gyro_bias_body_radps;

@@ -548,6 +548,64 @@ TEST(MotionDirectionTest, AFirstBackwardStepFromAStandIsNotASideStep) {
   EXPECT_GE(right, 0.9 * total) << right << " of " << total;
 }
 
+// The first side step after a pause: its window's first half is quiet, so
+// it is judged on its own half alone, where it looks like a first backward
+// step (both push along -r and sideways). The next side step's window
+// holds it and shows no reversal: the first step is revised to that side.
+// The first backward step after a stand is not: its next window reverses.
+TEST(MotionDirectionTest, AFirstSideStepAfterAPauseIsRevisedByTheNext) {
+  std::mt19937 rng(8);
+  GaitWindow forward{1.0, 0.0}, left{-0.45, 0.45}, backward{-0.8, 0.2};
+  left.sway_mps2 = 0.1;  // no hip swing reversal
+  std::normal_distribution<double> noise(0.0, 0.02);
+  const auto quiet_first_half = [&](std::vector<double>* v, std::vector<double>* f,
+                                    std::vector<double>* l) {
+    for (std::size_t i = 0; i < v->size() / 2; ++i) {
+      (*v)[i] = noise(rng);
+      (*f)[i] = noise(rng);
+      (*l)[i] = noise(rng);
+    }
+  };
+  int side_first = 0, side_final = 0, back_final = 0, back_revised = 0, total = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    for (const bool side : {true, false}) {
+      MotionDirectionClassifier c;
+      std::vector<double> v, f, l;
+      int index = 0;
+      for (; index < 20; ++index) {
+        MakeGaitWindow(forward, index, &rng, &v, &f, &l);
+        c.Classify(v, f, l);
+      }
+      const GaitWindow& g = side ? left : backward;
+      index += trial % 2;
+      MakeGaitWindow(g, index++, &rng, &v, &f, &l);
+      quiet_first_half(&v, &f, &l);
+      MotionDirection first = c.Classify(v, f, l);
+      MotionDirection revised = MotionDirection::kForward;
+      EXPECT_FALSE(c.RevisedPrevious(&revised));
+      const MotionDirection before = first;
+      MakeGaitWindow(g, index++, &rng, &v, &f, &l);
+      c.Classify(v, f, l);
+      const bool was_revised = c.RevisedPrevious(&revised);
+      if (was_revised) first = revised;
+      if (side) {
+        side_first += before == MotionDirection::kLeft;
+        side_final += first == MotionDirection::kLeft;
+      } else {
+        back_final += first == MotionDirection::kBackward;
+        back_revised += was_revised;
+      }
+    }
+    ++total;
+  }
+  std::printf("first side step: %d of %d left as classified, %d after the revision; first "
+              "backward step: %d backward, %d revised\n",
+              side_first, total, side_final, back_final, back_revised);
+  EXPECT_GE(side_final, 0.9 * total);
+  EXPECT_GE(back_final, 0.9 * total);
+  EXPECT_EQ(back_revised, 0);
+}
+
 TEST(MotionDirectionTest, LearnsTheForwardDirectionAgainWhenThePhoneTurnsInTheHand) {
   std::mt19937 rng(11);
   MotionDirectionClassifier c;

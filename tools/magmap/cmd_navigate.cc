@@ -90,6 +90,7 @@ nlohmann::json SummaryJson(const NavSummary& s, std::size_t points) {
           {"steps_backward", s.steps_backward},
           {"steps_left", s.steps_left},
           {"steps_right", s.steps_right},
+          {"steps_revised", s.steps_revised},
           {"steps_stairs", s.steps_stairs},
           {"time_dr_s", s.time_dr_s},
           {"compass_fused", s.compass_fused},

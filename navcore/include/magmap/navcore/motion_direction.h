@@ -48,6 +48,18 @@
 // turn on the spot, whose first half is the turn);
 // else backward when a <= -backward_min; else forward (weak evidence).
 //
+// A step whose window's first half is quiet (a stand or a pause before
+// it: the first step of a manoeuvre) is judged without the reversal test,
+// on its own half alone, and a first side step then looks like a first
+// backward step (both push along -r and sideways; demo route: the first
+// side step after a backward stretch and a 1.2-s pause, (a, l) = (-0.71,
+// 0.37), the first backward step after a stand (-1.05, 0.39)). The next
+// step's window holds it and the step after: a side stretch shows no
+// reversal there, a backward one does. So such a step is provisional, and
+// when the next step is a side step by the reversal test, the previous
+// one is revised to that side (RevisedPrevious; the navigator moves its
+// position then, one step late).
+//
 // r, rho and the level are learnt from the walk itself (most steps are
 // forward): the first steps set them, then they follow the steps whose
 // signature lies within 45 degrees of r (a slow change of carriage). A run
@@ -94,6 +106,13 @@ class MotionDirectionClassifier {
                            const std::vector<double>& forward,
                            const std::vector<double>& left);
 
+  // After Classify: whether the step before this one, classified without
+  // the reversal test (a quiet first half), is revised, and to what.
+  bool RevisedPrevious(MotionDirection* previous) const {
+    if (revised_) *previous = revised_dir_;
+    return revised_;
+  }
+
   const Eigen::Vector2d& reference() const { return reference_; }
   // The forward steps' mean correlation along r (0 before learning ends).
   double level() const { return level_; }
@@ -112,6 +131,12 @@ class MotionDirectionClassifier {
   int learned_ = 0;            // steps seen while learning
   double learn_weight_ = 0.0;  // of the sliding sums
   int nonforward_run_ = 0;  // consecutive non-forward steps
+  // The last step was non-forward with a quiet first half (provisional),
+  // its class; whether this step revised it, and to what.
+  bool provisional_ = false;
+  MotionDirection provisional_dir_ = MotionDirection::kForward;
+  bool revised_ = false;
+  MotionDirection revised_dir_ = MotionDirection::kForward;
 };
 
 }  // namespace magmap

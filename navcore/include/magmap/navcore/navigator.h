@@ -216,6 +216,10 @@ struct NavSummary {
   double distance_m = 0.0;
   int steps = 0;
   int steps_backward = 0, steps_left = 0, steps_right = 0;
+  // Provisional classes (a first step after a pause) the next step revised
+  // (MotionDirectionClassifier::RevisedPrevious); the counts above are the
+  // revised ones.
+  int steps_revised = 0;
   int steps_stairs = 0;               // lengths from the barometer's rise (StepLengthModel)
   double time_dr_s = 0.0;             // time without a GNSS fix in the last 3 s
   int compass_fused = 0, compass_rejected = 0, compass_recovered = 0;
