@@ -8,7 +8,7 @@
 // 2.5 m apart, with the column midway, the lanes see it at 1.25 m and a
 // line 2.5 m away sees a fraction of that, which no smoothness prior of the
 // grid can carry from the lanes (it interpolates, the field decays). So the
-// column is a source: a vertical line of `segments` pieces from bottom_m to
+// column is a source: a vertical line of pieces (column_piece_m) from bottom_m to
 // top_m (relative to the walking plane), each a uniformly magnetised piece
 // with an unknown moment (3, A m^2, ENU), and the map's smoothness, curl
 // and prior terms apply to the grid's field less the columns' field:

@@ -688,10 +688,17 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
       if (near.empty()) near.resize(g.NodeCount());
       const ColumnLocation& at = options.magnetic_columns[columns[ci].option];
       const double reach = options.column_reach_m;
-      const int i0 = std::max(0, static_cast<int>(std::floor((at.east_m - reach - g.origin_east_m) / g.spacing_m)));
-      const int i1 = std::min(g.nx - 1, static_cast<int>(std::ceil((at.east_m + reach - g.origin_east_m) / g.spacing_m)));
-      const int j0 = std::max(0, static_cast<int>(std::floor((at.north_m - reach - g.origin_north_m) / g.spacing_m)));
-      const int j1 = std::min(g.ny - 1, static_cast<int>(std::ceil((at.north_m + reach - g.origin_north_m) / g.spacing_m)));
+      // The nodes' index range within reach (clamped as doubles first: a
+      // column far off the grid reaches none).
+      const auto index = [&](double x, double origin, int n, bool up) {
+        const double k = (x - origin) / g.spacing_m;
+        return static_cast<int>(std::clamp(up ? std::ceil(k) : std::floor(k), -1.0,
+                                           static_cast<double>(n)));
+      };
+      const int i0 = std::max(0, index(at.east_m - reach, g.origin_east_m, g.nx, false));
+      const int i1 = std::min(g.nx - 1, index(at.east_m + reach, g.origin_east_m, g.nx, true));
+      const int j0 = std::max(0, index(at.north_m - reach, g.origin_north_m, g.ny, false));
+      const int j1 = std::min(g.ny - 1, index(at.north_m + reach, g.origin_north_m, g.ny, true));
       for (int j = j0; j <= j1; ++j)
         for (int i = i0; i <= i1; ++i) {
           const Eigen::Vector2d p(g.origin_east_m + i * g.spacing_m, g.origin_north_m + j * g.spacing_m);
@@ -699,108 +706,79 @@ void SolveWithCeres(std::vector<FloorState>& floors, std::vector<TrackState>& st
             near[g.Index(i, j)].emplace_back(ci, columns[ci].model.FieldMatrix(p));
         }
     }
-    // A stencil: r = sum_n L_n F_n - r0 (whitened). Without a column near
-    // its nodes, `plain` (the same residual); else the DenseLinearCost.
-    // `stencil` gives L (one matrix per node) and r0, asked for only then.
+    // A stencil: a linear cost on 3-vector node blocks, r = sum_n L_n F_n -
+    // r0 (whitened). Without a column near its nodes it goes in as it is;
+    // else its L_n and r0 (its Jacobians and its residual at F = 0: the
+    // cost is linear) make a DenseLinearCost on F - sum_c G_c y_c.
     const auto add_stencil = [&](const std::vector<std::size_t>& nodes,
-                                 ceres::LossFunction* stencil_loss, auto&& plain, auto&& stencil) {
+                                 ceres::LossFunction* stencil_loss, ceres::CostFunction* cost) {
       std::vector<double*> blocks;
       for (std::size_t n : nodes) blocks.push_back(fl.Node(n));
       bool any = false;
       for (std::size_t n : nodes) any = any || (!near.empty() && !near[n].empty());
       if (!any) {
-        problem.AddResidualBlock(plain(), stencil_loss, blocks);
+        problem.AddResidualBlock(cost, stencil_loss, blocks);
         return;
       }
-      const auto [L, r0] = stencil();
-      std::vector<Eigen::MatrixXd> J = L;
+      const std::unique_ptr<ceres::CostFunction> plain(cost);
+      const int m = plain->num_residuals();
+      const std::vector<double> zero(3, 0.0);
+      std::vector<const double*> at_zero(nodes.size(), zero.data());
+      std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> L(
+          nodes.size(), Eigen::MatrixXd::Zero(m, 3));
+      std::vector<double*> jac;
+      for (auto& l : L) jac.push_back(l.data());
+      Eigen::VectorXd r_zero(m);
+      plain->Evaluate(at_zero.data(), r_zero.data(), jac.data());
+      std::vector<Eigen::MatrixXd> J(L.begin(), L.end());
       std::vector<std::size_t> reached;
       std::vector<Eigen::MatrixXd> Jc;
       for (std::size_t b = 0; b < nodes.size(); ++b)
         for (const auto& [ci, G] : near[nodes[b]]) {
           const auto it = std::find(reached.begin(), reached.end(), ci);
-          std::size_t slot = static_cast<std::size_t>(it - reached.begin());
+          const std::size_t slot = static_cast<std::size_t>(it - reached.begin());
           if (it == reached.end()) {
             reached.push_back(ci);
-            Jc.push_back(Eigen::MatrixXd::Zero(L[b].rows(), G.cols()));
+            Jc.push_back(Eigen::MatrixXd::Zero(m, G.cols()));
           }
-          Jc[slot] -= L[b] * G;
+          Jc[slot] -= J[b] * G;
         }
       for (std::size_t k = 0; k < reached.size(); ++k) {
         J.push_back(Jc[k]);
         blocks.push_back(columns[reached[k]].y.data());
       }
-      problem.AddResidualBlock(new DenseLinearCost(std::move(J), r0), stencil_loss, blocks);
+      problem.AddResidualBlock(new DenseLinearCost(std::move(J), -r_zero), stencil_loss, blocks);
     };
-    const Eigen::Matrix3d I3 = Eigen::Matrix3d::Identity();
-    const Eigen::VectorXd zero3 = Eigen::VectorXd::Zero(3);
     const std::vector<Eigen::Vector2d> holes = CurlHoles(fl, options);
     const double s = g.spacing_m;
     const double rho = rho_build;
     const double gamma = options.gradient_roughness_uT;
     const Eigen::Vector3d prior_sigma(options.wmm_prior_sigma_uT, options.wmm_prior_sigma_uT,
                                       PriorSigmaUp_uT(states, options));
-    using Stencil = std::pair<std::vector<Eigen::MatrixXd>, Eigen::VectorXd>;
-    // c_n I per node, r0 = 0: the membrane and thin-plate stencils.
-    const auto diagonal = [&](std::vector<double> c) {
-      return [c = std::move(c), &I3, &zero3] {
-        Stencil st{{}, zero3};
-        for (double k : c) st.first.emplace_back(k * I3);
-        return st;
-      };
-    };
     for (int j = 0; j < g.ny; ++j)
       for (int i = 0; i < g.nx; ++i) {
         const std::size_t c = g.Index(i, j);
-        add_stencil(
-            {c}, nullptr, [&] { return new NodePriorCost(wmm_field_enu_uT, prior_sigma); },
-            [&] {
-              return Stencil{{Eigen::MatrixXd(prior_sigma.cwiseInverse().asDiagonal())},
-                             wmm_field_enu_uT.cwiseQuotient(prior_sigma)};
-            });
-        const auto membrane = [&] { return new LinearCombinationCost({-1.0, 1.0}, 3, {}, gamma); };
+        add_stencil({c}, nullptr, new NodePriorCost(wmm_field_enu_uT, prior_sigma));
         if (i + 1 < g.nx)
-          add_stencil({c, g.Index(i + 1, j)}, nullptr, membrane,
-                      diagonal({-1.0 / gamma, 1.0 / gamma}));
+          add_stencil({c, g.Index(i + 1, j)}, nullptr,
+                      new LinearCombinationCost({-1.0, 1.0}, 3, {}, gamma));
         if (j + 1 < g.ny)
-          add_stencil({c, g.Index(i, j + 1)}, nullptr, membrane,
-                      diagonal({-1.0 / gamma, 1.0 / gamma}));
-        const double k2 = 1.0 / (s * rho);
-        const auto second = [&] {
-          return new LinearCombinationCost({1.0, -2.0, 1.0}, 3, {}, s * rho);
-        };
+          add_stencil({c, g.Index(i, j + 1)}, nullptr,
+                      new LinearCombinationCost({-1.0, 1.0}, 3, {}, gamma));
         if (i > 0 && i + 1 < g.nx)
-          add_stencil({g.Index(i - 1, j), c, g.Index(i + 1, j)}, curvature_scale.get(), second,
-                      diagonal({k2, -2.0 * k2, k2}));
+          add_stencil({g.Index(i - 1, j), c, g.Index(i + 1, j)}, curvature_scale.get(),
+                      new LinearCombinationCost({1.0, -2.0, 1.0}, 3, {}, s * rho));
         if (j > 0 && j + 1 < g.ny)
-          add_stencil({g.Index(i, j - 1), c, g.Index(i, j + 1)}, curvature_scale.get(), second,
-                      diagonal({k2, -2.0 * k2, k2}));
+          add_stencil({g.Index(i, j - 1), c, g.Index(i, j + 1)}, curvature_scale.get(),
+                      new LinearCombinationCost({1.0, -2.0, 1.0}, 3, {}, s * rho));
         if (i + 1 < g.nx && j + 1 < g.ny) {
           const std::vector<std::size_t> cell = {c, g.Index(i + 1, j), g.Index(i, j + 1),
                                                  g.Index(i + 1, j + 1)};
-          const double km = sqrt2 / (s * rho);
-          add_stencil(
-              cell, curvature_scale.get(),
-              [&] {
-                return new LinearCombinationCost({1.0, -1.0, -1.0, 1.0}, 3, {}, s * rho / sqrt2);
-              },
-              diagonal({km, -km, -km, km}));
+          add_stencil(cell, curvature_scale.get(),
+                      new LinearCombinationCost({1.0, -1.0, -1.0, 1.0}, 3, {}, s * rho / sqrt2));
           if (options.curl_sigma_uT > 0.0 &&
               !mapper_internal::CellInCurlHole(g, i, j, holes, options.current_radius_m))
-            add_stencil(
-                cell, nullptr, [&] { return new CurlFreeCost(options.curl_sigma_uT); },
-                [&] {
-                  // CurlFreeCost's row per block (00, 10, 01, 11): k (kE_b, kN_b, 0).
-                  const double kc = 0.5 / options.curl_sigma_uT;
-                  const double kE[4] = {1.0, 1.0, -1.0, -1.0}, kN[4] = {-1.0, 1.0, -1.0, 1.0};
-                  Stencil st{std::vector<Eigen::MatrixXd>(4, Eigen::MatrixXd::Zero(1, 3)),
-                             Eigen::VectorXd::Zero(1)};
-                  for (std::size_t b = 0; b < 4; ++b) {
-                    st.first[b](0, 0) = kc * kE[b];
-                    st.first[b](0, 1) = kc * kN[b];
-                  }
-                  return st;
-                });
+            add_stencil(cell, nullptr, new CurlFreeCost(options.curl_sigma_uT));
         }
       }
   }
@@ -1414,7 +1392,18 @@ MapSolverOptions::Problem MapSolverOptions::Validate() const {
         !std::isfinite(c.top_m))
       return {"magnetic_columns", "a location or height is not finite"};
     if (!(c.top_m > c.bottom_m)) return {"magnetic_columns", "top_m must be above bottom_m"};
+    // A column of a building, not of a mine: heights within 100 m of the
+    // walking plane, and at most kMaxColumnPieces pieces.
+    if (std::abs(c.bottom_m) > 100.0 || std::abs(c.top_m) > 100.0)
+      return {"magnetic_columns", "bottom_m and top_m must be within 100 m of the walking plane"};
+    if ((c.top_m - c.bottom_m) / column_piece_m > kMaxColumnPieces)
+      return {"column_piece_m", "too small for the columns' length (at most " +
+                                    std::to_string(kMaxColumnPieces) + " pieces a column)"};
   }
+  if (column_reach_m > 100.0) return {"column_reach_m", "must be <= 100 m"};
+  if (column_core_m > 10.0) return {"column_core_m", "must be <= 10 m"};
+  if (!magnetic_columns.empty() && linear_solver == LinearSolver::kTiled)
+    return {"magnetic_columns", "the tiled solve (linear_solver tiled) cannot fit columns"};
   if (!magnetic_columns.empty() && select_roughness)
     return {"magnetic_columns", "the roughness by hold-out (select_roughness) cannot fit columns"};
   return {};
@@ -1633,12 +1622,12 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
     // The columns are parameters of the joint problem only (the tiled
     // solve's normal equations have no column unknowns): world-frame
     // surveys then take the joint solve too.
-    if (ls == LinearSolver::kTiled && (options.linear_solver == LinearSolver::kTiled ||
-                                       floor_nodes > options.tile_above_nodes))
+    // (A tiled solve asked for is refused by Validate.)
+    if (floor_nodes > options.tile_above_nodes)
       throw InputError("", 0, "magnetic_columns",
-                       "declared columns need the joint solve, and this one is tiled (" +
-                           std::to_string(floor_nodes) + " nodes on a floor, tile_above_nodes " +
-                           std::to_string(options.tile_above_nodes) + ")");
+                       "declared columns need the joint solve, and a floor of " +
+                           std::to_string(floor_nodes) + " nodes is solved in tiles "
+                           "(tile_above_nodes " + std::to_string(options.tile_above_nodes) + ")");
     if (ls == LinearSolver::kTiled) ls = LinearSolver::kSparseCholesky;
   }
   if (ls == LinearSolver::kTiled)

@@ -36,6 +36,8 @@ noise:
   gyro_bias_rw_deg_s_sqrt_s: 0.00573   # 1e-4 rad/s/sqrt(s): a phone MEMS gyro warming (0.34 deg/s per sqrt(hour))
   step_scale_rw_per_sqrt_s: 0.0002
   compass_bias_rw_deg_sqrt_s: 0.029
+  compass_bias_turn_uncalibrated_deg_sqrt_rad: 10.0  # ... and per radian turned, without a device profile's calibration ...
+  compass_bias_turn_gnss_s: 10.0        # ... while GNSS fixes are fused (the last this recent): they learn it again
   step_length_sigma_frac: 0.05
   step_azimuth_sigma_deg: 1.7
   gnss_error_tau_s: 60.0      # correlation time of the GNSS error states (Gauss-Markov)

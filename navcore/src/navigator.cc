@@ -458,6 +458,10 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
   filter.set_recording(opt.smooth);
   // The process noise; its GNSS error sigma follows the receiver's accuracy.
   PdrNoise noise = opt.noise;
+  // The walk's heading at the last step, swing removed (gyro-integrated):
+  // the turns between steps walk an uncalibrated compass's bias
+  // (NavigatorOptions::compass_bias_turn_uncalibrated_rad_sqrt_rad).
+  double turn_ref_psi = NAN;
   const double gnss_corr_frac = std::clamp(opt.gnss_correlated_var_frac, 0.0, 0.99);
   double last_gnss_used_t = -1e9;
   YawHistory yaw_hist;
@@ -481,12 +485,14 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
   double t_prev_gyro = NAN;
   double last_step_t = -1e9, last_step_interval = 0.55;
   double last_step_model_length_m = 0.0, last_step_model_interval_s = 0.0;  // for GNSS speed
-  // The last step as it was propagated (its point, class, model length and
-  // heading offset without the class's): a provisional class the next step
-  // revises (MotionDirectionClassifier::RevisedPrevious) is moved then.
+  // The last step as it was propagated (its point, class, length, the
+  // azimuth it went along and the step scale then): a provisional class the
+  // next step revises (MotionDirectionClassifier::RevisedPrevious) is moved
+  // then. Not after a stair step (its length is the barometer's) or a
+  // reference point (which measured where the step really went).
   std::size_t last_step_point = 0;
   MotionDirection last_step_dir = MotionDirection::kForward;
-  double last_step_length_m = 0.0, last_step_w_rad = 0.0;
+  double last_step_length_m = 0.0, last_step_azimuth_rad = 0.0, last_step_scale = 1.0;
   bool last_step_valid = false;
   double walk_start_t = -1e9;  // first step of the current walk
   double last_epoch_t = -1e9;
@@ -722,27 +728,44 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
         };
         MotionDirection revised = MotionDirection::kForward;
         if (last_step_valid && classifier.RevisedPrevious(&revised)) {
-          // The previous step, moved one step late: its displacement taken
-          // back (no noise: it was added then) and put along the revised
-          // class, with that class's length factor.
+          // The previous step, moved one step late: its displacement s L
+          // u(a) taken back exactly (the azimuth and scale it went with,
+          // whatever the updates since did to them; no noise), and put
+          // along the revised class with that class's length factor (with
+          // the step noise of that displacement: the taken-back step's stays
+          // in P, a slight over-statement).
           PdrNoise none = noise;
           none.step_length_sigma_frac = 0.0;
           none.step_azimuth_sigma_rad = 0.0;
+          const double a_now = filter.x()(Slot::kAzimuth);
+          const double s_now = filter.x()(Slot::kStepScale);
+          const double k = last_step_scale / s_now;
           const double new_length =
               last_step_length_m / direction_factor(last_step_dir) * direction_factor(revised);
-          filter.PropagateStep(-last_step_length_m, last_step_w_rad + MotionDirectionOffset(last_step_dir),
-                               none);
-          filter.PropagateStep(new_length, last_step_w_rad + MotionDirectionOffset(revised), noise);
-          const double scale = filter.x()(Slot::kStepScale);
-          sum.distance_m += scale * (new_length - last_step_length_m);
-          for (const auto& [d, k] : {std::pair{last_step_dir, -1}, std::pair{revised, 1}}) {
-            if (d == MotionDirection::kBackward) sum.steps_backward += k;
-            if (d == MotionDirection::kLeft) sum.steps_left += k;
-            if (d == MotionDirection::kRight) sum.steps_right += k;
+          const Eigen::Vector2d before = filter.x().head<2>();
+          filter.PropagateStep(-last_step_length_m * k, last_step_azimuth_rad - a_now, none);
+          filter.PropagateStep(new_length * k,
+                               last_step_azimuth_rad - MotionDirectionOffset(last_step_dir) +
+                                   MotionDirectionOffset(revised) - a_now,
+                               noise);
+          const Eigen::Vector2d moved = filter.x().head<2>() - before;
+          sum.distance_m += last_step_scale * (new_length - last_step_length_m);
+          for (const auto& [d, n] : {std::pair{last_step_dir, -1}, std::pair{revised, 1}}) {
+            if (d == MotionDirection::kBackward) sum.steps_backward += n;
+            if (d == MotionDirection::kLeft) sum.steps_left += n;
+            if (d == MotionDirection::kRight) sum.steps_right += n;
+          }
+          // The step's row and those after it: where the revised step put
+          // them (the forward output; the smoother's rows come from its own
+          // states, in which the move lies in the transition to the next
+          // step).
+          for (std::size_t q = last_step_point; q < result.points.size(); ++q) {
+            result.points[q].east_m += moved.x();
+            result.points[q].north_m += moved.y();
           }
           TrajectoryPoint& p = result.points[last_step_point];
           p.direction = revised;
-          p.step_length_m = scale * new_length;
+          p.step_length_m = last_step_scale * new_length;
           ++sum.steps_revised;
         }
         if (step.interval_s > 0.0) last_step_interval = step.interval_s;
@@ -751,6 +774,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
         // A stair step: the barometer's rise over the step (its vertical
         // speed times the step's interval, within a walk) times the
         // stair's run per rise (step_length.h).
+        bool stair_step = false;
         const double v_up = baro.vertical_speed_mps();
         const double since_step_s = t - last_step_t;
         const double rise_m = std::abs(v_up) * since_step_s;
@@ -762,12 +786,25 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
           length = std::min(length, std::max(opt.step_length.min_length_m,
                                              opt.step_length.stairs_run_per_rise * rise_m));
           ++sum.steps_stairs;
+          stair_step = true;
         }
         last_step_model_length_m = length;
         last_step_model_interval_s = step.interval_s;
-        const double w_base = swing_correction_over(t, interval) + opt.mounting_offset_rad;
-        const double w = w_base + MotionDirectionOffset(dir);
+        const double swing = swing_correction_over(t, interval);
+        const double w = swing + opt.mounting_offset_rad + MotionDirectionOffset(dir);
+        // The turn since the last step (the stride-mean heading's change,
+        // so the hip swing does not count): an uncalibrated compass's bias
+        // walks with it while GNSS fixes can learn it again.
+        const double walk_psi = psi_gyro + swing;
+        if (std::isfinite(turn_ref_psi) && !opt.mag_calibration_known &&
+            t - last_gnss_fused_t <= opt.compass_bias_turn_gnss_s) {
+          const double k = opt.compass_bias_turn_uncalibrated_rad_sqrt_rad;
+          filter.AddCompassBiasNoise(k * k * std::abs(WrapPi(walk_psi - turn_ref_psi)));
+        }
+        turn_ref_psi = walk_psi;
         const Eigen::Vector2d before = filter.x().head<2>();
+        const double azimuth_at_step = filter.x()(Slot::kAzimuth);
+        const double scale_at_step = filter.x()(Slot::kStepScale);
         filter.PropagateStep(length, w, noise);
         step_velocity = (filter.x().head<2>() - before) / std::max(0.2, interval);
         ++sum.steps;
@@ -783,8 +820,9 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
         last_step_point = result.points.size() - 1;
         last_step_dir = dir;
         last_step_length_m = length;
-        last_step_w_rad = w_base;
-        last_step_valid = true;
+        last_step_azimuth_rad = azimuth_at_step + w;
+        last_step_scale = scale_at_step;
+        last_step_valid = !stair_step;
       }
     } else if (tg == t) {
       const Eigen::Vector3d w_body = log.gyro_radps[ig++].v - opt.gyro_bias_body_radps;
@@ -998,6 +1036,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       pending_dpsi = 0.0;
       filter.UpdatePosition(p, Eigen::Matrix2d::Identity() * opt.reference_sigma_m * opt.reference_sigma_m,
                             0.0, true);
+      last_step_valid = false;  // the point measured where the last step went
       emit(t, false, MotionDirection::kForward, 0.0, CompassDecision::kNone, false);
     }
   }

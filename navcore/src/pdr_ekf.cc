@@ -85,6 +85,13 @@ void PdrFilter::PropagateStep(double length_m, double w_rad, const PdrNoise& noi
   Predict(F, Q);
 }
 
+void PdrFilter::AddCompassBiasNoise(double variance_rad2) {
+  if (!(variance_rad2 > 0.0)) return;
+  Matrix Q = Matrix::Zero();
+  Q(PdrEkf::kCompassBias, PdrEkf::kCompassBias) = variance_rad2;
+  Predict(Matrix::Identity(), Q);
+}
+
 UpdateStatus PdrFilter::UpdatePosition(const Eigen::Vector2d& z_en_m, const Eigen::Matrix2d& R,
                                        double gate, bool force) {
   Eigen::Matrix<double, 2, PdrEkf::kSize> H = Eigen::Matrix<double, 2, PdrEkf::kSize>::Zero();

@@ -254,6 +254,21 @@ TEST_F(SurveyCliTest, FailedSolveLeavesThePreviousMapIntact) {
   r = solve_with("column_reach_m: 0\n");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(":1: field 'column_reach_m': must be > 0"), std::string::npos) << r.err;
+  // Nonsense heights, and a floor the joint solve cannot take: at their line.
+  r = solve_with("magnetic_columns:\n  - {east_m: 10, north_m: 4, bottom_m: -1e12}\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("field 'magnetic_columns': bottom_m and top_m must be within 100 m"),
+            std::string::npos)
+      << r.err;
+  r = solve_with("tile_above_nodes: 100\nmagnetic_columns:\n  - {east_m: 10, north_m: 4}\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":3: field 'magnetic_columns[0]': declared columns need the joint solve"),
+            std::string::npos)
+      << r.err;
+  r = solve_with("linear_solver: tiled\nmagnetic_columns:\n  - {east_m: 10, north_m: 4}\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":2: field 'magnetic_columns': the tiled solve"), std::string::npos)
+      << r.err;
   // The hold-out fits have no column unknowns: refused with columns.
   r = solve_with("select_roughness: true\nmagnetic_columns:\n  - {east_m: 10, north_m: 4}\n");
   EXPECT_EQ(r.exit_code, 2);

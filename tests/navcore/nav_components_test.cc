@@ -601,6 +601,8 @@ TEST(MotionDirectionTest, AFirstSideStepAfterAPauseIsRevisedByTheNext) {
   std::printf("first side step: %d of %d left as classified, %d after the revision; first "
               "backward step: %d backward, %d revised\n",
               side_first, total, side_final, back_final, back_revised);
+  // The revision is what makes them right (judged alone, they are not).
+  EXPECT_LT(side_first, 0.5 * total);
   EXPECT_GE(side_final, 0.9 * total);
   EXPECT_GE(back_final, 0.9 * total);
   EXPECT_EQ(back_revised, 0);

@@ -74,6 +74,23 @@ std::vector<test::WalkSegment> Square(int side, int loops = 1) {
   return s;
 }
 
+// The compass bias's walk over a turn (an uncalibrated magnetometer, whose
+// deviation depends on the heading): variance on the bias alone, nothing
+// else moves.
+TEST(PdrFilterTest, CompassBiasNoiseGrowsTheBiasVarianceAlone) {
+  PdrFilter f;
+  PdrFilter::Matrix P0 = PdrFilter::Matrix::Identity() * 1e-4;
+  P0(PdrEkf::kAzimuth, PdrEkf::kCompassBias) = P0(PdrEkf::kCompassBias, PdrEkf::kAzimuth) = 5e-5;
+  f.Initialize(0.0, PdrFilter::Vector::Zero(), P0);
+  f.AddCompassBiasNoise(0.04 * kPi / 2);  // 0.2 rad/sqrt(rad) over a right angle
+  PdrFilter::Matrix want = P0;
+  want(PdrEkf::kCompassBias, PdrEkf::kCompassBias) += 0.04 * kPi / 2;
+  EXPECT_LT((f.P() - want).cwiseAbs().maxCoeff(), 1e-15);
+  EXPECT_EQ(f.x(), PdrFilter::Vector::Zero());
+  f.AddCompassBiasNoise(0.0);  // a straight stretch: nothing
+  EXPECT_LT((f.P() - want).cwiseAbs().maxCoeff(), 1e-15);
+}
+
 TEST(PdrFilterTest, RecoversGyroBiasWithin400mOfGnssWalking) {
   // The classic design's figure: gyro bias known to < 0.1 deg/s within
   // 400 m of walking with GNSS.

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include "bench_registry.h"
@@ -114,7 +115,8 @@ double TruthAzimuthRateBias(const sim::RouteSimulation& rs, double t_s) {
 // that name (in the scenario's scene, with its device).
 NavRun RunScenario(const std::string& name, const std::string& route, std::uint64_t seed,
                    double duration_s, bool use_gnss, bool smooth = false,
-                   const sim::RouteSpec* route_spec = nullptr) {
+                   const sim::RouteSpec* route_spec = nullptr,
+                   const std::function<void(NavigatorOptions*)>& adjust = {}) {
   static const GeomagneticModel model = GeomagneticModel::LoadDefault();
   const sim::Scenario sc = sim::LoadScenario(FindDataFile(name + ".yaml"));
   const sim::MagneticScene scene = sim::BuildScene(sc, model);
@@ -137,6 +139,7 @@ NavRun RunScenario(const std::string& name, const std::string& route, std::uint6
     o.start_lon_deg = rs.truth.front().geo.lon_deg;
     o.start_azimuth_deg = RadToDeg(rs.truth.front().pose.facing_azimuth_rad);
   }
+  if (adjust) adjust(&o);
   NavRun run;
   NavResult r;
   run.nav_s = TimeSeconds([&] { r = Navigate(rs.log, o); });
@@ -240,7 +243,28 @@ std::vector<Measurement> BenchResidential(const BenchContext& ctx) {
     smoothed_max.push_back(RunScenario("residential-loop", "", seed, dur, true, true).acc.max_m);
     worst_smoothed = std::max(worst_smoothed, smoothed_max.back());
   }
+  // Without a device profile: the magnetometer's hard and soft iron
+  // unknown to the navigator (the waist unit's 5.4 uT of horizontal hard
+  // iron turns its compass by up to 15 degrees, by an amount that depends
+  // on the heading), with the compass bias walking with every turn
+  // (NavigatorOptions::compass_bias_turn_uncalibrated) and without.
+  const auto raw = [](NavigatorOptions* o) {
+    o->mag_soft_iron = Eigen::Matrix3d::Identity();
+    o->mag_hard_iron_uT = Eigen::Vector3d::Zero();
+    o->mag_calibration_known = false;
+  };
+  const NavRun u = RunScenario("residential-loop", "", 1, dur, true, false, nullptr, raw);
+  const NavRun u0 = RunScenario("residential-loop", "", 1, dur, true, false, nullptr, [&](NavigatorOptions* o) {
+    raw(o);
+    o->compass_bias_turn_uncalibrated_rad_sqrt_rad = 0.0;
+  });
   std::vector<Measurement> per_seed;
+  for (const auto& [label, run] : {std::pair<const char*, const NavRun*>{"without a device profile", &u},
+                                   {"without a device profile, compass bias without the turn walk (the earlier model)", &u0}}) {
+    per_seed.push_back({std::string(label) + ": max horizontal error", run->acc.max_m, "m", "", {}});
+    per_seed.push_back({std::string(label) + ": mean horizontal error", run->acc.mean_m, "m", "", {}});
+    per_seed.push_back({std::string(label) + ": heading RMS", run->acc.heading_rms_deg, "deg", "", {}});
+  }
   for (std::size_t k = 1; k < forward_max.size(); ++k)
     per_seed.push_back({"max horizontal error, seed " + std::to_string(k + 1), forward_max[k], "m", "", {}});
   for (std::size_t k = 0; k < smoothed_max.size(); ++k)

@@ -632,6 +632,17 @@ void RunSolve(const SolveArgs& a) {
   };
   check_places("vertical_currents", cfg.solver.vertical_currents, cfg.current_lines);
   check_places("magnetic_columns", cfg.solver.magnetic_columns, cfg.column_lines);
+  // Columns need the joint solve (MapSolverOptions::magnetic_columns): a
+  // floor beyond tile_above_nodes would be tiled.
+  for (const FloorGridSpec& f : floors)
+    for (std::size_t k = 0; k < cfg.solver.magnetic_columns.size(); ++k)
+      if (cfg.solver.magnetic_columns[k].floor_index == f.floor_index &&
+          f.grid.NodeCount() > cfg.solver.tile_above_nodes)
+        throw InputError(a.config, cfg.column_lines[k], fmt::format("magnetic_columns[{}]", k),
+                         fmt::format("declared columns need the joint solve, and floor {} has {} "
+                                     "nodes (beyond tile_above_nodes {}: solved in tiles)",
+                                     f.floor_index, f.grid.NodeCount(),
+                                     cfg.solver.tile_above_nodes));
   SetFloorHeights(all_floors, &cfg.track);
   for (const FloorGridSpec& f : floors) cfg.track.floors.push_back(f.floor_index);
   // Windows at most a quarter of the finest grid spacing long.

@@ -66,6 +66,8 @@ std::map<std::string, std::function<void(double, NavigatorOptions*)>> NumericKey
   m["noise.gyro_bias_rw_deg_s_sqrt_s"] = [](double v, NavigatorOptions* o) { o->noise.gyro_bias_rw_rad_s_sqrt_s = DegToRad(v); };
   m["noise.step_scale_rw_per_sqrt_s"] = [](double v, NavigatorOptions* o) { o->noise.step_scale_rw_per_sqrt_s = v; };
   m["noise.compass_bias_rw_deg_sqrt_s"] = [](double v, NavigatorOptions* o) { o->noise.compass_bias_rw_rad_sqrt_s = DegToRad(v); };
+  m["noise.compass_bias_turn_uncalibrated_deg_sqrt_rad"] = [](double v, NavigatorOptions* o) { o->compass_bias_turn_uncalibrated_rad_sqrt_rad = DegToRad(v); };
+  m["noise.compass_bias_turn_gnss_s"] = [](double v, NavigatorOptions* o) { o->compass_bias_turn_gnss_s = v; };
   m["noise.step_length_sigma_frac"] = [](double v, NavigatorOptions* o) { o->noise.step_length_sigma_frac = v; };
   m["noise.step_azimuth_sigma_deg"] = [](double v, NavigatorOptions* o) { o->noise.step_azimuth_sigma_rad = DegToRad(v); };
   m["noise.gnss_error_tau_s"] = [](double v, NavigatorOptions* o) { o->noise.gnss_error_tau_s = v; };

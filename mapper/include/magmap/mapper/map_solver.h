@@ -180,6 +180,7 @@ struct MapSolverOptions {
   // columns' included. Joint solve only: the tiled path and the roughness
   // by hold-out refuse them (InputError).
   std::vector<ColumnLocation> magnetic_columns;
+  static constexpr int kMaxColumnPieces = 400;
   double column_piece_m = 0.5;
   double column_moment_sigma_Am2 = 50.0;
   double column_reach_m = 6.0;
@@ -293,8 +294,10 @@ struct MapSolverOptions {
   // (off) or >= 1, roughness_factor_max >= 1, heading_sigma_factor_max >=
   // heading_sigma_factor_min, at least 8 tile core nodes, current
   // locations finite and current_radius_m > 0, column places finite with
-  // top_m above bottom_m, the column_* numbers > 0, and no
-  // select_roughness with columns declared. SolveSurveyMap throws
+  // top_m above bottom_m (both within 100 m), the column_* numbers > 0
+  // (at most kMaxColumnPieces pieces a column, a reach of 100 m, a core of
+  // 10 m), and no select_roughness or tiled linear_solver with columns
+  // declared. SolveSurveyMap throws
   // InputError (field: the option) when there is a problem.
   struct Problem {
     std::string field, message;  // both empty: none

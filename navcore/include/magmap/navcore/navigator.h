@@ -189,6 +189,23 @@ struct NavigatorOptions {
   // residential and athletic runs within their noise).
   double init_sigma_compass_bias_rad = 0.15;
   double init_sigma_compass_bias_calibrated_rad = 0.017453292519943295;  // 1 degree
+  // Without a calibration of this device's magnetometer, and while GNSS
+  // fixes are fused (the last within compass_bias_turn_gnss_s), the compass
+  // bias also walks with every turn: k^2 |turn| of variance at each step,
+  // the turn the swing-free heading made since the last one
+  // (PdrFilter::AddCompassBiasNoise; the hip swing does not count, else a
+  // straight walk would count 0.2 rad a stride). The uncalibrated hard iron's
+  // deviation depends on the heading, and a bias held to its time random
+  // walk was learnt on one leg and carried, with a claimed 1-degree sigma,
+  // into the next (residential loop without a profile: heading RMS 7.7
+  // deg, mean error 11.9 m against the GNSS fixes' 4.3; docs/navigation.md).
+  // Only with GNSS: its course and azimuth learn the bias again after the
+  // turn; without (indoors, dead reckoning or the site map's corrected
+  // compass) the compass is the absolute heading, and a bias free to walk
+  // at every turn would leave it none (synthetic map-aided walk: heading
+  // RMS 13 deg against 1.2).
+  double compass_bias_turn_uncalibrated_rad_sqrt_rad = 0.17453292519943295;  // 10 deg/sqrt(rad)
+  double compass_bias_turn_gnss_s = 10.0;
 };
 
 // One epoch of the output trajectory.

@@ -108,6 +108,9 @@ class PdrFilter {
   void PropagateGyro(double t_s, double dpsi_rad, const PdrNoise& noise);
   // A step of model length L at walking azimuth psi + w_rad.
   void PropagateStep(double length_m, double w_rad, const PdrNoise& noise);
+  // Process noise on the compass bias alone (rad^2): its walk over a turn
+  // (NavigatorOptions::compass_bias_turn_uncalibrated_rad_sqrt_rad).
+  void AddCompassBiasNoise(double variance_rad2);
   // Position measurement (ENU m) with covariance; gate = chi^2 threshold
   // (2 dof). force = fuse even when the gate rejects (recovery).
   UpdateStatus UpdatePosition(const Eigen::Vector2d& z_en_m, const Eigen::Matrix2d& R,
