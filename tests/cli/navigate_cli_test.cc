@@ -250,6 +250,45 @@ TEST_F(NavigateCliTest, SmoothAndNoCompassRun) {
   EXPECT_EQ(j.at("compass_fused").get<int>(), 0);
 }
 
+// The demo building's navigation route (simulated): after its backward
+// stretch and a 1.2-s pause, the first side step is judged on its own half
+// and revised by the next step (MotionDirectionClassifier::
+// RevisedPrevious); the summary counts the revised classes, and the rows
+// carry them: the steps the trajectory marks left are the summary's.
+TEST_F(NavigateCliTest, AFirstSideStepAfterAPauseIsRevisedByTheNext) {
+  const std::string sim = *dir_ + "/demo_sim";
+  RunResult r = RunMagmap({"simulate", "demo-building", "--route", "navigation", "--duration-s",
+                           "115", "--no-grid", "--out", sim});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  int truth_left = 0, truth_back = 0;
+  {
+    std::ifstream steps(sim + "/navigation/truth_steps.csv");
+    std::string line;
+    while (std::getline(steps, line)) {  // t_s,length_m,direction,...
+      std::stringstream ss(line);
+      std::string field;
+      for (int k = 0; k < 3; ++k) std::getline(ss, field, ',');
+      truth_left += field == "left";
+      truth_back += field == "backward";
+    }
+  }
+  ASSERT_EQ(truth_left, 10);
+  ASSERT_EQ(truth_back, 7);
+  const std::string out = *dir_ + "/demo_traj.csv";
+  r = RunMagmap({"navigate", sim + "/navigation/log.csv", "--out", out, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_GE(j.at("steps_revised").get<int>(), 1);
+  EXPECT_GE(j.at("steps_left").get<int>(), 9);
+  EXPECT_LE(j.at("steps_left").get<int>(), 10);
+  EXPECT_EQ(j.at("steps_backward").get<int>(), 7);
+  int rows_left = 0;
+  std::ifstream traj(out);
+  std::string line;
+  while (std::getline(traj, line)) rows_left += line.find(",1,left,") != std::string::npos;
+  EXPECT_EQ(rows_left, j.at("steps_left").get<int>());
+}
+
 // The shipped config lists every key with its default: applying it in full
 // must be accepted and must navigate exactly like the built-in defaults
 // (a key that drifted from the code's default would change the result).
