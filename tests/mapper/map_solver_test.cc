@@ -177,6 +177,19 @@ TEST(MapSolverTest, ADeclaredVerticalCurrentIsKeptOutOfTheCurlTerm) {
   EXPECT_LT(rms_none_declared, 1.1 * rms_none);
 }
 
+// The survey of `so` as world-frame samples (no gyro: the field vectors
+// themselves, with 0.3 uT of noise), the tiled solve's usual input.
+SurveyTrack WorldFrameTrack(const SynthOptions& so) {
+  test::SynthSurvey s = MakeSynthSurvey(so);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.3);
+  for (std::size_t k = 0; k < s.log.mag_uT.size(); ++k)
+    s.log.mag_uT[k].v = SynthField(so, Eigen::Vector3d(s.path[k].x(), s.path[k].y(), 0.0)) +
+                        Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+  s.log.gyro_radps.clear();
+  return BuildSurveyTrack(s.log, TrackOptions{}, nullptr);
+}
+
 // A steel column between two lanes 2.5 m apart (at (8, 3.75), lanes at y =
 // 2.5 and 5): 16 pieces of 0.25 m from 1.6 m below the walking plane to
 // 2.2 m above it, each with the axial moment the earth field induces (7.5
@@ -261,14 +274,7 @@ TEST(MapSolverTest, ADeclaredColumnIsFittedAsASource) {
 // joint one (and a tiled solve asked for is refused).
 TEST(MapSolverTest, ColumnsTakeTheJointSolve) {
   const SynthOptions so = ColumnSurvey(true);
-  test::SynthSurvey s = MakeSynthSurvey(so);
-  std::mt19937 rng(3);
-  std::normal_distribution<double> noise(0.0, 0.3);
-  for (std::size_t k = 0; k < s.log.mag_uT.size(); ++k)
-    s.log.mag_uT[k].v = SynthField(so, Eigen::Vector3d(s.path[k].x(), s.path[k].y(), 0.0)) +
-                        Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
-  s.log.gyro_radps.clear();
-  const SurveyTrack track = BuildSurveyTrack(s.log, TrackOptions{}, nullptr);
+  const SurveyTrack track = WorldFrameTrack(so);
   ASSERT_EQ(track.frame, MagFrame::kWorld);
   MapSolverOptions declared;
   declared.magnetic_columns = {{0, kColumn_m.x(), kColumn_m.y(), -1.6, 2.2}};
@@ -292,14 +298,7 @@ TEST(MapSolverTest, ColumnsTakeTheJointSolve) {
 // roughness by hold-out): the holes are in those solves too.
 TEST(MapSolverTest, TiledSolveKeepsADeclaredCurrentOutOfTheCurlTerm) {
   const SynthOptions so = RiserSurvey();
-  test::SynthSurvey s = MakeSynthSurvey(so);
-  std::mt19937 rng(3);
-  std::normal_distribution<double> noise(0.0, 0.3);
-  for (std::size_t k = 0; k < s.log.mag_uT.size(); ++k)
-    s.log.mag_uT[k].v = SynthField(so, Eigen::Vector3d(s.path[k].x(), s.path[k].y(), 0.0)) +
-                        Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
-  s.log.gyro_radps.clear();
-  const SurveyTrack track = BuildSurveyTrack(s.log, TrackOptions{}, nullptr);
+  const SurveyTrack track = WorldFrameTrack(so);
   ASSERT_EQ(track.frame, MagFrame::kWorld);
   const auto strip_rms = [&](const MapSolverOptions& o, double* current_A) {
     const MapSolution sol = SolveSurveyMap({track}, {{0, 0.0, SynthGrid()}}, so.earth_enu_uT, o);

@@ -517,6 +517,18 @@ TEST(MotionDirectionTest, SideStepsAreNotTakenForBackwardStepsByABodyLockedForeA
     EXPECT_GE(t.first, kMinCorrectFrac * t.second) << MotionDirectionName(dir) << ": " << t.first << " of " << t.second;
 }
 
+// 20 steps of `forward` gait through `c` (it learns the forward direction
+// from them); the gait index the next step takes.
+int LearnForward(const GaitWindow& forward, MotionDirectionClassifier* c, std::mt19937* rng) {
+  std::vector<double> v, f, l;
+  int index = 0;
+  for (; index < 20; ++index) {
+    MakeGaitWindow(forward, index, rng, &v, &f, &l);
+    c->Classify(v, f, l);
+  }
+  return index;
+}
+
 // The first backward step after standing: its two-step window holds the
 // stand (no lateral motion) and the step with its hip sway. The still half
 // is no evidence that both halves push the same way, so the step is
@@ -530,11 +542,7 @@ TEST(MotionDirectionTest, AFirstBackwardStepFromAStandIsNotASideStep) {
   for (int trial = 0; trial < 40; ++trial) {
     MotionDirectionClassifier c;
     std::vector<double> v, f, l;
-    int index = 0;
-    for (; index < 20; ++index) {
-      MakeGaitWindow(forward, index, &rng, &v, &f, &l);
-      c.Classify(v, f, l);
-    }
+    int index = LearnForward(forward, &c, &rng);
     MakeGaitWindow(backward, index + trial % 2, &rng, &v, &f, &l);
     std::normal_distribution<double> noise(0.0, 0.02);
     for (std::size_t i = 0; i < v.size() / 2; ++i) {  // standing: gravity only, sensor noise
@@ -571,11 +579,7 @@ TEST(MotionDirectionTest, AFirstSideStepAfterAPauseIsRevisedByTheNext) {
     for (const bool side : {true, false}) {
       MotionDirectionClassifier c;
       std::vector<double> v, f, l;
-      int index = 0;
-      for (; index < 20; ++index) {
-        MakeGaitWindow(forward, index, &rng, &v, &f, &l);
-        c.Classify(v, f, l);
-      }
+      int index = LearnForward(forward, &c, &rng);
       const GaitWindow& g = side ? left : backward;
       index += trial % 2;
       MakeGaitWindow(g, index++, &rng, &v, &f, &l);

@@ -23,6 +23,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <map>
 #include <memory>
 #include <string>
 #include <utility>
@@ -180,28 +181,10 @@ const WorldSpec kCampusSpec{"campus.yaml", "survey-b", "tour", 1, 3.6,
 
 // Built once per case and size, on first use (the map solve dominates).
 const MatchWorld& World(const WorldSpec& spec, bool quick) {
-  if (&spec == &kDemoColumnsSpec) {
-    if (quick) {
-      static const MatchWorld small = BuildWorld(spec, true);
-      return small;
-    }
-    static const MatchWorld full = BuildWorld(spec, false);
-    return full;
-  }
-  if (&spec == &kCampusSpec) {
-    if (quick) {
-      static const MatchWorld small = BuildWorld(spec, true);
-      return small;
-    }
-    static const MatchWorld full = BuildWorld(spec, false);
-    return full;
-  }
-  if (quick) {
-    static const MatchWorld small = BuildWorld(spec, true);
-    return small;
-  }
-  static const MatchWorld full = BuildWorld(spec, false);
-  return full;
+  static std::map<std::pair<const WorldSpec*, bool>, std::unique_ptr<MatchWorld>> built;
+  std::unique_ptr<MatchWorld>& w = built[{&spec, quick}];
+  if (w == nullptr) w = std::make_unique<MatchWorld>(BuildWorld(spec, quick));
+  return *w;
 }
 
 // The navigator for walk `nav` of world `w` (its device's truth calibration,
