@@ -1401,7 +1401,9 @@ MapSolverOptions::Problem MapSolverOptions::Validate() const {
                                     std::to_string(kMaxColumnPieces) + " pieces a column)"};
   }
   if (column_reach_m > 100.0) return {"column_reach_m", "must be <= 100 m"};
-  if (column_core_m > 10.0) return {"column_core_m", "must be <= 10 m"};
+  // A core below a centimetre would put a node on a piece at 1/r^3 ~ 1e6.
+  if (column_core_m < 0.01 || column_core_m > 10.0)
+    return {"column_core_m", "must be within 0.01-10 m"};
   if (!magnetic_columns.empty() && linear_solver == LinearSolver::kTiled)
     return {"magnetic_columns", "the tiled solve (linear_solver tiled) cannot fit columns"};
   if (!magnetic_columns.empty() && select_roughness)

@@ -251,6 +251,10 @@ TEST_F(SurveyCliTest, FailedSolveLeavesThePreviousMapIntact) {
   EXPECT_NE(r.err.find(":3: field 'magnetic_columns[1]': (10, 90) lies outside the grid of floor 0"),
             std::string::npos)
       << r.err;
+  r = solve_with("column_core_m: 0.001\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":1: field 'column_core_m': must be within 0.01-10 m"), std::string::npos)
+      << r.err;
   r = solve_with("column_reach_m: 0\n");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(":1: field 'column_reach_m': must be > 0"), std::string::npos) << r.err;

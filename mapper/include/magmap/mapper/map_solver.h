@@ -296,7 +296,7 @@ struct MapSolverOptions {
   // locations finite and current_radius_m > 0, column places finite with
   // top_m above bottom_m (both within 100 m), the column_* numbers > 0
   // (at most kMaxColumnPieces pieces a column, a reach of 100 m, a core of
-  // 10 m), and no select_roughness or tiled linear_solver with columns
+  // 0.01-10 m), and no select_roughness or tiled linear_solver with columns
   // declared. SolveSurveyMap throws
   // InputError (field: the option) when there is a problem.
   struct Problem {
