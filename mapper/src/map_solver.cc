@@ -1624,8 +1624,9 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
     // The columns are parameters of the joint problem only (the tiled
     // solve's normal equations have no column unknowns): world-frame
     // surveys then take the joint solve too.
-    // (A tiled solve asked for is refused by Validate.)
-    if (floor_nodes > options.tile_above_nodes)
+    // (A tiled solve asked for is refused by Validate; auto tiles a floor
+    // beyond tile_above_nodes, which the joint solve should not take.)
+    if (ls == LinearSolver::kTiled && floor_nodes > options.tile_above_nodes)
       throw InputError("", 0, "magnetic_columns",
                        "declared columns need the joint solve, and a floor of " +
                            std::to_string(floor_nodes) + " nodes is solved in tiles "

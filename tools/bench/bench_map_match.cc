@@ -166,8 +166,11 @@ MatchWorld BuildWorld(const WorldSpec& spec, bool quick) {
 }
 
 const WorldSpec kDemoSpec{"demo-building.yaml", "survey", "navigation", 0, 0.0};
-const WorldSpec kDemoColumnsSpec{"demo-building.yaml", "survey", "navigation", 0, 0.0,
-                                 NAN, NAN, NAN, NAN, 0.5, false, 200.0, 60.0, true, true};
+const WorldSpec kDemoColumnsSpec = [] {
+  WorldSpec s = kDemoSpec;
+  s.declare_columns = true;
+  return s;
+}();
 // Building B's first floor: the survey lanes (72..98, 13.25..38.25) and
 // about 3 m more. Until session 8 the lanes stopped at y = 35.75 and the
 // tour's north corridor (y = 38) lay 2.25 m beyond the last lane: the
@@ -553,6 +556,15 @@ double ColumnBandError_uT(const MatchWorld& w, double r0, double r1) {
   const FloorMap& tm = w.truth_map.floors.front();
   const std::vector<ColumnLocation> cols = PlanColumns(w.scenario, w.spec.floor, w.spec.floor_height_m);
   const std::vector<double>& cov = fm.FindLayer(layer::kCoverage)->values;
+  // |F| at node k of a floor map, from its three field layers.
+  struct Magnitude {
+    const std::vector<double> &e, &n, &u;
+    explicit Magnitude(const FloorMap& f)
+        : e(f.FindLayer(layer::kFieldEast)->values), n(f.FindLayer(layer::kFieldNorth)->values),
+          u(f.FindLayer(layer::kFieldUp)->values) {}
+    double operator()(std::size_t k) const { return std::sqrt(e[k] * e[k] + n[k] * n[k] + u[k] * u[k]); }
+  };
+  const Magnitude solved(fm), truth(tm);
   double s2 = 0.0;
   int n = 0;
   for (std::size_t k = 0; k < fm.grid.NodeCount(); ++k) {
@@ -561,12 +573,7 @@ double ColumnBandError_uT(const MatchWorld& w, double r0, double r1) {
     double d = std::numeric_limits<double>::infinity();
     for (const ColumnLocation& c : cols) d = std::min(d, std::hypot(p.x() - c.east_m, p.y() - c.north_m));
     if (d < r0 || d >= r1) continue;
-    const auto mag = [&](const FloorMap& f) {
-      return std::sqrt(std::pow(f.FindLayer(layer::kFieldEast)->values[k], 2) +
-                       std::pow(f.FindLayer(layer::kFieldNorth)->values[k], 2) +
-                       std::pow(f.FindLayer(layer::kFieldUp)->values[k], 2));
-    };
-    s2 += std::pow(mag(fm) - mag(tm), 2);
+    s2 += std::pow(solved(k) - truth(k), 2);
     ++n;
   }
   return n > 0 ? std::sqrt(s2 / n) : NAN;

@@ -20,7 +20,6 @@
 #include <functional>
 #include <map>
 #include <memory>
-#include <set>
 #include <sstream>
 #include <string>
 #include <sys/stat.h>
@@ -149,7 +148,7 @@ struct SolveConfig {
 // A list option of places (vertical_currents, magnetic_columns): a YAML
 // sequence of mappings whose keys are `keys` (floor an integer, the others
 // metres), `required` among them; empty (~ or []): none. Calls `take` with
-// each entry's values (a key left out keeps `defaults`' value) and line.
+// each entry's values (the keys it gave, checked finite) and its line.
 void ApplyPlaceList(const std::string& path, const std::string& key, const char* noun,
                     const YAML::Node& v, const std::vector<std::string>& keys, const std::vector<std::string>& required,
                     const std::function<void(const std::map<std::string, double>&, std::size_t)>& take) {
@@ -632,17 +631,26 @@ void RunSolve(const SolveArgs& a) {
   };
   check_places("vertical_currents", cfg.solver.vertical_currents, cfg.current_lines);
   check_places("magnetic_columns", cfg.solver.magnetic_columns, cfg.column_lines);
-  // Columns need the joint solve (MapSolverOptions::magnetic_columns): a
-  // floor beyond tile_above_nodes would be tiled.
-  for (const FloorGridSpec& f : floors)
-    for (std::size_t k = 0; k < cfg.solver.magnetic_columns.size(); ++k)
-      if (cfg.solver.magnetic_columns[k].floor_index == f.floor_index &&
-          f.grid.NodeCount() > cfg.solver.tile_above_nodes)
-        throw InputError(a.config, cfg.column_lines[k], fmt::format("magnetic_columns[{}]", k),
-                         fmt::format("declared columns need the joint solve, and floor {} has {} "
-                                     "nodes (beyond tile_above_nodes {}: solved in tiles)",
-                                     f.floor_index, f.grid.NodeCount(),
-                                     cfg.solver.tile_above_nodes));
+  // Columns need the joint solve (MapSolverOptions::magnetic_columns), and
+  // with linear_solver auto any solved floor beyond tile_above_nodes makes
+  // the whole solve tiled: the solver's refusal, at the line of the first
+  // column it would fit.
+  const auto solved = [&](int floor) {
+    return std::any_of(floors.begin(), floors.end(),
+                       [&](const FloorGridSpec& f) { return f.floor_index == floor; });
+  };
+  const auto largest = std::max_element(floors.begin(), floors.end(), [](const auto& x, const auto& y) {
+    return x.grid.NodeCount() < y.grid.NodeCount();
+  });
+  for (std::size_t k = 0; k < cfg.solver.magnetic_columns.size(); ++k)
+    if (cfg.solver.linear_solver == LinearSolver::kAuto &&
+        solved(cfg.solver.magnetic_columns[k].floor_index) && largest != floors.end() &&
+        largest->grid.NodeCount() > cfg.solver.tile_above_nodes)
+      throw InputError(a.config, cfg.column_lines[k], fmt::format("magnetic_columns[{}]", k),
+                       fmt::format("declared columns need the joint solve, and floor {} has {} "
+                                   "nodes (beyond tile_above_nodes {}: solved in tiles)",
+                                   largest->floor_index, largest->grid.NodeCount(),
+                                   cfg.solver.tile_above_nodes));
   SetFloorHeights(all_floors, &cfg.track);
   for (const FloorGridSpec& f : floors) cfg.track.floors.push_back(f.floor_index);
   // Windows at most a quarter of the finest grid spacing long.
