@@ -503,6 +503,11 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
   double last_gnss_fused_t = -1e9;
   double last_nonforward_t = -1e9;
   int gnss_rejects = 0;
+  // The previous fix and the filter's position right after it (the jump
+  // test), and the last jump.
+  double prev_fix_t = -1e9, prev_sigma_w = 0.0, gnss_jump_t = -1e9;
+  Eigen::Vector2d prev_fix_p = Eigen::Vector2d::Zero(), prev_post_p = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d prev_post_P = Eigen::Matrix2d::Zero();
   struct FixRecord {
     double t;
     Eigen::Vector2d p;
@@ -942,6 +947,11 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       if (!filter.initialized()) {
         if (attitude.initialized() && t >= start_t) {
           init_filter(t, p, sigma, true);
+          prev_fix_t = t;
+          prev_fix_p = p;
+          prev_sigma_w = sigma_w;
+          prev_post_p = filter.x().head<2>();
+          prev_post_P = filter.P().topLeftCorner<2, 2>();
           last_gnss_fused_t = last_gnss_used_t = t;
           fixes.push_back({t, p, sigma});
         }
@@ -956,10 +966,33 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
         filter.ResetSlot(Slot::kGnssNorth, 0.0, sigma_e * sigma_e);
       }
       last_gnss_used_t = t;
-      const bool force = gnss_rejects >= opt.gnss_recover_after;
+      // The jump test (NavigatorOptions::gnss_jump_chi2): the fixes'
+      // displacement against the dead-reckoned one since the last fix.
+      const Eigen::Vector2d pre_p = filter.x().head<2>();
+      bool jumped = false;
+      if (t - prev_fix_t <= opt.gnss_jump_max_gap_s) {
+        const double phi = std::exp(-(t - prev_fix_t) / noise.gnss_error_tau_s);
+        const Eigen::Vector2d d = (p - prev_fix_p) - (pre_p - prev_post_p);
+        Eigen::Matrix2d C = Eigen::Matrix2d::Identity() *
+                            (sigma_w * sigma_w + prev_sigma_w * prev_sigma_w +
+                             2.0 * sigma_e * sigma_e * (1.0 - phi));
+        C.diagonal() += (filter.P().topLeftCorner<2, 2>() - prev_post_P).diagonal().cwiseMax(0.0);
+        jumped = d.dot(C.ldlt().solve(d)) > opt.gnss_jump_chi2;
+      }
+      const bool held = t - gnss_jump_t < opt.gnss_jump_hold_s;
+      const bool force = gnss_rejects >= opt.gnss_recover_after && !held;
       const double psi_before = filter.x()(Slot::kAzimuth);
       const UpdateStatus st = filter.UpdateGnssPosition(p, Eigen::Matrix2d::Identity() * sigma_w * sigma_w,
                                                         opt.gnss_gate_chi2, force);
+      prev_fix_t = t;
+      prev_fix_p = p;
+      prev_sigma_w = sigma_w;
+      prev_post_p = filter.x().head<2>();
+      prev_post_P = filter.P().topLeftCorner<2, 2>();
+      if (!st.fused && jumped) {
+        gnss_jump_t = t;
+        ++sum.gnss_jumps;
+      }
       // With the azimuth still unknown (sigma ~ pi) the linearised position
       // update would throw it around: keep it out until a compass window or
       // a GNSS azimuth sets it.

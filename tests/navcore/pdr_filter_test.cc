@@ -111,6 +111,39 @@ TEST(PdrFilterTest, RecoversGyroBiasWithin400mOfGnssWalking) {
   EXPECT_LT(e.rms_m, 2.5);
 }
 
+// A multipath episode: for 20 s the fixes jump 20 m north and stay there,
+// reporting their usual accuracy. The jump test holds the recovery, so the
+// filter dead-reckons through the episode; forcing a fix in after every 5
+// rejections (gnss.jump_hold_s 0, the earlier rule) pulls it towards the
+// false fixes.
+TEST(PdrFilterTest, AJumpOfTheFixesIsNotForcedIntoTheFilter) {
+  test::WalkConfig c = BaseConfig();
+  c.gnss_sigma_m = 2.0;
+  test::WalkTruth truth;
+  SensorLog log = test::SimulateWalk(Square(139), c, &truth);
+  const double t0 = 150.0, t1 = 170.0;
+  for (GnssFix& f : log.gnss)
+    if (f.t_s >= t0 && f.t_s < t1) f.lat_deg += 20.0 / 111195.0;
+  const auto worst_in_episode = [&](const NavResult& r) {
+    double worst = 0.0;
+    for (const auto& p : r.points) {
+      if (p.t_s < t0 || p.t_s > t1 + 10.0) continue;
+      const std::size_t i = std::min(truth.t_s.size() - 1, static_cast<std::size_t>(std::lround(p.t_s * c.rate_hz)));
+      worst = std::max(worst, std::hypot(p.east_m - truth.east_m[i], p.north_m - truth.north_m[i]));
+    }
+    return worst;
+  };
+  NavigatorOptions o = BaseOptions();
+  const NavResult held = Navigate(log, o);
+  o.gnss_jump_hold_s = 0.0;
+  const NavResult forced = Navigate(log, o);
+  EXPECT_GE(held.summary.gnss_jumps, 1);
+  EXPECT_GE(held.summary.gnss_rejected, 18);  // the episode's fixes, bar the one or two the gate takes
+  const double e_held = worst_in_episode(held), e_forced = worst_in_episode(forced);
+  EXPECT_LT(e_held, 3.0) << e_held;
+  EXPECT_GT(e_forced, 2.0 * e_held) << e_forced << " vs " << e_held;
+}
+
 TEST(PdrFilterTest, DeadReckoningAfterGnssCalibration) {
   test::WalkConfig c = BaseConfig();
   c.gyro_bias_dps = 0.2;

@@ -103,6 +103,7 @@ nlohmann::json SummaryJson(const NavSummary& s, std::size_t points) {
                : 0.0},
           {"gnss_fused", s.gnss_fused},
           {"gnss_rejected", s.gnss_rejected},
+          {"gnss_jumps", s.gnss_jumps},
           {"gnss_azimuth_fused", s.gnss_azimuth_fused},
           {"zero_rate_updates", s.zero_rate_updates},
           {"floor_changes", s.floor_changes},

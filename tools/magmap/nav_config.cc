@@ -95,6 +95,9 @@ std::map<std::string, std::function<void(double, NavigatorOptions*)>> NumericKey
   m["gnss.max_accuracy_m"] = [](double v, NavigatorOptions* o) { o->gnss_max_accuracy_m = v; };
   m["gnss.gate_chi2"] = [](double v, NavigatorOptions* o) { o->gnss_gate_chi2 = v; };
   m["gnss.recover_after"] = [](double v, NavigatorOptions* o) { o->gnss_recover_after = static_cast<int>(v); };
+  m["gnss.jump_chi2"] = [](double v, NavigatorOptions* o) { o->gnss_jump_chi2 = v; };
+  m["gnss.jump_max_gap_s"] = [](double v, NavigatorOptions* o) { o->gnss_jump_max_gap_s = v; };
+  m["gnss.jump_hold_s"] = [](double v, NavigatorOptions* o) { o->gnss_jump_hold_s = v; };
   m["gnss.azimuth_min_distance_m"] = [](double v, NavigatorOptions* o) { o->gnss_azimuth_min_distance_m = v; };
   m["gnss.azimuth_max_turn_deg"] = [](double v, NavigatorOptions* o) { o->gnss_azimuth_max_turn_rad = DegToRad(v); };
   m["gnss.azimuth_sigma_inflation"] = [](double v, NavigatorOptions* o) { o->gnss_azimuth_sigma_inflation = v; };
@@ -145,7 +148,7 @@ std::string RangeProblem(const std::string& key, double v) {
       "noise.gnss_error_tau_s",   "compass.sigma_deg",
       "compass.gate_chi2",       "compass.local_field_tau_s", "compass.field_fit_block_s",
       "compass.field_fit_block_sigma_uT", "gnss.min_sigma_m", "gnss.sigma_scale",
-      "gnss.max_accuracy_m",     "gnss.gate_chi2",           "baro.floor_height_m",
+      "gnss.max_accuracy_m",     "gnss.gate_chi2",           "gnss.jump_chi2",           "baro.floor_height_m",
       "still.window_s",          "attitude.still_gyro_max_deg_s", "attitude.still_acc_std_mps2",
       "attitude.still_tilt_change_max_deg"};
   static const std::set<std::string> kFraction = {"gnss.correlated_var_frac",

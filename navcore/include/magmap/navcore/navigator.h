@@ -148,6 +148,18 @@ struct NavigatorOptions {
   double gnss_correlated_var_frac = 0.8;
   double gnss_decorrelate_after_s = 10.0;
   int gnss_recover_after = 5;             // consecutive rejections -> fuse anyway
+  // A jump in the fix stream: two fixes at most gnss_jump_max_gap_s apart
+  // whose displacement differs from the dead-reckoned one by more than the
+  // receiver's error can change in that time (chi^2, 2 dof, over the white
+  // parts of both fixes, the Gauss-Markov part's change and the DR's
+  // growth). A multipath or NLOS episode starts that way; a filter that
+  // has drifted off does not (its rejections grow out of fused fixes). A
+  // rejected fix after a jump holds the recovery for gnss_jump_hold_s, so
+  // the episode's fixes are not forced into the filter every
+  // gnss_recover_after fixes; DR drifts well under a metre in that time.
+  double gnss_jump_chi2 = 13.8;
+  double gnss_jump_max_gap_s = 3.0;
+  double gnss_jump_hold_s = 30.0;
   double gnss_azimuth_min_distance_m = 10.0;
   double gnss_azimuth_max_window_s = 20.0;
   double gnss_azimuth_max_turn_rad = 0.12;
@@ -241,6 +253,7 @@ struct NavSummary {
   double time_dr_s = 0.0;             // time without a GNSS fix in the last 3 s
   int compass_fused = 0, compass_rejected = 0, compass_recovered = 0;
   int gnss_fused = 0, gnss_rejected = 0, gnss_azimuth_fused = 0;
+  int gnss_jumps = 0;                 // rejected fixes that jumped (NavigatorOptions::gnss_jump_chi2)
   int gnss_speed_fused = 0, gnss_course_fused = 0;
   int zero_rate_updates = 0;
   int floor_changes = 0;
