@@ -20,6 +20,7 @@
 // truth field and the sigma it claims (the calibration the likelihoods and
 // the compass variance rely on).
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -72,7 +73,39 @@ struct WorldSpec {
   // The scenario's steel columns told to the map solve
   // (MapSolverOptions::magnetic_columns, from the plans: PlanColumns).
   bool declare_columns = false;
+  // > 0: the survey route's lanes laid again this far apart, the first
+  // survey_first_lane_m north of the scenario's first lane (how dense a
+  // survey the target needs; the walker cannot pass through steel, so the
+  // offset keeps every lane off the column rows).
+  double survey_lane_spacing_m = 0.0;
+  double survey_first_lane_m = 0.0;
 };
+
+// The survey route's east-west lanes (its vertices alternate between the
+// lane ends) laid again `spacing_m` apart from `first_m` north of its first
+// lane, up to its last: boustrophedon, the first lane's speed and
+// checkpoints at every lane end, as the scenario's lanes.
+sim::RouteSpec RelaidLanes(const sim::RouteSpec& lanes, double spacing_m, double first_m) {
+  double x0 = std::numeric_limits<double>::infinity(), x1 = -x0, y0 = x0, y1 = -x0;
+  for (const sim::RouteVertex& v : lanes.vertices) {
+    x0 = std::min(x0, v.p_m.x());
+    x1 = std::max(x1, v.p_m.x());
+    y0 = std::min(y0, v.p_m.y());
+    y1 = std::max(y1, v.p_m.y());
+  }
+  sim::RouteSpec r = lanes;
+  r.vertices.clear();
+  const sim::RouteVertex proto = lanes.vertices.front();
+  bool east = true;
+  for (double y = y0 + first_m; y <= y1 + 1e-9; y += spacing_m, east = !east)
+    for (double x : east ? std::array<double, 2>{x0, x1} : std::array<double, 2>{x1, x0}) {
+      sim::RouteVertex v = proto;
+      v.p_m = Eigen::Vector2d(x, y);
+      v.checkpoint = true;
+      r.vertices.push_back(v);
+    }
+  return r;
+}
 
 // The site, its solved map and the navigation route's simulation.
 struct MatchWorld {
@@ -84,6 +117,7 @@ struct MatchWorld {
   MapSolveSummary solve;
   TrackStats survey_stats;
   std::size_t survey_samples = 0;
+  double survey_duration_s = 0.0;
   sim::RouteSimulation nav;
   double solve_s = 0.0;
 };
@@ -107,10 +141,14 @@ MatchWorld BuildWorld(const WorldSpec& spec, bool quick) {
   } else {
     grid = GridSpec::FromExtent(spec.min_e_m, spec.min_n_m, spec.max_e_m, spec.max_n_m, spec.spacing_m);
   }
-  const sim::RouteSpec& survey_route = Route(w.scenario, spec.survey_route);
+  const sim::RouteSpec survey_route =
+      spec.survey_lane_spacing_m > 0.0
+          ? RelaidLanes(Route(w.scenario, spec.survey_route), spec.survey_lane_spacing_m, spec.survey_first_lane_m)
+          : Route(w.scenario, spec.survey_route);
   sim::RouteSimulation survey = sim::SimulateScenarioRoute(w.scenario, *w.scene, survey_route, 1,
                                                            quick ? spec.quick_survey_s : 0.0);
   AttachTruthReference(&survey);
+  w.survey_duration_s = survey.duration_s;
   TrackOptions to;
   to.floors = {spec.floor};
   SurveyTrack track = BuildSurveyTrack(survey.log, to, nullptr);
@@ -169,6 +207,15 @@ const WorldSpec kDemoSpec{"demo-building.yaml", "survey", "navigation", 0, 0.0};
 const WorldSpec kDemoColumnsSpec = [] {
   WorldSpec s = kDemoSpec;
   s.declare_columns = true;
+  return s;
+}();
+// Lanes 1.25 m apart from y = 2.625 (the scenario's run every 2.5 m from
+// y = 2): every column row (y = 3.25 + 7.5 k) and rack row 0.625 m from
+// two lanes, the navigation route's lines midway between two.
+const WorldSpec kDemoDenseSpec = [] {
+  WorldSpec s = kDemoSpec;
+  s.survey_lane_spacing_m = 1.25;
+  s.survey_first_lane_m = 0.625;
   return s;
 }();
 // Building B's first floor: the survey lanes (72..98, 13.25..38.25) and
@@ -548,6 +595,28 @@ MAGMAP_BENCH_CASE({"Map matching", "demo building, navigation route, no GNSS aft
                    "(MapFieldReference), and MatchToMap over it (defaults: 5000 particles, 0.5 m "
                    "updates, 30 m smoothing lag, seed 1)",
                    BenchDemoRoute});
+// The same building surveyed twice as densely: how far the survey's lane
+// spacing limits the map between the lanes, where the route walks.
+std::vector<Measurement> BenchDemoDense(const BenchContext& ctx) {
+  const MatchWorld& w = World(kDemoDenseSpec, ctx.quick);
+  const Track truth = SimTruthTrack(w.nav);
+  const CaseRuns r = RunCase(w, truth);
+  std::vector<Measurement> m;
+  ErrorRows(r, truth, "", {false, false, true}, &m);
+  OtherWalkRows(w, r, truth, ctx.quick, &m);
+  MapRows(w, r, &m);
+  m.push_back(Info("survey walk duration", w.survey_duration_s / 60.0, "min"));
+  m.push_back(Info("survey walk duration, lanes 2.5 m apart (the case above)",
+                   World(kDemoSpec, ctx.quick).survey_duration_s / 60.0, "min"));
+  return m;
+}
+
+MAGMAP_BENCH_CASE({"Map matching", "demo building, survey lanes 1.25 m apart",
+                   "as the demo building case, the survey's lanes laid 1.25 m apart instead of "
+                   "2.5 m (from y = 2.625, off the column rows; twice the walking): the same "
+                   "navigation walks on that map",
+                   BenchDemoDense});
+
 // The map's |F| error (RMS, uT, against the truth field) at the nodes
 // within [r0, r1) m of the scenario's columns, where the survey reached
 // (coverage <= 1.3 m: between the lanes beside a column, or beyond them).
