@@ -503,11 +503,29 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
   double last_gnss_fused_t = -1e9;
   double last_nonforward_t = -1e9;
   int gnss_rejects = 0;
-  // The previous fix and the filter's position right after it (the jump
-  // test), and the last jump.
-  double prev_fix_t = -1e9, prev_sigma_w = 0.0, gnss_jump_t = -1e9;
-  Eigen::Vector2d prev_fix_p = Eigen::Vector2d::Zero(), prev_post_p = Eigen::Vector2d::Zero();
-  Eigen::Matrix2d prev_post_P = Eigen::Matrix2d::Zero();
+  // The jump test (NavigatorOptions::gnss_jump_chi2): the previous fix,
+  // the steps' displacement since it and the growth of its covariance (the
+  // steps alone, not the updates between), and the hold's start.
+  bool has_prev_fix = false, prev_fix_jumped = false;
+  double prev_fix_t = -1e9, prev_sigma = 0.0, gnss_jump_t = -1e9;
+  Eigen::Vector2d prev_fix_p = Eigen::Vector2d::Zero(), dr_since_fix = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d dr_cov_since_fix = Eigen::Matrix2d::Zero();
+  const auto propagate_step = [&](double length_m, double w_rad, const PdrNoise& n) {
+    const Eigen::Vector2d p0 = filter.x().head<2>();
+    const Eigen::Matrix2d P0 = filter.P().topLeftCorner<2, 2>();
+    filter.PropagateStep(length_m, w_rad, n);
+    dr_since_fix += filter.x().head<2>() - p0;
+    dr_cov_since_fix += filter.P().topLeftCorner<2, 2>() - P0;
+  };
+  const auto start_fix_record = [&](double t, const Eigen::Vector2d& p, double sigma, bool jumped) {
+    has_prev_fix = true;
+    prev_fix_jumped = jumped;
+    prev_fix_t = t;
+    prev_fix_p = p;
+    prev_sigma = sigma;
+    dr_since_fix.setZero();
+    dr_cov_since_fix.setZero();
+  };
   struct FixRecord {
     double t;
     Eigen::Vector2d p;
@@ -748,8 +766,8 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
           const double new_length =
               last_step_length_m / direction_factor(last_step_dir) * direction_factor(revised);
           const Eigen::Vector2d before = filter.x().head<2>();
-          filter.PropagateStep(-last_step_length_m * k, last_step_azimuth_rad - a_now, none);
-          filter.PropagateStep(new_length * k,
+          propagate_step(-last_step_length_m * k, last_step_azimuth_rad - a_now, none);
+          propagate_step(new_length * k,
                                last_step_azimuth_rad - MotionDirectionOffset(last_step_dir) +
                                    MotionDirectionOffset(revised) - a_now,
                                noise);
@@ -810,7 +828,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
         const Eigen::Vector2d before = filter.x().head<2>();
         const double azimuth_at_step = filter.x()(Slot::kAzimuth);
         const double scale_at_step = filter.x()(Slot::kStepScale);
-        filter.PropagateStep(length, w, noise);
+        propagate_step(length, w, noise);
         step_velocity = (filter.x().head<2>() - before) / std::max(0.2, interval);
         ++sum.steps;
         if (dir == MotionDirection::kBackward) ++sum.steps_backward;
@@ -947,11 +965,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       if (!filter.initialized()) {
         if (attitude.initialized() && t >= start_t) {
           init_filter(t, p, sigma, true);
-          prev_fix_t = t;
-          prev_fix_p = p;
-          prev_sigma_w = sigma_w;
-          prev_post_p = filter.x().head<2>();
-          prev_post_P = filter.P().topLeftCorner<2, 2>();
+          start_fix_record(t, p, sigma, false);
           last_gnss_fused_t = last_gnss_used_t = t;
           fixes.push_back({t, p, sigma});
         }
@@ -961,38 +975,41 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       pending_dpsi = 0.0;
       // After an outage the receiver's error starts afresh (new satellites,
       // a new solution): forget the correlated error.
-      if (t - last_gnss_used_t > opt.gnss_decorrelate_after_s) {
+      const bool decorrelated = t - last_gnss_used_t > opt.gnss_decorrelate_after_s;
+      if (decorrelated) {
         filter.ResetSlot(Slot::kGnssEast, 0.0, sigma_e * sigma_e);
         filter.ResetSlot(Slot::kGnssNorth, 0.0, sigma_e * sigma_e);
       }
       last_gnss_used_t = t;
       // The jump test (NavigatorOptions::gnss_jump_chi2): the fixes'
-      // displacement against the dead-reckoned one since the last fix.
-      const Eigen::Vector2d pre_p = filter.x().head<2>();
+      // displacement against the steps' since the last fix, over both
+      // fixes' whole variance (more than two independent fixes would
+      // differ by: the split into correlated and white parts is a model,
+      // and a receiver's white jitter can exceed it) and the steps' own
+      // variance (its diagonal).
       bool jumped = false;
-      if (t - prev_fix_t <= opt.gnss_jump_max_gap_s) {
-        const double phi = std::exp(-(t - prev_fix_t) / noise.gnss_error_tau_s);
-        const Eigen::Vector2d d = (p - prev_fix_p) - (pre_p - prev_post_p);
-        Eigen::Matrix2d C = Eigen::Matrix2d::Identity() *
-                            (sigma_w * sigma_w + prev_sigma_w * prev_sigma_w +
-                             2.0 * sigma_e * sigma_e * (1.0 - phi));
-        C.diagonal() += (filter.P().topLeftCorner<2, 2>() - prev_post_P).diagonal().cwiseMax(0.0);
+      if (has_prev_fix && !decorrelated && t - prev_fix_t <= opt.gnss_jump_max_gap_s) {
+        const Eigen::Vector2d d = (p - prev_fix_p) - dr_since_fix;
+        Eigen::Matrix2d C = Eigen::Matrix2d::Identity() * (sigma * sigma + prev_sigma * prev_sigma);
+        C.diagonal() += dr_cov_since_fix.diagonal().cwiseMax(0.0);
         jumped = d.dot(C.ldlt().solve(d)) > opt.gnss_jump_chi2;
       }
+      // A jump never forces its way in; a rejected fix that jumped, or that
+      // follows a jump the gate let through, holds the forcing for
+      // gnss_jump_hold_s (a running hold is not extended), and a fused fix
+      // ends the hold.
       const bool held = t - gnss_jump_t < opt.gnss_jump_hold_s;
-      const bool force = gnss_rejects >= opt.gnss_recover_after && !held;
+      const bool force = gnss_rejects >= opt.gnss_recover_after && !held && !jumped;
       const double psi_before = filter.x()(Slot::kAzimuth);
       const UpdateStatus st = filter.UpdateGnssPosition(p, Eigen::Matrix2d::Identity() * sigma_w * sigma_w,
                                                         opt.gnss_gate_chi2, force);
-      prev_fix_t = t;
-      prev_fix_p = p;
-      prev_sigma_w = sigma_w;
-      prev_post_p = filter.x().head<2>();
-      prev_post_P = filter.P().topLeftCorner<2, 2>();
-      if (!st.fused && jumped) {
+      if (st.fused) {
+        gnss_jump_t = -1e9;
+      } else if (!held && (jumped || prev_fix_jumped)) {
         gnss_jump_t = t;
         ++sum.gnss_jumps;
       }
+      start_fix_record(t, p, sigma, jumped);
       // With the azimuth still unknown (sigma ~ pi) the linearised position
       // update would throw it around: keep it out until a compass window or
       // a GNSS azimuth sets it.
@@ -1070,6 +1087,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       filter.UpdatePosition(p, Eigen::Matrix2d::Identity() * opt.reference_sigma_m * opt.reference_sigma_m,
                             0.0, true);
       last_step_valid = false;  // the point measured where the last step went
+      has_prev_fix = false;     // nor does the jump test compare across it
       emit(t, false, MotionDirection::kForward, 0.0, CompassDecision::kNone, false);
     }
   }

@@ -115,33 +115,49 @@ TEST(PdrFilterTest, RecoversGyroBiasWithin400mOfGnssWalking) {
 // reporting their usual accuracy. The jump test holds the recovery, so the
 // filter dead-reckons through the episode; forcing a fix in after every 5
 // rejections (gnss.jump_hold_s 0, the earlier rule) pulls it towards the
-// false fixes.
+// false fixes. The same walk without the episode has no hold, and an
+// episode of 60 s is forced in once the 30-s hold is over (a lasting
+// offset is the receiver's, or the filter's, to be believed).
 TEST(PdrFilterTest, AJumpOfTheFixesIsNotForcedIntoTheFilter) {
   test::WalkConfig c = BaseConfig();
   c.gnss_sigma_m = 2.0;
   test::WalkTruth truth;
-  SensorLog log = test::SimulateWalk(Square(139), c, &truth);
-  const double t0 = 150.0, t1 = 170.0;
-  for (GnssFix& f : log.gnss)
-    if (f.t_s >= t0 && f.t_s < t1) f.lat_deg += 20.0 / 111195.0;
-  const auto worst_in_episode = [&](const NavResult& r) {
+  const SensorLog clean = test::SimulateWalk(Square(139), c, &truth);
+  const double t0 = 150.0;
+  const auto with_episode = [&](double duration_s) {
+    SensorLog log = clean;
+    for (GnssFix& f : log.gnss)
+      if (f.t_s >= t0 && f.t_s < t0 + duration_s) f.lat_deg += 20.0 / 111195.0;
+    return log;
+  };
+  const auto worst_in = [&](const NavResult& r, double from_t, double to_t) {
     double worst = 0.0;
     for (const auto& p : r.points) {
-      if (p.t_s < t0 || p.t_s > t1 + 10.0) continue;
+      if (p.t_s < from_t || p.t_s > to_t) continue;
       const std::size_t i = std::min(truth.t_s.size() - 1, static_cast<std::size_t>(std::lround(p.t_s * c.rate_hz)));
       worst = std::max(worst, std::hypot(p.east_m - truth.east_m[i], p.north_m - truth.north_m[i]));
     }
     return worst;
   };
   NavigatorOptions o = BaseOptions();
-  const NavResult held = Navigate(log, o);
-  o.gnss_jump_hold_s = 0.0;
-  const NavResult forced = Navigate(log, o);
-  EXPECT_GE(held.summary.gnss_jumps, 1);
-  EXPECT_GE(held.summary.gnss_rejected, 18);  // the episode's fixes, bar the one or two the gate takes
-  const double e_held = worst_in_episode(held), e_forced = worst_in_episode(forced);
+  const SensorLog episode = with_episode(20.0);
+  const NavResult held = Navigate(episode, o);
+  const NavResult none = Navigate(clean, o);
+  const NavResult long_episode = Navigate(with_episode(60.0), o);
+  NavigatorOptions earlier = o;
+  earlier.gnss_jump_hold_s = 0.0;
+  const NavResult forced = Navigate(episode, earlier);
+  EXPECT_EQ(held.summary.gnss_jumps, 1);
+  EXPECT_EQ(none.summary.gnss_jumps, 0);
+  // The episode's 20 fixes rejected (rejections elsewhere in the walk
+  // differ between the runs by one or two).
+  EXPECT_GE(held.summary.gnss_rejected - none.summary.gnss_rejected, 16);
+  const double e_held = worst_in(held, t0, t0 + 30.0), e_forced = worst_in(forced, t0, t0 + 30.0);
   EXPECT_LT(e_held, 3.0) << e_held;
   EXPECT_GT(e_forced, 2.0 * e_held) << e_forced << " vs " << e_held;
+  // The 60-s episode: held for its first 30 s, then forced in.
+  EXPECT_LT(worst_in(long_episode, t0, t0 + 29.0), 3.0);
+  EXPECT_GT(worst_in(long_episode, t0 + 30.0, t0 + 60.0), 6.0);
 }
 
 TEST(PdrFilterTest, DeadReckoningAfterGnssCalibration) {

@@ -26,6 +26,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -82,10 +83,13 @@ struct WorldSpec {
 };
 
 // The survey route's east-west lanes (its vertices alternate between the
-// lane ends) laid again `spacing_m` apart from `first_m` north of its first
+// lane ends, as a `lanes: {along: east}` route's do; the first vertex's
+// speed, mode and floor for all) laid again `spacing_m` apart from `first_m` north of its first
 // lane, up to its last: boustrophedon, the first lane's speed and
 // checkpoints at every lane end, as the scenario's lanes.
 sim::RouteSpec RelaidLanes(const sim::RouteSpec& lanes, double spacing_m, double first_m) {
+  if (lanes.vertices.size() < 2 || !(spacing_m > 0.0))
+    throw std::invalid_argument("RelaidLanes: a lane route and a positive spacing");
   double x0 = std::numeric_limits<double>::infinity(), x1 = -x0, y0 = x0, y1 = -x0;
   for (const sim::RouteVertex& v : lanes.vertices) {
     x0 = std::min(x0, v.p_m.x());
@@ -96,11 +100,11 @@ sim::RouteSpec RelaidLanes(const sim::RouteSpec& lanes, double spacing_m, double
   sim::RouteSpec r = lanes;
   r.vertices.clear();
   const sim::RouteVertex proto = lanes.vertices.front();
-  bool east = true;
-  for (double y = y0 + first_m; y <= y1 + 1e-9; y += spacing_m, east = !east)
-    for (double x : east ? std::array<double, 2>{x0, x1} : std::array<double, 2>{x1, x0}) {
+  const int n = static_cast<int>(std::floor((y1 - y0 - first_m) / spacing_m + 1e-9)) + 1;
+  for (int k = 0; k < n; ++k)
+    for (double x : k % 2 == 0 ? std::array<double, 2>{x0, x1} : std::array<double, 2>{x1, x0}) {
       sim::RouteVertex v = proto;
-      v.p_m = Eigen::Vector2d(x, y);
+      v.p_m = Eigen::Vector2d(x, y0 + first_m + k * spacing_m);
       v.checkpoint = true;
       r.vertices.push_back(v);
     }
@@ -606,7 +610,7 @@ std::vector<Measurement> BenchDemoDense(const BenchContext& ctx) {
   OtherWalkRows(w, r, truth, ctx.quick, &m);
   MapRows(w, r, &m);
   m.push_back(Info("survey walk duration", w.survey_duration_s / 60.0, "min"));
-  m.push_back(Info("survey walk duration, lanes 2.5 m apart (the case above)",
+  m.push_back(Info("survey walk duration, lanes 2.5 m apart (the demo building case)",
                    World(kDemoSpec, ctx.quick).survey_duration_s / 60.0, "min"));
   return m;
 }
@@ -664,7 +668,7 @@ std::vector<Measurement> BenchDemoColumns(const BenchContext& ctx) {
   for (const auto& [r0, r1] : {std::pair{0.75, 1.5}, std::pair{1.5, 2.25}, std::pair{2.25, 3.0}}) {
     const std::string band = fmt::format("map {:.2f}-{:.2f} m from a column: RMS error of |F|", r0, r1);
     m.push_back(Info(band + ", columns declared", ColumnBandError_uT(w, r0, r1), "uT"));
-    m.push_back(Info(band + ", undeclared (the case above)", ColumnBandError_uT(plain, r0, r1), "uT"));
+    m.push_back(Info(band + ", undeclared (the demo building case)", ColumnBandError_uT(plain, r0, r1), "uT"));
   }
   return m;
 }

@@ -94,22 +94,29 @@ struct NavRun {
   std::vector<double> gnss_only_pcts;  // p50, p75, p95, max
   std::vector<double> nav_pcts;
   double bias_error_at_400m_deg_s = NAN;
-  double gnss_bound_max_m = NAN;  // GnssCausalBoundMax
+  double gnss_bound_max_m = NAN;  // GnssCausalBound
+  double gnss_bound_max_after_60s_m = NAN;
+  double max_after_60s_m = NAN;   // the navigator's, from t = 60 s on
 };
 
 // What the fixes alone allow a causal filter: the Kalman filter that knows
 // the walk exactly (perfect dead reckoning) and the simulated receiver's
-// error exactly (per axis a first-order Gauss-Markov error of its sigma
-// and tau, afresh after an outage), with the start offset its only unknown
-// (y = z - p_truth = o + e per axis; o's estimate is the position error).
-// Fixes off by more than the chi^2 gate (13.8, 2 dof: multipath) are left
-// out. Its largest error over the fix epochs (between them and in outages
-// it holds, the walk being known). It is the minimum-variance causal
-// estimate, not a strict bound on a realisation's maximum, but a filter
-// whose dead reckoning drifts and whose error model is only approximate
-// does not come much under it.
-double GnssCausalBoundMax(const sim::RouteSimulation& rs, const sim::GnssModel& g) {
-  if (rs.log.gnss.empty() || rs.truth.empty() || !(g.sigma_h_m > 0.0)) return NAN;
+// Gauss-Markov error exactly (per axis its sigma and tau, afresh after an
+// outage), with the start offset its only unknown (y = z - p_truth = o + e
+// per axis; o's estimate is the position error). Fixes off by more than
+// the chi^2 gate (13.8, 2 dof) are left out; the multipath episodes are not
+// in its model, and one that passes the gate counts as an ordinary fix.
+// Its largest error over the fix epochs (between them and in outages it
+// holds, the walk being known), overall and from t = 60 s on. It is the
+// minimum-variance causal estimate, not a strict bound on a realisation's
+// maximum, but a filter whose dead reckoning drifts and whose error model
+// is only approximate does not come much under it.
+struct CausalBound {
+  double max_m = NAN, max_after_60s_m = NAN;
+};
+CausalBound GnssCausalBound(const sim::RouteSimulation& rs, const sim::GnssModel& g) {
+  CausalBound b;
+  if (rs.log.gnss.empty() || rs.truth.empty() || !(g.sigma_h_m > 0.0)) return b;
   const LocalEnu enu(rs.truth.front().geo);
   const double s2 = g.sigma_h_m * g.sigma_h_m;
   const double epoch_s = g.rate_hz > 0.0 ? 1.0 / g.rate_hz : 1.0;
@@ -119,7 +126,8 @@ double GnssCausalBoundMax(const sim::RouteSimulation& rs, const sim::GnssModel& 
     x[a].setZero();
     P[a] << 1e8, 0.0, 0.0, s2;
   }
-  double last_t = NAN, worst = 0.0;
+  double last_t = NAN, worst = 0.0, worst_late = 0.0;
+  constexpr double kR = 1e-4;  // the receiver's error is all Gauss-Markov: a token white part
   std::size_t kt = 0;
   for (const GnssFix& f : rs.log.gnss) {
     if (!std::isfinite(f.lat_deg)) continue;
@@ -150,21 +158,26 @@ double GnssCausalBoundMax(const sim::RouteSimulation& rs, const sim::GnssModel& 
     double chi2 = 0.0;
     for (int a = 0; a < 2; ++a) {
       const double r = y[a] - H * xp[a];
-      chi2 += r * r / (H * Pp[a] * H.transpose())(0, 0);
+      chi2 += r * r / ((H * Pp[a] * H.transpose())(0, 0) + kR);
     }
     last_t = f.t_s;
     for (int a = 0; a < 2; ++a) {
       x[a] = xp[a];
       P[a] = Pp[a];
       if (chi2 > 13.8) continue;
-      const double S = (H * Pp[a] * H.transpose())(0, 0) + 1e-4;
+      const double S = (H * Pp[a] * H.transpose())(0, 0) + kR;
       const Eigen::Vector2d K = Pp[a] * H.transpose() / S;
       x[a] += K * (y[a] - H * xp[a]);
-      P[a] = (Eigen::Matrix2d::Identity() - K * H) * Pp[a];
+      const Eigen::Matrix2d IKH = Eigen::Matrix2d::Identity() - K * H;
+      P[a] = IKH * Pp[a] * IKH.transpose() + kR * K * K.transpose();  // Joseph form
     }
-    worst = std::max(worst, std::hypot(x[0](0), x[1](0)));
+    const double err = std::hypot(x[0](0), x[1](0));
+    worst = std::max(worst, err);
+    if (f.t_s >= 60.0) worst_late = std::max(worst_late, err);
   }
-  return worst;
+  b.max_m = worst;
+  b.max_after_60s_m = worst_late;
+  return b;
 }
 
 
@@ -220,7 +233,16 @@ NavRun RunScenario(const std::string& name, const std::string& route, std::uint6
   run.acc = EvaluateTrack(est, truth);
   run.summary = r.summary;
   run.steps = CompareSteps(rs.steps, r.points);
-  run.gnss_bound_max_m = GnssCausalBoundMax(rs, sc.device.gnss);
+  const CausalBound bound = GnssCausalBound(rs, sc.device.gnss);
+  run.gnss_bound_max_m = bound.max_m;
+  run.gnss_bound_max_after_60s_m = bound.max_after_60s_m;
+  {
+    Track late = truth;
+    late.points.erase(std::remove_if(late.points.begin(), late.points.end(),
+                                     [](const TrackPoint& q) { return q.t_s < 60.0; }),
+                      late.points.end());
+    if (late.points.size() >= 2) run.max_after_60s_m = EvaluateTrack(est, late).max_m;
+  }
   run.nav_pcts = {run.acc.p50_m, run.acc.p75_m, run.acc.p95_m, run.acc.max_m};
   if (!rs.log.gnss.empty()) {
     // GNSS alone: the fixes as a trajectory (between fixes and in outages
@@ -304,17 +326,22 @@ std::vector<Measurement> BenchResidential(const BenchContext& ctx) {
   // Seed 1's largest error is at t ~ 20 s, before any dead reckoning can
   // hold against the fixes (they start 5 m off and drift to 7 m): the
   // per-seed rows show it. The rows "what the fixes allow a causal
-  // filter" (GnssCausalBoundMax) give the largest error of the best causal
-  // estimate from the same fixes with the walk known exactly: above 4 m
-  // on all three seeds, so no forward filter meets <= 4 m on this receiver.
+  // filter" (GnssCausalBound) give the largest error of the best causal
+  // estimate from the same fixes with the walk known exactly: above 4 m on
+  // all three seeds, so a forward filter cannot be expected to meet 4 m on
+  // this receiver; from t = 60 s on the rows compare the two where the
+  // start's first fixes no longer dominate.
   double worst_forward = r.acc.max_m, worst_smoothed = 0.0;
-  std::vector<double> forward_max = {r.acc.max_m}, smoothed_max, bound_max = {r.gnss_bound_max_m};
+  std::vector<const NavRun*> seeds = {&r};
+  std::vector<NavRun> other_seeds;
+  other_seeds.reserve(2);
+  std::vector<double> forward_max = {r.acc.max_m}, smoothed_max;
   const double dur = ctx.quick ? 60.0 : 0.0;
   for (std::uint64_t seed = 1; seed <= 3; ++seed) {
     if (seed > 1) {
-      const NavRun rs = RunScenario("residential-loop", "", seed, dur, true);
-      forward_max.push_back(rs.acc.max_m);
-      bound_max.push_back(rs.gnss_bound_max_m);
+      other_seeds.push_back(RunScenario("residential-loop", "", seed, dur, true));
+      seeds.push_back(&other_seeds.back());
+      forward_max.push_back(other_seeds.back().acc.max_m);
       worst_forward = std::max(worst_forward, forward_max.back());
     }
     smoothed_max.push_back(RunScenario("residential-loop", "", seed, dur, true, true).acc.max_m);
@@ -347,12 +374,17 @@ std::vector<Measurement> BenchResidential(const BenchContext& ctx) {
   for (std::size_t k = 0; k < smoothed_max.size(); ++k)
     per_seed.push_back({"max horizontal error, RTS smoother, seed " + std::to_string(k + 1), smoothed_max[k],
                         "m", "", {}});
-  // GnssCausalBoundMax: the largest error of the minimum-variance causal
+  // GnssCausalBound: the largest error of the minimum-variance causal
   // estimate from these fixes with the walk known exactly.
-  for (std::size_t k = 0; k < bound_max.size(); ++k)
-    per_seed.push_back({"what the fixes allow a causal filter (walk known exactly, the receiver's error "
-                        "model known exactly): max error, seed " + std::to_string(k + 1),
-                        bound_max[k], "m", "", {}});
+  const std::string bound = "what the fixes allow a causal filter (the walk known exactly, the receiver's "
+                            "Gauss-Markov error known exactly, multipath gated): max error";
+  for (std::size_t k = 0; k < seeds.size(); ++k)
+    per_seed.push_back({bound + ", seed " + std::to_string(k + 1), seeds[k]->gnss_bound_max_m, "m", "", {}});
+  for (std::size_t k = 0; k < seeds.size(); ++k) {
+    const std::string s = ", seed " + std::to_string(k + 1);
+    per_seed.push_back({"max horizontal error from t = 60 s on" + s, seeds[k]->max_after_60s_m, "m", "", {}});
+    per_seed.push_back({bound + " from t = 60 s on" + s, seeds[k]->gnss_bound_max_after_60s_m, "m", "", {}});
+  }
   return Concat(Concat({{"max horizontal error (GNSS + compass)", r.acc.max_m, "m", "<= 4 m (classic: 5.2 m)",
                   [](double v) { return v <= 4.0; }},
                  {"max horizontal error, worst of seeds 1-3", worst_forward, "m", "<= 4 m",

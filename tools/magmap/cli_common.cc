@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 
 #include "magmap/navcore/errors.h"
 
@@ -20,6 +21,14 @@ void WarnIfOutsideValidity(const GeomagneticModel& model, double decimal_year) {
 
 CivilDate DateOrToday(const std::string& iso_date) {
   return iso_date.empty() ? TodayUtc() : ParseIsoDate(iso_date, "--date");
+}
+
+std::int64_t ResolveMapVersion(const store::SiteDatabase& db, std::int64_t version,
+                               const std::string& field) {
+  if (version >= 0) return version;
+  const std::optional<std::int64_t> latest = db.LatestMapVersion();
+  if (!latest) throw InputError(db.path(), 0, field, "the site has no map yet (run 'magmap map solve' first)");
+  return *latest;
 }
 
 void PrintJson(const nlohmann::json& j) { std::cout << j.dump(2) << "\n"; }

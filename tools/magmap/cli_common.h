@@ -10,8 +10,15 @@
 
 #include "magmap/navcore/geomag.h"
 #include "magmap/navcore/time.h"
+#include "magmap/store/site_database.h"
 
 namespace magmap::cli {
+
+// The map version a command was asked for: `version`, or the site's latest
+// when it is negative (the --version / --map-version default). A site
+// without a map is an InputError on `field` of the database file.
+std::int64_t ResolveMapVersion(const store::SiteDatabase& db, std::int64_t version,
+                               const std::string& field);
 
 // Loads the COF file given with --model, or the shipped WMM2025 model.
 GeomagneticModel LoadModel(const std::string& model_path);

@@ -34,13 +34,6 @@ namespace {
 
 constexpr std::int64_t kLatest = -1;
 
-std::int64_t ResolveVersion(const store::SiteDatabase& db, std::int64_t version) {
-  if (version != kLatest) return version;
-  const std::optional<std::int64_t> latest = db.LatestMapVersion();
-  if (!latest) throw InputError(db.path(), 0, "", "the site has no map yet");
-  return *latest;
-}
-
 nlohmann::json ParsedJson(const std::string& text) {
   return nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
 }
@@ -122,7 +115,7 @@ LayerStats Stats(const std::vector<double>& v) {
 
 void RunShow(const VersionArgs& a) {
   const store::SiteDatabase db = store::SiteDatabase::Open(a.db);
-  const std::int64_t version = ResolveVersion(db, a.version);
+  const std::int64_t version = ResolveMapVersion(db, a.version, "--version");
   const store::MapRecord r = db.GetMap(version);
   const SiteMap map = db.LoadMap(version);
   if (a.json) {
@@ -206,7 +199,7 @@ void AppendValue(std::string* line, double v) {
 
 void RunExport(const ExportArgs& a) {
   const store::SiteDatabase db = store::SiteDatabase::Open(a.db);
-  const std::int64_t version = ResolveVersion(db, a.version);
+  const std::int64_t version = ResolveMapVersion(db, a.version, "--version");
   store::MapLoadOptions opt;
   if (a.floor != std::numeric_limits<int>::min()) opt.floor_index = a.floor;
   const SiteMap map = db.LoadMap(version, opt);

@@ -58,16 +58,8 @@ SiteMapInput LoadSiteMap(const std::string& db_path, std::int64_t requested_vers
   in.db_path = db_path;
   in.site = db.GetSite();
   in.floors = db.ListFloors();
-  if (requested_version < 0) {
-    const std::optional<std::int64_t> latest = db.LatestMapVersion();
-    if (!latest)
-      throw InputError(db_path, 0, "--site",
-                       "the site has no map yet (run 'magmap map solve' first)");
-    in.version = *latest;
-  } else {
-    db.GetMap(requested_version);  // InputError naming the version when absent
-    in.version = requested_version;
-  }
+  in.version = ResolveMapVersion(db, requested_version, "--site");
+  if (requested_version >= 0) db.GetMap(requested_version);  // InputError naming the version when absent
   in.map = db.LoadMap(in.version);
   return in;
 }

@@ -181,12 +181,7 @@ void RunRender(const RenderArgs& a) {
 
   const store::SiteDatabase db = store::SiteDatabase::Open(a.db);
   const store::SiteInfo site = db.GetSite();
-  std::int64_t version = a.version;
-  if (version == kLatest) {
-    const std::optional<std::int64_t> latest = db.LatestMapVersion();
-    if (!latest) throw InputError(a.db, 0, "--version", "the site has no map yet");
-    version = *latest;
-  }
+  const std::int64_t version = ResolveMapVersion(db, a.version, "--version");
   const store::MapRecord record = db.GetMap(version);
   const int floor_index = ChooseFloor(record, a.floor, a.db);
   CheckLayer(record, floor_index, info.map_layer, "--layer", a.db);

@@ -136,7 +136,9 @@ std::map<std::string, std::function<void(double, NavigatorOptions*)>> NumericKey
 // factors, the attitude's still-block thresholds, which at 0 would never
 // pass). Fractions of a variance or of a floor lie in [0, 1]. All the
 // others (noise densities, thresholds, tolerances, initial sigmas) are >= 0;
-// so is attitude.still_window_s, a window whose 0 turns the blocks off.
+// so are attitude.still_window_s, a window whose 0 turns the blocks off,
+// and gnss.jump_max_gap_s / gnss.jump_hold_s, whose 0 turns the GNSS jump
+// hold off.
 std::string RangeProblem(const std::string& key, double v) {
   static const std::set<std::string> kSigned = {"step_length.a_m", "step_length.b_m_per_hz",
                                                 "step_length.c_m_per_var",

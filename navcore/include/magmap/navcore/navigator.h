@@ -149,14 +149,19 @@ struct NavigatorOptions {
   double gnss_decorrelate_after_s = 10.0;
   int gnss_recover_after = 5;             // consecutive rejections -> fuse anyway
   // A jump in the fix stream: two fixes at most gnss_jump_max_gap_s apart
-  // whose displacement differs from the dead-reckoned one by more than the
-  // receiver's error can change in that time (chi^2, 2 dof, over the white
-  // parts of both fixes, the Gauss-Markov part's change and the DR's
-  // growth). A multipath or NLOS episode starts that way; a filter that
-  // has drifted off does not (its rejections grow out of fused fixes). A
-  // rejected fix after a jump holds the recovery for gnss_jump_hold_s, so
-  // the episode's fixes are not forced into the filter every
-  // gnss_recover_after fixes; DR drifts well under a metre in that time.
+  // (and no outage between) whose displacement differs from the steps'
+  // displacement by more than the receiver's error can change in that time
+  // (chi^2, 2 dof, over the white parts of both fixes, the Gauss-Markov
+  // part's change and the steps' variance). A multipath or NLOS episode
+  // starts that way; a filter that has drifted off does not (its
+  // rejections grow out of fused fixes). A jumping fix is never forced in,
+  // and a streak of rejections that begins with a jump (that fix, or the
+  // one before it if that one passed the gate) holds the forced recovery
+  // for gnss_jump_hold_s, so the episode's fixes are not forced in every
+  // gnss_recover_after fixes; a fused fix ends the hold. In 30 s (about
+  // 40 m of walking) the DR drifts of order a metre at most (1 degree of
+  // heading error: 0.7 m), against the 10-20 m of such a jump.
+  // gnss_jump_max_gap_s 0 or gnss_jump_hold_s 0: no hold.
   double gnss_jump_chi2 = 13.8;
   double gnss_jump_max_gap_s = 3.0;
   double gnss_jump_hold_s = 30.0;
