@@ -72,6 +72,58 @@ TEST_F(NavigateCliTest, WritesTheTrajectoryCsvWithTheDocumentedHeader) {
   EXPECT_GT(j.at("time_dr_s").get<double>(), 50.0);
 }
 
+// A 20-s multipath episode (the fixes 20 m north) through the binary: the
+// summary counts one jump, the episode's fixes stay rejected and the
+// largest error stays that of the walk; with gnss.jump_hold_s 0 (no hold)
+// every sixth is forced in and drags the track north.
+TEST_F(NavigateCliTest, AGnssJumpIsHeldAndCountedInTheSummary) {
+  const auto model = GeomagneticModel::LoadCof(SourcePath("maps/models/WMM2025.COF"));
+  WalkConfig c;
+  c.field_enu_uT = model.Evaluate(c.lat0_deg, c.lon0_deg, 0.0, DecimalYearFromUnix(1780000000.0))
+                       .FieldEnu_uT();
+  c.gnss_sigma_m = 2.0;
+  std::vector<WalkSegment> segs;
+  for (double az : {0.0, 90.0, 180.0, 270.0}) segs.push_back({az, 70});
+  WalkTruth truth;
+  SensorLog log = SimulateWalk(segs, c, &truth);
+  for (GnssFix& f : log.gnss)
+    if (f.t_s >= 60.0 && f.t_s < 80.0) f.lat_deg += 20.0 / 111195.0;
+  const std::string path = *dir_ + "/multipath.csv";
+  WriteMagmapCsv(log, path);
+  // The truth over [t0, t1]: the error in that window alone.
+  const auto truth_window = [&](const std::string& name, double t0, double t1) {
+    const std::string p = *dir_ + "/" + name;
+    std::ofstream t(p);
+    t << "t_s,east_m,north_m\n";
+    for (std::size_t i = 0; i < truth.t_s.size(); i += 10)
+      if (truth.t_s[i] >= t0 && truth.t_s[i] <= t1)
+        t << truth.t_s[i] << "," << truth.east_m[i] << "," << truth.north_m[i] << "\n";
+    return p;
+  };
+  const std::string before = truth_window("mp_before.csv", 30.0, 60.0);
+  const std::string during = truth_window("mp_during.csv", 60.0, 90.0);  // and 10 s after
+  const std::string no_hold = *dir_ + "/no_hold.yaml";
+  std::ofstream(no_hold) << "gnss:\n  jump_hold_s: 0\n";
+  const RunResult held = RunMagmap({"navigate", path, "--out", *dir_ + "/mp1.csv", "--json"});
+  const RunResult forced =
+      RunMagmap({"navigate", path, "--out", *dir_ + "/mp2.csv", "--json", "--config", no_hold});
+  ASSERT_EQ(held.exit_code, 0) << held.err;
+  ASSERT_EQ(forced.exit_code, 0) << forced.err;
+  const auto jh = nlohmann::json::parse(held.out);
+  EXPECT_EQ(jh.at("gnss_jumps").get<int>(), 1);
+  EXPECT_GE(jh.at("gnss_rejected").get<int>(), 18);
+  const auto max_error = [&](const std::string& traj, const std::string& truth_path) {
+    const RunResult e = RunMagmap({"evaluate", traj, truth_path, "--json"});
+    EXPECT_EQ(e.exit_code, 0) << e.err;
+    return nlohmann::json::parse(e.out).at("max_m").get<double>();
+  };
+  // Held, the episode adds little to the error the walk had before it.
+  const double e_before = max_error(*dir_ + "/mp1.csv", before);
+  const double e_held = max_error(*dir_ + "/mp1.csv", during), e_forced = max_error(*dir_ + "/mp2.csv", during);
+  EXPECT_LT(e_held, e_before + 1.5) << e_before;
+  EXPECT_GT(e_forced, 2.0 * e_held) << e_forced << " vs " << e_held;
+}
+
 TEST_F(NavigateCliTest, EvaluateReportsTheErrorsAgainstTheTruth) {
   const std::string out = *dir_ + "/traj_eval.csv";
   ASSERT_EQ(RunMagmap({"navigate", *dir_ + "/walk.csv", "--out", out}).exit_code, 0);
@@ -377,6 +429,10 @@ TEST_F(NavigateCliTest, BadInputGivesExitCode2AndOneLine) {
   std::ofstream(negative) << "gnss:\n  min_sigma_m: 1.5\n  sigma_scale: -0.66\n";
   const std::string fraction = *dir_ + "/fraction.yaml";
   std::ofstream(fraction) << "baro:\n  floor_hysteresis_frac: 1.5\n";
+  const std::string hold = *dir_ + "/hold.yaml";
+  std::ofstream(hold) << "gnss:\n  jump_max_gap_s: 3\n  jump_hold_s: -30\n";
+  const std::string jump_gate = *dir_ + "/jump_gate.yaml";
+  std::ofstream(jump_gate) << "gnss:\n  jump_chi2: 0\n";
   const std::string not_profile = *dir_ + "/truth_device.json";
   std::ofstream(not_profile) << R"j({"device": "phone (simulated)", "gyro": {"bias_at_start_radps": [0, 0, 0]},
                                    "mag": {"hard_iron_h_uT": [12, -25, 40]}})j";
@@ -395,6 +451,10 @@ TEST_F(NavigateCliTest, BadInputGivesExitCode2AndOneLine) {
        negative + ":3: field 'gnss.sigma_scale': must be greater than 0"},
       {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--config", fraction},
        fraction + ":2: field 'baro.floor_hysteresis_frac': must lie in 0 to 0.5"},
+      {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--config", hold},
+       hold + ":3: field 'gnss.jump_hold_s': must not be negative"},
+      {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--config", jump_gate},
+       jump_gate + ":2: field 'gnss.jump_chi2': must be greater than 0"},
       {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--start-lat", "46"},
        "--start-lon"},
       {{"evaluate", *dir_ + "/truth.csv", *dir_ + "/nothing.csv"}, "nothing.csv"},
