@@ -272,4 +272,46 @@ void ComputeUncertaintyLayers(FloorMap* floor, const std::vector<double>& varian
   }
 }
 
+SurveyCoverage SurveyCoverageOf(const GridSpec& grid, const std::vector<Eigen::Vector2d>& points,
+                                const std::vector<double>& coverage, double max_m) {
+  SurveyCoverage c;
+  if (points.size() < 3 || coverage.size() != grid.NodeCount()) return c;
+  // Convex hull, Andrew's monotone chain, counter-clockwise.
+  std::vector<Eigen::Vector2d> p = points;
+  std::sort(p.begin(), p.end(), [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+    return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
+  });
+  const auto cross = [](const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+    return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
+  };
+  std::vector<Eigen::Vector2d> h(2 * p.size());
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    while (k >= 2 && cross(h[k - 2], h[k - 1], p[i]) <= 0.0) --k;
+    h[k++] = p[i];
+  }
+  for (std::size_t i = p.size() - 1, t = k + 1; i-- > 0;) {
+    while (k >= t && cross(h[k - 2], h[k - 1], p[i]) <= 0.0) --k;
+    h[k++] = p[i];
+  }
+  h.resize(k - 1);
+  if (h.size() < 3) return c;
+  std::vector<double> d;
+  for (std::size_t n = 0; n < grid.NodeCount(); ++n) {
+    if (!(coverage[n] <= max_m)) continue;
+    const Eigen::Vector2d q = grid.NodePosition(n);
+    bool inside = true;
+    for (std::size_t i = 0; i < h.size() && inside; ++i)
+      inside = cross(h[i], h[(i + 1) % h.size()], q) >= 0.0;
+    if (inside) d.push_back(coverage[n]);
+  }
+  if (d.empty()) return c;
+  std::sort(d.begin(), d.end());
+  const auto pct = [&](double f) { return d[std::min(d.size() - 1, static_cast<std::size_t>(f * (d.size() - 1) + 0.5))]; };
+  c.nodes = d.size();
+  c.p50_m = pct(0.5);
+  c.p90_m = pct(0.9);
+  return c;
+}
+
 }  // namespace magmap

@@ -1819,6 +1819,10 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
       }
     const std::vector<double> var = PatchVariance(info, has_data, options.uncertainty.patch_radius);
     const std::vector<double> coverage = DistanceToNearest(g, points);
+    if (!points.empty()) {
+      const SurveyCoverage sc = SurveyCoverageOf(g, points, coverage);
+      sum.coverage.push_back({fl.spec.floor_index, sc.nodes, sc.p50_m, sc.p90_m});
+    }
 
     // Position term: |grad F_h| times the position sigma of the windows on
     // the node (the mean over all windows where the node has none).

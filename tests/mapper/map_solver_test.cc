@@ -946,6 +946,29 @@ TEST(MapLayersTest, CoverageIsTheDistanceToTheNearestSample) {
   EXPECT_LT(worst, 0.05);  // the propagated transform errs by centimetres at most
 }
 
+// Lines walked s apart leave the nodes between them up to s/2 from a
+// sample: over the surveyed area (the hull of the samples, without the
+// margin beyond it) the median is ~s/4 and the 90th percentile ~0.45 s.
+// Collinear samples span no area.
+TEST(MapLayersTest, SurveyCoverageReadsTheLineSpacing) {
+  const GridSpec g = GridSpec::FromExtent(-5, -5, 45, 35, 0.25);
+  for (const double s : {1.0, 2.5}) {
+    std::vector<Eigen::Vector2d> pts;
+    for (double y = 0.0; y <= 30.0 + 1e-9; y += s)
+      for (double x = 0.0; x <= 40.0; x += 0.2) pts.emplace_back(x, y);
+    const SurveyCoverage c = SurveyCoverageOf(g, pts, DistanceToNearest(g, pts));
+    EXPECT_GT(c.nodes, 15000u) << s;  // the 40 x 30 m inside, not the 5-m margin
+    EXPECT_LT(c.nodes, 21000u) << s;
+    EXPECT_NEAR(c.p50_m, 0.25 * s, 0.06 * s) << s;
+    EXPECT_NEAR(c.p90_m, 0.45 * s, 0.06 * s) << s;
+  }
+  std::vector<Eigen::Vector2d> line;
+  for (double x = 0.0; x <= 40.0; x += 0.2) line.emplace_back(x, 3.0);
+  const SurveyCoverage none = SurveyCoverageOf(g, line, DistanceToNearest(g, line));
+  EXPECT_EQ(none.nodes, 0u);
+  EXPECT_TRUE(std::isnan(none.p90_m));
+}
+
 TEST(MapLayersTest, PatchVarianceOfAPriorAloneIsThePriorVariance) {
   const GridSpec g = GridSpec::FromExtent(0, 0, 5, 5, 0.5);
   GridInformation info(g);

@@ -343,6 +343,8 @@ TEST_F(SurveyCliTest, SolveChoosesTheRoughnessByHoldOutOnRequest) {
                 std::abs(amps), amps >= 0.0 ? "up" : "down");
   EXPECT_NE(r.out.find(line), std::string::npos) << line << "\n" << r.out;
   EXPECT_NE(r.out.find("  survey 1 '"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("  survey coverage of floor 0: half the surveyed area within "), std::string::npos)
+      << r.out;
   EXPECT_EQ(r.out.find("statistics  {"), std::string::npos) << "not the raw JSON: " << r.out;
   // A declared column: its fitted moment in the report, the count in the
   // text of `map show`, the column in the map's settings.

@@ -161,6 +161,12 @@ nlohmann::json SolveReportJson(const MapSolveSummary& s) {
                        {"bottom_m", JsonNumber(c.at.bottom_m)},
                        {"top_m", JsonNumber(c.at.top_m)},
                        {"moment_Am2", Numbers(c.moment_Am2)}});
+  nlohmann::json coverage = nlohmann::json::array();
+  for (const FloorSurveyCoverage& c : s.coverage)
+    coverage.push_back({{"floor", c.floor_index},
+                        {"nodes", c.nodes},
+                        {"p50_m", JsonNumber(c.p50_m)},
+                        {"p90_m", JsonNumber(c.p90_m)}});
   return {{"success", s.success},
           {"message", s.message},
           {"linear_solver", s.linear_solver},
@@ -179,6 +185,7 @@ nlohmann::json SolveReportJson(const MapSolveSummary& s) {
           {"roughness_note", s.roughness_note},
           {"currents", currents},
           {"columns", columns},
+          {"coverage", coverage},
           {"nodes", s.nodes},
           {"windows", s.windows},
           {"samples", s.samples},
@@ -235,6 +242,15 @@ std::optional<MapSolveSummary> SolveReportFromJson(const nlohmann::json& j) {
       m.moment_Am2 = VectorAt(c, "moment_Am2");
       s.columns.push_back(m);
     }
+    for (const nlohmann::json& e : ArrayAt(j, "coverage")) {
+      const nlohmann::json& c = AsObject(e, "coverage");
+      FloorSurveyCoverage v;
+      v.floor_index = IntAt(c, "floor", 0);
+      v.nodes = CountAt(c, "nodes");
+      v.p50_m = NumberAt(c, "p50_m");
+      v.p90_m = NumberAt(c, "p90_m");
+      s.coverage.push_back(v);
+    }
     s.nodes = CountAt(j, "nodes");
     s.windows = CountAt(j, "windows");
     s.samples = CountAt(j, "samples");
@@ -286,6 +302,10 @@ std::optional<MapSolveSummary> SolveReportFromText(const std::string& text) {
   return SolveReportFromJson(nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false));
 }
 
+// The 90th percentile of the survey's coverage above which its lines are
+// more than ~1.5 m apart (0.45 x 1.5 m).
+constexpr double kSparseCoverageP90_m = 0.7;
+
 void PrintSolveReport(const MapSolveSummary& s) {
   fmt::print("  residual RMS {:.3f} -> {:.3f} uT per axis; robust-loss outliers {:.1f} %, "
              "{} windows dropped, {} kept in {} disturbance episodes\n",
@@ -319,6 +339,22 @@ void PrintSolveReport(const MapSolveSummary& s) {
     fmt::print("  magnetic columns: {} fitted, |moment| median {:.0f} A m^2 ({:.0f} to {:.0f}), "
                "vertical moment median {:.0f} A m^2\n",
                m.size(), m[m.size() / 2], m.front(), m.back(), up[up.size() / 2]);
+  }
+  // Lines walked s apart leave the middle s/2 from a sample (90th
+  // percentile ~0.45 s). Between lines more than ~1.5 m apart the map is
+  // interpolated over what the slabs' and furniture's steel put there
+  // (docs/ARCHITECTURE.md, Map matching, session 13: 2.5 m apart, 0.73 uT
+  // of |F| error midway in the demo building; 1.25 m apart, 0.30 uT).
+  for (const FloorSurveyCoverage& c : s.coverage) {
+    if (c.nodes == 0) continue;
+    fmt::print("  survey coverage of floor {}: half the surveyed area within {:.2f} m of a sample, "
+               "90 % within {:.2f} m{}\n",
+               c.floor_index, c.p50_m, c.p90_m,
+               c.p90_m > kSparseCoverageP90_m
+                   ? " (lines about " + fmt::format("{:.1f}", c.p90_m / 0.45) +
+                         " m apart or gaps as wide: the map between them is interpolated; walk lines "
+                         "at most 1.5 m apart where routes pass between them)"
+                   : std::string());
   }
   for (const TrackSolution& t : s.tracks) {
     fmt::print("  survey {} '{}' ({}): {} windows, RMS {:.3f} -> {:.3f} uT, outliers {:.1f} %",

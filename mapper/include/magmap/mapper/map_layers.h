@@ -39,6 +39,8 @@
 // whole map). tests/mapper check the calibration on simulated truth.
 #pragma once
 
+#include <cmath>
+
 #include <vector>
 
 #include <Eigen/Core>
@@ -66,6 +68,21 @@ void ComputeFieldLayers(FloorMap* floor, const Eigen::Vector3d& wmm_field_enu_uT
 // there are no points.
 std::vector<double> DistanceToNearest(const GridSpec& grid,
                                       const std::vector<Eigen::Vector2d>& points);
+
+// How closely a survey covers the area it spans: the distance to the
+// nearest sample (`coverage`, DistanceToNearest's) over the nodes inside
+// the convex hull of `points` and within max_m of a sample (the surveyed
+// area, without a hull's unwalked bays), median and 90th percentile. Lines
+// walked s apart leave the nodes between them up to s/2 from a sample
+// (90th percentile ~0.45 s). nodes = 0 (and NaN) with fewer than 3 points
+// or a degenerate hull.
+struct SurveyCoverage {
+  std::size_t nodes = 0;
+  double p50_m = NAN;
+  double p90_m = NAN;
+};
+SurveyCoverage SurveyCoverageOf(const GridSpec& grid, const std::vector<Eigen::Vector2d>& points,
+                                const std::vector<double>& coverage, double max_m = 3.0);
 
 // The node-scalar information matrix A of a floor: symmetric, coupling only
 // nodes at most two apart along each axis (the widest stencil of the

@@ -357,6 +357,16 @@ struct MagneticColumn {
   Eigen::Vector3d moment_Am2 = Eigen::Vector3d::Zero();  // sum of its pieces', ENU
 };
 
+// How closely the survey covers a solved floor (SurveyCoverageOf,
+// map_layers.h: the distance to the nearest sample over the surveyed area,
+// median and 90th percentile).
+struct FloorSurveyCoverage {
+  int floor_index = 0;
+  std::size_t nodes = 0;
+  double p50_m = NAN;
+  double p90_m = NAN;
+};
+
 struct MapSolveSummary {
   bool success = false;
   std::string message;       // Ceres' termination text or the failure
@@ -382,6 +392,7 @@ struct MapSolveSummary {
   std::string roughness_note;
   std::vector<VerticalCurrent> currents;  // MapSolverOptions::vertical_currents on the solved floors
   std::vector<MagneticColumn> columns;    // MapSolverOptions::magnetic_columns on the solved floors
+  std::vector<FloorSurveyCoverage> coverage;  // per solved floor with samples
   std::size_t nodes = 0;
   std::size_t windows = 0;
   std::size_t samples = 0;
