@@ -277,7 +277,11 @@ SurveyCoverage SurveyCoverageOf(const GridSpec& grid, const std::vector<Eigen::V
   SurveyCoverage c;
   if (points.size() < 3 || coverage.size() != grid.NodeCount()) return c;
   // Convex hull, Andrew's monotone chain, counter-clockwise.
-  std::vector<Eigen::Vector2d> p = points;
+  std::vector<Eigen::Vector2d> p;
+  p.reserve(points.size());
+  for (const Eigen::Vector2d& q : points)
+    if (q.allFinite()) p.push_back(q);
+  if (p.size() < 3) return c;
   std::sort(p.begin(), p.end(), [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
     return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
   });
@@ -296,14 +300,28 @@ SurveyCoverage SurveyCoverageOf(const GridSpec& grid, const std::vector<Eigen::V
   }
   h.resize(k - 1);
   if (h.size() < 3) return c;
+  // Row by row: the hull's x-interval at the row's northing (O(rows x
+  // hull + nodes), a curved route's hull may have thousands of vertices).
   std::vector<double> d;
-  for (std::size_t n = 0; n < grid.NodeCount(); ++n) {
-    if (!(coverage[n] <= max_m)) continue;
-    const Eigen::Vector2d q = grid.NodePosition(n);
-    bool inside = true;
-    for (std::size_t i = 0; i < h.size() && inside; ++i)
-      inside = cross(h[i], h[(i + 1) % h.size()], q) >= 0.0;
-    if (inside) d.push_back(coverage[n]);
+  for (int j = 0; j < grid.ny; ++j) {
+    const double y = grid.origin_north_m + j * grid.spacing_m;
+    double x0 = std::numeric_limits<double>::infinity(), x1 = -x0;
+    for (std::size_t e = 0; e < h.size(); ++e) {
+      const Eigen::Vector2d& a = h[e];
+      const Eigen::Vector2d& b = h[e + 1 < h.size() ? e + 1 : 0];
+      if (y < std::min(a.y(), b.y()) || y > std::max(a.y(), b.y())) continue;
+      const double x = a.y() == b.y() ? a.x() : a.x() + (y - a.y()) * (b.x() - a.x()) / (b.y() - a.y());
+      const double xb = a.y() == b.y() ? b.x() : x;
+      x0 = std::min({x0, x, xb});
+      x1 = std::max({x1, x, xb});
+    }
+    if (!(x0 <= x1)) continue;
+    const int i0 = std::max(0, static_cast<int>(std::ceil((x0 - grid.origin_east_m) / grid.spacing_m - 1e-9)));
+    const int i1 = std::min(grid.nx - 1, static_cast<int>(std::floor((x1 - grid.origin_east_m) / grid.spacing_m + 1e-9)));
+    for (int i = i0; i <= i1; ++i) {
+      const double v = coverage[grid.Index(i, j)];
+      if (v <= max_m) d.push_back(v);
+    }
   }
   if (d.empty()) return c;
   std::sort(d.begin(), d.end());

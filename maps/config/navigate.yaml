@@ -71,8 +71,8 @@ gnss:
   gate_chi2: 13.8             # 2 dof, 99.9 %
   recover_after: 5            # consecutive rejections, then fused anyway
   jump_chi2: 13.8             # fixes <= jump_max_gap_s apart moving unlike the DR: a jump (multipath)
-  jump_max_gap_s: 3.0         # 0: no jump test
-  jump_hold_s: 30.0           # after a rejected jump, no forced fusion for this long (0: never held)
+  jump_max_gap_s: 3.0         # 0: no jump test (the earlier rule)
+  jump_hold_s: 30.0           # after a rejected jump, no forced fusion for this long (0: no jump test)
   azimuth_min_distance_m: 10.0
   azimuth_max_turn_deg: 6.9
   azimuth_sigma_inflation: 2.0

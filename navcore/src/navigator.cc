@@ -506,7 +506,11 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
   // The jump test (NavigatorOptions::gnss_jump_chi2): the previous fix,
   // the steps' displacement since it and the growth of its covariance (the
   // steps alone, not the updates between), and the hold's start.
-  bool has_prev_fix = false, prev_fix_jumped = false;
+  bool has_prev_fix = false, prev_fix_jumped_through = false;  // the last fix jumped and was fused
+  // The jump (fixes' displacement less the steps') of the last hold's
+  // start, while no jump has undone it.
+  bool hold_jump_valid = false;
+  Eigen::Vector2d hold_jump_d = Eigen::Vector2d::Zero(), prev_fix_jump_d = Eigen::Vector2d::Zero();
   double prev_fix_t = -1e9, prev_sigma = 0.0, gnss_jump_t = -1e9;
   Eigen::Vector2d prev_fix_p = Eigen::Vector2d::Zero(), dr_since_fix = Eigen::Vector2d::Zero();
   Eigen::Matrix2d dr_cov_since_fix = Eigen::Matrix2d::Zero();
@@ -517,9 +521,11 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
     dr_since_fix += filter.x().head<2>() - p0;
     dr_cov_since_fix += filter.P().topLeftCorner<2, 2>() - P0;
   };
-  const auto start_fix_record = [&](double t, const Eigen::Vector2d& p, double sigma, bool jumped) {
+  const auto start_fix_record = [&](double t, const Eigen::Vector2d& p, double sigma, bool jumped_through,
+                                    const Eigen::Vector2d& jump_d) {
     has_prev_fix = true;
-    prev_fix_jumped = jumped;
+    prev_fix_jumped_through = jumped_through;
+    prev_fix_jump_d = jump_d;
     prev_fix_t = t;
     prev_fix_p = p;
     prev_sigma = sigma;
@@ -965,7 +971,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       if (!filter.initialized()) {
         if (attitude.initialized() && t >= start_t) {
           init_filter(t, p, sigma, true);
-          start_fix_record(t, p, sigma, false);
+          start_fix_record(t, p, sigma, false, Eigen::Vector2d::Zero());
           last_gnss_fused_t = last_gnss_used_t = t;
           fixes.push_back({t, p, sigma});
         }
@@ -988,16 +994,20 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       // and a receiver's white jitter can exceed it) and the steps' own
       // variance (its diagonal).
       bool jumped = false;
-      if (has_prev_fix && !decorrelated && t - prev_fix_t <= opt.gnss_jump_max_gap_s) {
-        const Eigen::Vector2d d = (p - prev_fix_p) - dr_since_fix;
+      Eigen::Vector2d jump_d = Eigen::Vector2d::Zero();
+      if (opt.gnss_jump_max_gap_s > 0.0 && opt.gnss_jump_hold_s > 0.0 && has_prev_fix && !decorrelated &&
+          t - prev_fix_t <= opt.gnss_jump_max_gap_s) {
+        jump_d = (p - prev_fix_p) - dr_since_fix;
         Eigen::Matrix2d C = Eigen::Matrix2d::Identity() * (sigma * sigma + prev_sigma * prev_sigma);
         C.diagonal() += dr_cov_since_fix.diagonal().cwiseMax(0.0);
-        jumped = d.dot(C.ldlt().solve(d)) > opt.gnss_jump_chi2;
+        jumped = jump_d.dot(C.ldlt().solve(jump_d)) > opt.gnss_jump_chi2;
       }
       // A jump never forces its way in; a rejected fix that jumped, or that
       // follows a jump the gate let through, holds the forcing for
       // gnss_jump_hold_s (a running hold is not extended), and a fused fix
-      // ends the hold.
+      // ends the hold. A jump that undoes the one that began the last hold
+      // (within half its length) starts none: the end of an episode long
+      // enough to have been forced in is followed.
       const bool held = t - gnss_jump_t < opt.gnss_jump_hold_s;
       const bool force = gnss_rejects >= opt.gnss_recover_after && !held && !jumped;
       const double psi_before = filter.x()(Slot::kAzimuth);
@@ -1005,11 +1015,18 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
                                                         opt.gnss_gate_chi2, force);
       if (st.fused) {
         gnss_jump_t = -1e9;
-      } else if (!held && (jumped || prev_fix_jumped)) {
-        gnss_jump_t = t;
-        ++sum.gnss_jumps;
+      } else if (!held && (jumped || prev_fix_jumped_through)) {
+        const Eigen::Vector2d d = jumped ? jump_d : prev_fix_jump_d;
+        if (hold_jump_valid && (d + hold_jump_d).norm() < 0.5 * hold_jump_d.norm()) {
+          hold_jump_valid = false;  // the episode's end
+        } else {
+          gnss_jump_t = t;
+          hold_jump_d = d;
+          hold_jump_valid = true;
+          ++sum.gnss_jumps;
+        }
       }
-      start_fix_record(t, p, sigma, jumped);
+      start_fix_record(t, p, sigma, jumped && st.fused, jump_d);
       // With the azimuth still unknown (sigma ~ pi) the linearised position
       // update would throw it around: keep it out until a compass window or
       // a GNSS azimuth sets it.

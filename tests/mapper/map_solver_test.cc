@@ -967,6 +967,20 @@ TEST(MapLayersTest, SurveyCoverageReadsTheLineSpacing) {
   const SurveyCoverage none = SurveyCoverageOf(g, line, DistanceToNearest(g, line));
   EXPECT_EQ(none.nodes, 0u);
   EXPECT_TRUE(std::isnan(none.p90_m));
+  // One place three times, two places repeated: no area either.
+  const std::vector<Eigen::Vector2d> one(3, Eigen::Vector2d(5.0, 5.0));
+  EXPECT_EQ(SurveyCoverageOf(g, one, DistanceToNearest(g, one)).nodes, 0u);
+  const std::vector<Eigen::Vector2d> two = {{1.0, 1.0}, {9.0, 4.0}, {1.0, 1.0}, {9.0, 4.0}};
+  EXPECT_EQ(SurveyCoverageOf(g, two, DistanceToNearest(g, two)).nodes, 0u);
+  // A position that is not a number is left out of the hull.
+  std::vector<Eigen::Vector2d> square = {{0.0, 0.0}, {10.0, 0.0}, {10.0, 10.0}, {0.0, 10.0}};
+  const std::vector<double> cov = DistanceToNearest(g, square);
+  const SurveyCoverage clean = SurveyCoverageOf(g, square, cov);
+  square.emplace_back(NAN, 3.0);
+  const SurveyCoverage with_nan = SurveyCoverageOf(g, square, cov);
+  EXPECT_GT(clean.nodes, 0u);
+  EXPECT_EQ(with_nan.nodes, clean.nodes);
+  EXPECT_EQ(with_nan.p90_m, clean.p90_m);
 }
 
 TEST(MapLayersTest, PatchVarianceOfAPriorAloneIsThePriorVariance) {

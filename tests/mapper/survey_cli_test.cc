@@ -345,6 +345,17 @@ TEST_F(SurveyCliTest, SolveChoosesTheRoughnessByHoldOutOnRequest) {
   EXPECT_NE(r.out.find("  survey 1 '"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("  survey coverage of floor 0: half the surveyed area within "), std::string::npos)
       << r.out;
+  r = RunMagmap({"map", "show", db, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  {
+    const nlohmann::json cov = nlohmann::json::parse(r.out)["statistics"]["coverage"];
+    ASSERT_EQ(cov.size(), 1u) << r.out;
+    EXPECT_EQ(cov[0]["floor"], 0);
+    EXPECT_GT(cov[0]["nodes"].get<int>(), 0) << cov;
+    EXPECT_GT(cov[0]["p90_m"].get<double>(), cov[0]["p50_m"].get<double>()) << cov;
+    EXPECT_LT(cov[0]["p90_m"].get<double>(), 3.0) << cov;
+  }
+  r = RunMagmap({"map", "show", db});
   EXPECT_EQ(r.out.find("statistics  {"), std::string::npos) << "not the raw JSON: " << r.out;
   // A declared column: its fitted moment in the report, the count in the
   // text of `map show`, the column in the map's settings.

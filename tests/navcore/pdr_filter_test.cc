@@ -155,9 +155,13 @@ TEST(PdrFilterTest, AJumpOfTheFixesIsNotForcedIntoTheFilter) {
   const double e_held = worst_in(held, t0, t0 + 30.0), e_forced = worst_in(forced, t0, t0 + 30.0);
   EXPECT_LT(e_held, 3.0) << e_held;
   EXPECT_GT(e_forced, 2.0 * e_held) << e_forced << " vs " << e_held;
-  // The 60-s episode: held for its first 30 s, then forced in.
+  // The 60-s episode: held for its first 30 s, then forced in; its end,
+  // a jump undoing the first, is followed, not held.
   EXPECT_LT(worst_in(long_episode, t0, t0 + 29.0), 3.0);
   EXPECT_GT(worst_in(long_episode, t0 + 30.0, t0 + 60.0), 6.0);
+  // (A hold at the episode's end kept the error at 14 m until t0 + 100 s;
+  // followed, the forced recovery brings it under 5 m by then.)
+  EXPECT_LT(worst_in(long_episode, t0 + 90.0, t0 + 100.0), 6.0) << worst_in(long_episode, t0 + 60.0, t0 + 70.0);
 }
 
 TEST(PdrFilterTest, DeadReckoningAfterGnssCalibration) {

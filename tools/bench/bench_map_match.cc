@@ -101,6 +101,7 @@ sim::RouteSpec RelaidLanes(const sim::RouteSpec& lanes, double spacing_m, double
   r.vertices.clear();
   const sim::RouteVertex proto = lanes.vertices.front();
   const int n = static_cast<int>(std::floor((y1 - y0 - first_m) / spacing_m + 1e-9)) + 1;
+  if (n <= 0) throw std::invalid_argument("RelaidLanes: the first lane lies beyond the last");
   for (int k = 0; k < n; ++k)
     for (double x : k % 2 == 0 ? std::array<double, 2>{x0, x1} : std::array<double, 2>{x1, x0}) {
       sim::RouteVertex v = proto;

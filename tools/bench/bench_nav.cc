@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <fstream>
 #include <functional>
 #include <sstream>
@@ -126,7 +127,7 @@ CausalBound GnssCausalBound(const sim::RouteSimulation& rs, const sim::GnssModel
     x[a].setZero();
     P[a] << 1e8, 0.0, 0.0, s2;
   }
-  double last_t = NAN, worst = 0.0, worst_late = 0.0;
+  double last_t = NAN, worst = 0.0, worst_late = NAN;
   constexpr double kR = 1e-4;  // the receiver's error is all Gauss-Markov: a token white part
   std::size_t kt = 0;
   for (const GnssFix& f : rs.log.gnss) {
@@ -173,7 +174,7 @@ CausalBound GnssCausalBound(const sim::RouteSimulation& rs, const sim::GnssModel
     }
     const double err = std::hypot(x[0](0), x[1](0));
     worst = std::max(worst, err);
-    if (f.t_s >= 60.0) worst_late = std::max(worst_late, err);
+    if (f.t_s >= 60.0) worst_late = std::isnan(worst_late) ? err : std::max(worst_late, err);
   }
   b.max_m = worst;
   b.max_after_60s_m = worst_late;
@@ -333,8 +334,7 @@ std::vector<Measurement> BenchResidential(const BenchContext& ctx) {
   // start's first fixes no longer dominate.
   double worst_forward = r.acc.max_m, worst_smoothed = 0.0;
   std::vector<const NavRun*> seeds = {&r};
-  std::vector<NavRun> other_seeds;
-  other_seeds.reserve(2);
+  std::deque<NavRun> other_seeds;  // stable addresses for `seeds`
   std::vector<double> forward_max = {r.acc.max_m}, smoothed_max;
   const double dur = ctx.quick ? 60.0 : 0.0;
   for (std::uint64_t seed = 1; seed <= 3; ++seed) {

@@ -26,6 +26,7 @@ CivilDate DateOrToday(const std::string& iso_date) {
 std::int64_t ResolveMapVersion(const store::SiteDatabase& db, std::int64_t version,
                                const std::string& field) {
   if (version >= 0) return version;
+  if (version != -1) throw InputError(db.path(), 0, field, "no map version " + std::to_string(version));
   const std::optional<std::int64_t> latest = db.LatestMapVersion();
   if (!latest) throw InputError(db.path(), 0, field, "the site has no map yet (run 'magmap map solve' first)");
   return *latest;

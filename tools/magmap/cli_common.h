@@ -15,8 +15,9 @@
 namespace magmap::cli {
 
 // The map version a command was asked for: `version`, or the site's latest
-// when it is negative (the --version / --map-version default). A site
-// without a map is an InputError on `field` of the database file.
+// when it is -1 (the --version / --map-version default). A site without a
+// map, or another negative version, is an InputError on `field` of the
+// database file.
 std::int64_t ResolveMapVersion(const store::SiteDatabase& db, std::int64_t version,
                                const std::string& field);
 

@@ -303,7 +303,7 @@ std::optional<MapSolveSummary> SolveReportFromText(const std::string& text) {
 }
 
 // The 90th percentile of the survey's coverage above which its lines are
-// more than ~1.5 m apart (0.45 x 1.5 m).
+// more than ~1.5 m apart (0.45 x 1.5 m = 0.675 m, rounded).
 constexpr double kSparseCoverageP90_m = 0.7;
 
 void PrintSolveReport(const MapSolveSummary& s) {

@@ -150,18 +150,19 @@ struct NavigatorOptions {
   int gnss_recover_after = 5;             // consecutive rejections -> fuse anyway
   // A jump in the fix stream: two fixes at most gnss_jump_max_gap_s apart
   // (and no outage between) whose displacement differs from the steps'
-  // displacement by more than the receiver's error can change in that time
-  // (chi^2, 2 dof, over the white parts of both fixes, the Gauss-Markov
-  // part's change and the steps' variance). A multipath or NLOS episode
-  // starts that way; a filter that has drifted off does not (its
-  // rejections grow out of fused fixes). A jumping fix is never forced in,
-  // and a streak of rejections that begins with a jump (that fix, or the
-  // one before it if that one passed the gate) holds the forced recovery
-  // for gnss_jump_hold_s, so the episode's fixes are not forced in every
-  // gnss_recover_after fixes; a fused fix ends the hold. In 30 s (about
-  // 40 m of walking) the DR drifts of order a metre at most (1 degree of
-  // heading error: 0.7 m), against the 10-20 m of such a jump.
-  // gnss_jump_max_gap_s 0 or gnss_jump_hold_s 0: no hold.
+  // displacement by more than two independent fixes would (chi^2, 2 dof,
+  // over both fixes' whole variance and the steps' variance). A multipath
+  // or NLOS episode starts that way; a filter that has drifted off does not
+  // (its rejections grow out of fused fixes). A jumping fix is never forced
+  // in, and a rejected jump (or a rejection right after a jump the gate let
+  // through) holds the forced recovery for gnss_jump_hold_s, so the
+  // episode's fixes are not forced in after every gnss_recover_after
+  // rejections; a fused fix ends the hold, and a jump that undoes the one
+  // that began the last hold starts none (the end of an episode long
+  // enough to have been forced in is followed). In 30 s (about 40 m of walking) the DR drifts of order a
+  // metre at most (1 degree of heading error: 0.7 m), against the 10-20 m
+  // of such a jump. gnss_jump_max_gap_s 0 or gnss_jump_hold_s 0: no jump
+  // test (the earlier rule).
   double gnss_jump_chi2 = 13.8;
   double gnss_jump_max_gap_s = 3.0;
   double gnss_jump_hold_s = 30.0;
@@ -258,7 +259,7 @@ struct NavSummary {
   double time_dr_s = 0.0;             // time without a GNSS fix in the last 3 s
   int compass_fused = 0, compass_rejected = 0, compass_recovered = 0;
   int gnss_fused = 0, gnss_rejected = 0, gnss_azimuth_fused = 0;
-  int gnss_jumps = 0;                 // rejected fixes that jumped (NavigatorOptions::gnss_jump_chi2)
+  int gnss_jumps = 0;                 // holds started by a jump (NavigatorOptions::gnss_jump_hold_s)
   int gnss_speed_fused = 0, gnss_course_fused = 0;
   int zero_rate_updates = 0;
   int floor_changes = 0;
