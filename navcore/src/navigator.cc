@@ -1015,6 +1015,9 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
                                                         opt.gnss_gate_chi2, force);
       if (st.fused) {
         gnss_jump_t = -1e9;
+        // A jump the gate takes (a held episode's end, which the filter
+        // never left) leaves nothing to undo.
+        if (jumped) hold_jump_valid = false;
       } else if (!held && (jumped || prev_fix_jumped_through)) {
         const Eigen::Vector2d d = jumped ? jump_d : prev_fix_jump_d;
         if (hold_jump_valid && (d + hold_jump_d).norm() < 0.5 * hold_jump_d.norm()) {

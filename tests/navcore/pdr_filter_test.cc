@@ -155,6 +155,14 @@ TEST(PdrFilterTest, AJumpOfTheFixesIsNotForcedIntoTheFilter) {
   const double e_held = worst_in(held, t0, t0 + 30.0), e_forced = worst_in(forced, t0, t0 + 30.0);
   EXPECT_LT(e_held, 3.0) << e_held;
   EXPECT_GT(e_forced, 2.0 * e_held) << e_forced << " vs " << e_held;
+  // A second episode later, the other way (20 m south): a jump of its own,
+  // not the end of the first (which the gate took back), so held as well.
+  SensorLog two = episode;
+  for (GnssFix& f : two.gnss)
+    if (f.t_s >= 250.0 && f.t_s < 270.0) f.lat_deg -= 20.0 / 111195.0;
+  const NavResult held_two = Navigate(two, o);
+  EXPECT_EQ(held_two.summary.gnss_jumps, 2);
+  EXPECT_LT(worst_in(held_two, 250.0, 280.0), 3.0);
   // The 60-s episode: held for its first 30 s, then forced in; its end,
   // a jump undoing the first, is followed, not held.
   EXPECT_LT(worst_in(long_episode, t0, t0 + 29.0), 3.0);
