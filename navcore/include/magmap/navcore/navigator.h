@@ -159,7 +159,8 @@ struct NavigatorOptions {
   // episode's fixes are not forced in after every gnss_recover_after
   // rejections; a fused fix ends the hold, and a jump that undoes the one
   // that began the last hold starts none (the end of an episode long
-  // enough to have been forced in is followed). In 30 s (about 40 m of walking) the DR drifts of order a
+  // enough to have been forced in is followed; a jump the gate takes
+  // clears that memory). In 30 s (about 40 m of walking) the DR drifts of order a
   // metre at most (1 degree of heading error: 0.7 m), against the 10-20 m
   // of such a jump. gnss_jump_max_gap_s 0 or gnss_jump_hold_s 0: no jump
   // test (the earlier rule).
