@@ -1421,6 +1421,17 @@ int CurrentOutsideItsGrid(const std::vector<CurrentLocation>& currents,
   return -1;
 }
 
+int ColumnRefusedByTiling(const MapSolverOptions& options, const std::vector<FloorGridSpec>& floors) {
+  if (options.linear_solver != LinearSolver::kAuto) return -1;
+  std::size_t largest = 0;
+  for (const FloorGridSpec& f : floors) largest = std::max(largest, f.grid.NodeCount());
+  if (largest <= options.tile_above_nodes) return -1;
+  for (std::size_t k = 0; k < options.magnetic_columns.size(); ++k)
+    for (const FloorGridSpec& f : floors)
+      if (f.floor_index == options.magnetic_columns[k].floor_index) return static_cast<int>(k);
+  return -1;
+}
+
 MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
                            const std::vector<FloorGridSpec>& floor_specs,
                            const Eigen::Vector3d& wmm_field_enu_uT,
@@ -1626,7 +1637,7 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
     // surveys then take the joint solve too.
     // (A tiled solve asked for is refused by Validate; auto tiles a floor
     // beyond tile_above_nodes, which the joint solve should not take.)
-    if (ls == LinearSolver::kTiled && floor_nodes > options.tile_above_nodes)
+    if (ColumnRefusedByTiling(options, floor_specs) >= 0)
       throw InputError("", 0, "magnetic_columns",
                        "declared columns need the joint solve, and a floor of " +
                            std::to_string(floor_nodes) + " nodes is solved in tiles "

@@ -503,15 +503,16 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
   double last_gnss_fused_t = -1e9;
   double last_nonforward_t = -1e9;
   int gnss_rejects = 0;
-  // The jump test (NavigatorOptions::gnss_jump_chi2): the previous fix,
-  // the steps' displacement since it and the growth of its covariance (the
-  // steps alone, not the updates between), and the hold's start.
-  bool has_prev_fix = false, prev_fix_jumped_through = false;  // the last fix jumped and was fused
+  // The jump test (NavigatorOptions::gnss_jump_chi2): the previous fix
+  // (-inf: none to compare with), the steps' displacement since it and the
+  // growth of its covariance (the steps alone, not the updates between),
+  // and the hold's start.
+  bool prev_fix_jumped_through = false;  // the last fix jumped and was fused
   // The jump (fixes' displacement less the steps') of the last hold's
   // start, while no jump has undone it.
   bool hold_jump_valid = false;
   Eigen::Vector2d hold_jump_d = Eigen::Vector2d::Zero(), prev_fix_jump_d = Eigen::Vector2d::Zero();
-  double prev_fix_t = -1e9, prev_sigma = 0.0, gnss_jump_t = -1e9;
+  double prev_fix_t = -std::numeric_limits<double>::infinity(), prev_sigma = 0.0, gnss_jump_t = -1e9;
   Eigen::Vector2d prev_fix_p = Eigen::Vector2d::Zero(), dr_since_fix = Eigen::Vector2d::Zero();
   Eigen::Matrix2d dr_cov_since_fix = Eigen::Matrix2d::Zero();
   const auto propagate_step = [&](double length_m, double w_rad, const PdrNoise& n) {
@@ -523,7 +524,6 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
   };
   const auto start_fix_record = [&](double t, const Eigen::Vector2d& p, double sigma, bool jumped_through,
                                     const Eigen::Vector2d& jump_d) {
-    has_prev_fix = true;
     prev_fix_jumped_through = jumped_through;
     prev_fix_jump_d = jump_d;
     prev_fix_t = t;
@@ -995,7 +995,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       // variance (its diagonal).
       bool jumped = false;
       Eigen::Vector2d jump_d = Eigen::Vector2d::Zero();
-      if (opt.gnss_jump_max_gap_s > 0.0 && opt.gnss_jump_hold_s > 0.0 && has_prev_fix && !decorrelated &&
+      if (opt.gnss_jump_max_gap_s > 0.0 && opt.gnss_jump_hold_s > 0.0 && !decorrelated &&
           t - prev_fix_t <= opt.gnss_jump_max_gap_s) {
         jump_d = (p - prev_fix_p) - dr_since_fix;
         Eigen::Matrix2d C = Eigen::Matrix2d::Identity() * (sigma * sigma + prev_sigma * prev_sigma);
@@ -1107,7 +1107,7 @@ NavResult Navigate(const SensorLog& log, const NavigatorOptions& opt) {
       filter.UpdatePosition(p, Eigen::Matrix2d::Identity() * opt.reference_sigma_m * opt.reference_sigma_m,
                             0.0, true);
       last_step_valid = false;  // the point measured where the last step went
-      has_prev_fix = false;     // nor does the jump test compare across it
+      prev_fix_t = -std::numeric_limits<double>::infinity();  // nor does the jump test compare across it
       emit(t, false, MotionDirection::kForward, 0.0, CompassDecision::kNone, false);
     }
   }

@@ -600,16 +600,23 @@ MAGMAP_BENCH_CASE({"Map matching", "demo building, navigation route, no GNSS aft
                    "(MapFieldReference), and MatchToMap over it (defaults: 5000 particles, 0.5 m "
                    "updates, 30 m smoothing lag, seed 1)",
                    BenchDemoRoute});
+// A variant of the demo building case (another survey or solve of it):
+// the same route's errors against `targets`, the other walks and the map.
+std::vector<Measurement> DemoVariantRows(const MatchWorld& w, bool quick, const Targets& targets) {
+  const Track truth = SimTruthTrack(w.nav);
+  const CaseRuns r = RunCase(w, truth);
+  std::vector<Measurement> m;
+  ErrorRows(r, truth, "", targets, &m);
+  OtherWalkRows(w, r, truth, quick, &m);
+  MapRows(w, r, &m);
+  return m;
+}
+
 // The same building surveyed twice as densely: how far the survey's lane
 // spacing limits the map between the lanes, where the route walks.
 std::vector<Measurement> BenchDemoDense(const BenchContext& ctx) {
   const MatchWorld& w = World(kDemoDenseSpec, ctx.quick);
-  const Track truth = SimTruthTrack(w.nav);
-  const CaseRuns r = RunCase(w, truth);
-  std::vector<Measurement> m;
-  ErrorRows(r, truth, "", {false, false, true}, &m);
-  OtherWalkRows(w, r, truth, ctx.quick, &m);
-  MapRows(w, r, &m);
+  std::vector<Measurement> m = DemoVariantRows(w, ctx.quick, {false, false, true});
   m.push_back(Info("survey walk duration", w.survey_duration_s / 60.0, "min"));
   m.push_back(Info("survey walk duration, lanes 2.5 m apart (the demo building case)",
                    World(kDemoSpec, ctx.quick).survey_duration_s / 60.0, "min"));
@@ -659,12 +666,7 @@ double ColumnBandError_uT(const MatchWorld& w, double r0, double r1) {
 std::vector<Measurement> BenchDemoColumns(const BenchContext& ctx) {
   const MatchWorld& w = World(kDemoColumnsSpec, ctx.quick);
   const MatchWorld& plain = World(kDemoSpec, ctx.quick);
-  const Track truth = SimTruthTrack(w.nav);
-  const CaseRuns r = RunCase(w, truth);
-  std::vector<Measurement> m;
-  ErrorRows(r, truth, "", {false, false, false}, &m);
-  OtherWalkRows(w, r, truth, ctx.quick, &m);
-  MapRows(w, r, &m);
+  std::vector<Measurement> m = DemoVariantRows(w, ctx.quick, {false, false, false});
   m.push_back(Info("columns declared", static_cast<double>(w.solve.columns.size()), ""));
   for (const auto& [r0, r1] : {std::pair{0.75, 1.5}, std::pair{1.5, 2.25}, std::pair{2.25, 3.0}}) {
     const std::string band = fmt::format("map {:.2f}-{:.2f} m from a column: RMS error of |F|", r0, r1);

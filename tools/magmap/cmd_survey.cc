@@ -635,22 +635,17 @@ void RunSolve(const SolveArgs& a) {
   // with linear_solver auto any solved floor beyond tile_above_nodes makes
   // the whole solve tiled: the solver's refusal, at the line of the first
   // column it would fit.
-  const auto solved = [&](int floor) {
-    return std::any_of(floors.begin(), floors.end(),
-                       [&](const FloorGridSpec& f) { return f.floor_index == floor; });
-  };
-  const auto largest = std::max_element(floors.begin(), floors.end(), [](const auto& x, const auto& y) {
-    return x.grid.NodeCount() < y.grid.NodeCount();
-  });
-  for (std::size_t k = 0; k < cfg.solver.magnetic_columns.size(); ++k)
-    if (cfg.solver.linear_solver == LinearSolver::kAuto &&
-        solved(cfg.solver.magnetic_columns[k].floor_index) && largest != floors.end() &&
-        largest->grid.NodeCount() > cfg.solver.tile_above_nodes)
-      throw InputError(a.config, cfg.column_lines[k], fmt::format("magnetic_columns[{}]", k),
-                       fmt::format("declared columns need the joint solve, and floor {} has {} "
-                                   "nodes (beyond tile_above_nodes {}: solved in tiles)",
-                                   largest->floor_index, largest->grid.NodeCount(),
-                                   cfg.solver.tile_above_nodes));
+  if (const int k = ColumnRefusedByTiling(cfg.solver, floors); k >= 0) {
+    const auto largest = std::max_element(floors.begin(), floors.end(), [](const auto& x, const auto& y) {
+      return x.grid.NodeCount() < y.grid.NodeCount();
+    });
+    const std::size_t ku = static_cast<std::size_t>(k);
+    throw InputError(a.config, cfg.column_lines[ku], fmt::format("magnetic_columns[{}]", k),
+                     fmt::format("declared columns need the joint solve, and floor {} has {} "
+                                 "nodes (beyond tile_above_nodes {}: solved in tiles)",
+                                 largest->floor_index, largest->grid.NodeCount(),
+                                 cfg.solver.tile_above_nodes));
+  }
   SetFloorHeights(all_floors, &cfg.track);
   for (const FloorGridSpec& f : floors) cfg.track.floors.push_back(f.floor_index);
   // Windows at most a quarter of the finest grid spacing long.

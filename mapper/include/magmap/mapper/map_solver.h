@@ -415,6 +415,11 @@ struct MapSolution {
 int CurrentOutsideItsGrid(const std::vector<CurrentLocation>& currents,
                           const std::vector<FloorGridSpec>& floors);
 
+// The first of options.magnetic_columns on one of `floors` that the solve
+// refuses because linear_solver auto solves those floors in tiles (one is
+// beyond tile_above_nodes; the tiled solve has no column unknowns), or -1.
+int ColumnRefusedByTiling(const MapSolverOptions& options, const std::vector<FloorGridSpec>& floors);
+
 // Solves the map. `wmm_field_enu_uT` is the main field at the site (the
 // prior, and the reference of the deviation, anomaly and inclination
 // layers). Throws InputError when `options.Validate()` finds a problem
