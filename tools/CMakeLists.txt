@@ -25,6 +25,14 @@ target_link_libraries(magmap_cli PUBLIC magmap::mapper magmap::store CLI11::CLI1
                       fmt::fmt nlohmann_json::nlohmann_json yaml-cpp
                       PRIVATE magmap_warnings)
 target_link_libraries(magmap_cli PUBLIC magmap_sim)
+# The sanitizer build (-O1, see .ci/run) compiles the command layer at -O0:
+# its run time is option parsing and output, its compile time is CLI11's and
+# nlohmann-json's templates (g++ 12, -fsanitize: 17.7 -> 11.8 s for
+# cmd_site.cc; the 14 files 237 s of CPU at -O1). The libraries, where the
+# tests spend their time, keep -O1.
+if(MAGMAP_SANITIZE)
+  target_compile_options(magmap_cli PRIVATE -O0)
+endif()
 
 add_executable(magmap magmap/main.cc)
 target_link_libraries(magmap PRIVATE magmap_cli magmap_warnings)

@@ -529,9 +529,14 @@ WalkErrors RunWalk(const MatchWorld& w, const sim::RouteSimulation& nav) {
 }
 
 // The cut's numerator is one walk's DR, and a DR of 0.3 % of the distance
-// moves a lot from walk to walk: the same route walked again with walk seeds
-// 3-7 (the walker's gait and the sensors' noise; seed 2 is the walk above),
-// on the same map.
+// moves a lot from walk to walk (0.36 to 2.1 m over these walks: the gyro's
+// bias walks, and where the compass is rejected nothing corrects it): the
+// same route walked again with walk seeds 1 and 3-16 (the walker's gait and
+// the sensors' draws and noise; seed 2 is the walk above), on the same map.
+// Until session 14 seeds 3-7 only: the six walks' DR averaged 0.748 m
+// against 0.881 m over the sixteen.
+constexpr std::uint64_t kLastWalkSeed = 16;
+
 void OtherWalkRows(const MatchWorld& w, const CaseRuns& r, const Track& truth, bool quick,
                    std::vector<Measurement>* m) {
   std::vector<WalkErrors> walks;
@@ -541,12 +546,15 @@ void OtherWalkRows(const MatchWorld& w, const CaseRuns& r, const Track& truth, b
   first.pf_truth_m = Judge(r.pf_truth.points, truth).mean_m;
   walks.push_back(first);
   const sim::RouteSpec& route = Route(w.scenario, w.spec.nav_route);
-  for (std::uint64_t seed = 3; seed <= 7; ++seed)
-    walks.push_back(RunWalk(w, sim::SimulateScenarioRoute(w.scenario, *w.scene, route, seed,
+  for (std::uint64_t seed = 1; seed <= kLastWalkSeed; ++seed)
+    if (seed != 2)
+      walks.push_back(RunWalk(w, sim::SimulateScenarioRoute(w.scenario, *w.scene, route, seed,
                                                            quick ? w.spec.quick_nav_s : 0.0)));
   double dr = 0.0, pf = 0.0, pf_truth = 0.0;
   double min_cut = std::numeric_limits<double>::infinity(), max_cut = 0.0;
+  int walks_cut_3x = 0;
   for (const WalkErrors& e : walks) {
+    walks_cut_3x += e.dr_m >= 3.0 * e.pf_m;
     dr += e.dr_m;
     pf += e.pf_m;
     pf_truth += e.pf_truth_m;
@@ -554,12 +562,13 @@ void OtherWalkRows(const MatchWorld& w, const CaseRuns& r, const Track& truth, b
     max_cut = std::max(max_cut, e.dr_m / e.pf_m);
   }
   const double n = static_cast<double>(walks.size());
-  const std::string p = "walks 2-7 (walk seeds; 2 is the walk above): ";
+  const std::string p = fmt::format("walks 1-{} (walk seeds; 2 is the walk above): ", kLastWalkSeed);
   m->push_back(Info(p + "DR alone, average mean error", dr / n, "m"));
   m->push_back(Info(p + "DR + map heading + particle filter, average mean error", pf / n, "m"));
   m->push_back(Info(p + "mean error cut (average DR / average with the map)", dr / pf, "x"));
   m->push_back(Info(p + "smallest cut of one walk", min_cut, "x"));
   m->push_back(Info(p + "largest cut of one walk", max_cut, "x"));
+  m->push_back(Info(p + "walks cut at least 3x", walks_cut_3x, ""));
   m->push_back(Info(p + "mean error cut with the truth field as map (average DR / average with it)", dr / pf_truth, "x"));
 }
 
