@@ -296,6 +296,7 @@ std::string MapMatcherOptions::Validate() const {
     return "nonforward_*_probability: must be within [0, 1]";
   if (!(nonforward_length_sigma >= 0.0 && nonforward_length_sigma < 5.0))
     return "nonforward_length_sigma: must be within [0, 5)";
+  if (!(nonforward_max_unweighed_m >= 0.0)) return "nonforward_max_unweighed_m: must be >= 0 (inf: everywhere)";
   if (!(stairs_length_sigma >= 0.0 && stairs_length_sigma < 5.0 && stairs_min_rise_m > 0.0 &&
         std::isfinite(stairs_min_rise_m)))
     return "stairs_length_sigma: must be within [0, 5); stairs_min_rise_m: positive";
@@ -514,6 +515,8 @@ MapMatchResult MatchPass(const SensorLog& log, const NavResult& dr, const SiteMa
   // probability `nonforward_switch_probability` per step.
   std::vector<double> mode_offset_rad(Nz, 0.0), mode_length(Nz, 1.0);
   bool in_nonforward = false;
+  double weighed_walked_m = 0.0;  // walked_m at the last update that weighed the cloud
+  bool stretch_tested = true;     // the current non-forward stretch draws hypotheses
   const auto draw_mode = [&](std::size_t i) {
     const double u = u01(rng);
     const double p_other = (1.0 - o.nonforward_keep_probability) / 3.0;
@@ -577,8 +580,15 @@ MapMatchResult MatchPass(const SensorLog& log, const NavResult& dr, const SiteMa
     if (nonforward) {
       const bool start = !in_nonforward;
       in_nonforward = true;
-      for (std::size_t i = 0; i < Nz; ++i)
-        if (start || u01(rng) < o.nonforward_switch_probability) draw_mode(i);
+      if (start) stretch_tested = walked_m - weighed_walked_m <= o.nonforward_max_unweighed_m;
+      if (stretch_tested) {
+        for (std::size_t i = 0; i < Nz; ++i)
+          if (start || u01(rng) < o.nonforward_switch_probability) draw_mode(i);
+      } else if (start) {
+        // Untested: every particle takes the DR's step as it is.
+        std::fill(mode_offset_rad.begin(), mode_offset_rad.end(), 0.0);
+        std::fill(mode_length.begin(), mode_length.end(), 1.0);
+      }
     } else if (pk.step) {
       in_nonforward = false;
     }
@@ -698,6 +708,7 @@ MapMatchResult MatchPass(const SensorLog& log, const NavResult& dr, const SiteMa
       const double g = sig_theta / std::sqrt(th2 + 1e-12);
       for (std::size_t i = 0; i < Nz; ++i) s.theta_rad[i] = g * (s.theta_rad[i] - th);
       up.anchored = true;
+      weighed_walked_m = walked_m;
       ++sum.updates_anchored;
     }
     const double half = std::clamp(0.5 * (t - t_last_update), o.min_half_window_s, o.max_half_window_s);
@@ -804,6 +815,7 @@ MapMatchResult MatchPass(const SensorLog& log, const NavResult& dr, const SiteMa
         }
         reweigh(max_ll);
         up.fused = true;
+        weighed_walked_m = walked_m;
         ++sum.updates_fused;
       }
       // The next updates weigh with the scale of highest likelihood so far

@@ -6,7 +6,8 @@
 // it stays with the DR; it is deterministic for a seed, recovers from a poor
 // start, shrugs off magnetometer disturbances, holds the cloud where the DR
 // is anchored by GNSS, calibrates an overstated map sigma (by option and
-// from the walk's innovations), and refuses bad inputs.
+// from the walk's innovations), keeps the DR's step classes where nothing
+// weighs the cloud, and refuses bad inputs.
 #include <cmath>
 #include <limits>
 #include <random>
@@ -56,13 +57,13 @@ const Anomalies& Field() {
 }
 
 // The map: the field at 0.5 m nodes with 0.3 uT of noise per component (its
-// sigma layers say so), all covered.
-SiteMap MakeMap(bool flat) {
+// sigma layers say so), all covered, up to max_e_m east.
+SiteMap MakeMap(bool flat, double max_e_m = 50.0) {
   SiteMap map;
   map.origin = {46.5191, 6.5668, 0.0};
   FloorMap f;
   f.floor_index = 0;
-  f.grid = GridSpec::FromExtent(-10.0, -10.0, 50.0, 30.0, 0.5);
+  f.grid = GridSpec::FromExtent(-10.0, -10.0, max_e_m, 30.0, 0.5);
   f.SetLayer(layer::kFieldEast, "uT");
   f.SetLayer(layer::kFieldNorth, "uT");
   f.SetLayer(layer::kFieldUp, "uT");
@@ -328,6 +329,76 @@ TEST(MapMatcherTest, OutsideTheMapTheDrIsKept) {
   EXPECT_FALSE(r.summary.success);
   EXPECT_EQ(r.summary.updates_fused, 0);
   EXPECT_LT(r.summary.mean_correction_m, 1.5);
+}
+
+// A DR that moves only at the truth's steps (as the navigator's does): each
+// step's point at the truth's position, the steps with east_m >= backward_from_e_m
+// classed backward (the class right for the displacement it carries, as
+// if the walker had walked that stretch backwards).
+NavResult StepwiseDr(const test::WalkTruth& truth, double backward_from_e_m) {
+  NavResult r;
+  r.summary.origin_lat_deg = 46.5191;
+  r.summary.origin_lon_deg = 6.5668;
+  const auto point = [&](std::size_t i) {
+    TrajectoryPoint pt;
+    pt.t_s = truth.t_s[i];
+    pt.east_m = truth.east_m[i];
+    pt.north_m = truth.north_m[i];
+    pt.heading_rad = truth.heading_rad[i];
+    pt.sigma_east_m = pt.sigma_north_m = 0.5;
+    return pt;
+  };
+  r.points.push_back(point(0));
+  for (double ts : truth.step_t_s) {
+    const std::size_t i = std::min(truth.t_s.size() - 1, static_cast<std::size_t>(std::lround(ts * 100.0)));
+    if (i <= 0 || truth.t_s[i] <= r.points.back().t_s) continue;
+    TrajectoryPoint pt = point(i);
+    pt.step = true;
+    pt.step_length_m = 0.72;
+    if (pt.east_m >= backward_from_e_m) pt.direction = MotionDirection::kBackward;
+    r.points.push_back(pt);
+  }
+  return r;
+}
+
+TEST(MapMatcherTest, UntestedNonForwardStepsKeepTheDrsClass) {
+  // The map covers the loop's west end only (east <= 10 m); the DR is the
+  // truth, and every step east of 30 m (the loop's north-going leg, 20 m
+  // from the map's edge: no update weighs the cloud there) is classed
+  // backward. Drawn there, the non-forward hypotheses (keep 0.8) would
+  // pull the cloud's mean inside the DR's steps with nothing to test them;
+  // untested, every particle takes the DR's steps and the output stays on
+  // the DR until the map is reached again.
+  const World w = MakeWorld(false, 0.0, 0.0);
+  const NavResult dr = StepwiseDr(w.truth, 30.0);
+  int backward = 0;
+  for (const TrajectoryPoint& p : dr.points) backward += p.direction == MotionDirection::kBackward;
+  ASSERT_GT(backward, 40);  // both laps' north legs (25 steps each)
+  const SiteMap map = MakeMap(false, 10.0);
+  // The off-map stretch: the truth 5 m or more east of the map's edge.
+  const auto off_map_error = [&](const MapMatchResult& r) {
+    double sum = 0.0;
+    int n = 0;
+    for (std::size_t k = 0; k < r.points.size(); ++k) {
+      if (dr.points[k].east_m < 15.0) continue;
+      sum += std::hypot(r.points[k].east_m - dr.points[k].east_m, r.points[k].north_m - dr.points[k].north_m);
+      ++n;
+    }
+    return n > 0 ? sum / n : NAN;
+  };
+  const MapMatchResult now = MatchToMap(w.log, dr, map, NavOptions());
+  MapMatcherOptions everywhere;
+  everywhere.nonforward_max_unweighed_m = std::numeric_limits<double>::infinity();
+  const MapMatchResult before = MatchToMap(w.log, dr, map, NavOptions(), everywhere);
+  ASSERT_TRUE(now.summary.success);
+  ASSERT_EQ(now.points.size(), dr.points.size());
+  const double e_now = off_map_error(now), e_before = off_map_error(before);
+  // The DR is the truth: the output off the map is the DR up to the
+  // cloud's diffusion and what the map taught it before (0.46 m seen).
+  EXPECT_LT(e_now, 0.6) << "hypotheses everywhere: " << e_before;
+  // Drawn everywhere, the backward legs' mean falls short of the DR's and
+  // stays behind until the map is reached again (1.30 m seen).
+  EXPECT_GT(e_before, 2.0 * e_now);
 }
 
 TEST(MapMatcherTest, GnssAnchoredDrHoldsTheCloud) {
@@ -658,6 +729,13 @@ TEST(MapMatcherTest, NewOptionsAreValidated) {
   EXPECT_FALSE(o.Validate().empty());
   o = MapMatcherOptions{};
   o.max_update_nis = std::numeric_limits<double>::infinity();  // off
+  EXPECT_TRUE(o.Validate().empty());
+  o = MapMatcherOptions{};
+  o.nonforward_max_unweighed_m = -1.0;
+  EXPECT_FALSE(o.Validate().empty());
+  o.nonforward_max_unweighed_m = NAN;
+  EXPECT_FALSE(o.Validate().empty());
+  o.nonforward_max_unweighed_m = std::numeric_limits<double>::infinity();  // everywhere
   EXPECT_TRUE(o.Validate().empty());
 }
 

@@ -284,6 +284,17 @@ struct MapMatcherOptions {
   double nonforward_keep_probability = 0.8;
   double nonforward_switch_probability = 0.2;  // per step, within a stretch
   double nonforward_length_sigma = 0.2;
+  // The hypotheses are drawn only where a measurement can test them: within
+  // this much DR travel of the last update that weighed the cloud (a map
+  // update fused, or the DR's GNSS anchor). Farther (off the map, no GNSS),
+  // a new stretch of non-forward steps keeps the DR's class and length in
+  // every particle: an untested hypothesis only pulls the cloud's mean
+  // inside the DR's step (with keep 0.8 a backward step's mean is 0.73 of
+  // it). IPIN T3 Trial51, on its map for 3 % of the updates: 17.04 m with
+  // the hypotheses drawn everywhere, 16.28 m without the map. A stretch
+  // that began where the cloud was weighed keeps its draws. Infinity: the
+  // hypotheses everywhere (the earlier rule).
+  double nonforward_max_unweighed_m = 5.0;
   // Stair steps: a step over which the DR's height changes by at least
   // stairs_min_rise_m keeps its direction, but each particle scales the
   // flight's steps by one factor exp(N(0, stairs_length_sigma^2)) (the
