@@ -1642,7 +1642,9 @@ MapSolution SolveSurveyMap(const std::vector<SurveyTrack>& tracks,
                        "declared columns need the joint solve, and a floor of " +
                            std::to_string(floor_nodes) + " nodes is solved in tiles "
                            "(tile_above_nodes " + std::to_string(options.tile_above_nodes) + ")");
-    if (ls == LinearSolver::kTiled) ls = LinearSolver::kSparseCholesky;
+    // Auto's own choice for the joint solve then (CGNR above cgnr_above_nodes).
+    if (ls == LinearSolver::kTiled)
+      ls = sum.nodes > options.cgnr_above_nodes ? LinearSolver::kCgnr : LinearSolver::kSparseCholesky;
   }
   if (ls == LinearSolver::kTiled)
     SolveTiled(floors, states, windows, tracks, floor_specs, wmm_field_enu_uT, options, t_start,

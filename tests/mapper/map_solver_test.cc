@@ -289,6 +289,14 @@ TEST(MapSolverTest, ColumnsTakeTheJointSolve) {
   std::printf("world frame: error 0.75-1.5 m from the column %.3f declared, %.3f undeclared\n",
               e_with, e_without);
   EXPECT_LT(e_with, 0.3 * e_without);
+  // A floor beyond cgnr_above_nodes takes auto's CGNR for the joint solve
+  // (until session 14 the columns' fallback from the tiles was always the
+  // direct factorisation).
+  MapSolverOptions large = declared;
+  large.cgnr_above_nodes = 10;
+  const MapSolution cgnr = SolveSurveyMap({track}, {{0, 0.0, SynthGrid()}}, so.earth_enu_uT, large);
+  EXPECT_NE(cgnr.summary.linear_solver.find("cgnr"), std::string::npos) << cgnr.summary.linear_solver;
+  EXPECT_LT(ColumnBandError_uT(so, cgnr.map.floors.front(), 0.75, 1.5), 0.3 * e_without);
   declared.linear_solver = LinearSolver::kTiled;
   EXPECT_THROW(SolveSurveyMap({track}, {{0, 0.0, SynthGrid()}}, so.earth_enu_uT, declared),
                InputError);
