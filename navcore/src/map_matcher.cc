@@ -9,6 +9,8 @@
 #include <deque>
 #include <limits>
 #include <random>
+#include <string>
+#include <utility>
 
 #include "magmap/navcore/attitude.h"
 #include "magmap/navcore/errors.h"
@@ -334,6 +336,22 @@ MapMatchResult MatchPass(const SensorLog& log, const NavResult& dr, const SiteMa
   if (std::none_of(dr.points.begin(), dr.points.end(), [](const TrajectoryPoint& p) { return p.step; }))
     throw InputError(src, 0, "trajectory",
                      "the dead-reckoning trajectory has no steps: map matching needs travel");
+  // Non-finite samples would stall the merge of the streams (a NaN time),
+  // or poison the attitude and every window mean after them (a NaN acc or
+  // gyro value; a non-finite magnetometer value is skipped); the readers
+  // refuse them, a caller's own log is checked here.
+  for (const auto& [name, series] : {std::pair<const char*, const std::vector<Vec3Sample>*>{"acc", &log.acc_mps2},
+                                     {"gyro", &log.gyro_radps}, {"mag", &log.mag_uT}})
+    for (std::size_t i = 0; i < series->size(); ++i)
+      if (!std::isfinite((*series)[i].t_s) || (series != &log.mag_uT && !(*series)[i].v.allFinite()))
+        throw InputError(src, 0, name, "sample " + std::to_string(i) + " is not finite");
+  for (std::size_t k = 0; k < dr.points.size(); ++k) {
+    const TrajectoryPoint& p = dr.points[k];
+    // A GNSS-anchored epoch weighs the cloud with its sigmas.
+    const bool sigma_ok = !p.gnss_mode || (std::isfinite(p.sigma_east_m) && std::isfinite(p.sigma_north_m));
+    if (!std::isfinite(p.t_s) || !std::isfinite(p.east_m) || !std::isfinite(p.north_m) || !sigma_ok)
+      throw InputError(src, 0, "trajectory", "epoch " + std::to_string(k) + " has a non-finite time, position or sigma");
+  }
   std::vector<FloorTable> floors;
   for (const FloorMap& fm : map.floors) {
     if (!fm.grid.IsValid()) continue;
@@ -516,7 +534,7 @@ MapMatchResult MatchPass(const SensorLog& log, const NavResult& dr, const SiteMa
   std::vector<double> mode_offset_rad(Nz, 0.0), mode_length(Nz, 1.0);
   bool in_nonforward = false;
   double weighed_walked_m = 0.0;  // walked_m at the last update that weighed the cloud
-  bool stretch_tested = true;     // the current non-forward stretch draws hypotheses
+  bool stretch_tested = true;     // the last non-forward step drew hypotheses
   const auto draw_mode = [&](std::size_t i) {
     const double u = u01(rng);
     const double p_other = (1.0 - o.nonforward_keep_probability) / 3.0;
@@ -580,15 +598,19 @@ MapMatchResult MatchPass(const SensorLog& log, const NavResult& dr, const SiteMa
     if (nonforward) {
       const bool start = !in_nonforward;
       in_nonforward = true;
-      if (start) stretch_tested = walked_m - weighed_walked_m <= o.nonforward_max_unweighed_m;
-      if (stretch_tested) {
+      // Judged at every step of the stretch: a stretch that walks off the
+      // weighed cloud stops drawing, one that reaches it draws afresh.
+      const bool tested = walked_m - weighed_walked_m <= o.nonforward_max_unweighed_m;
+      if (tested) {
+        const bool fresh = start || !stretch_tested;
         for (std::size_t i = 0; i < Nz; ++i)
-          if (start || u01(rng) < o.nonforward_switch_probability) draw_mode(i);
-      } else if (start) {
+          if (fresh || u01(rng) < o.nonforward_switch_probability) draw_mode(i);
+      } else if (start || stretch_tested) {
         // Untested: every particle takes the DR's step as it is.
         std::fill(mode_offset_rad.begin(), mode_offset_rad.end(), 0.0);
         std::fill(mode_length.begin(), mode_length.end(), 1.0);
       }
+      stretch_tested = tested;
     } else if (pk.step) {
       in_nonforward = false;
     }

@@ -9,6 +9,7 @@
 // from the walk's innovations), keeps the DR's step classes where nothing
 // weighs the cloud, and refuses bad inputs.
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <random>
 
@@ -331,74 +332,111 @@ TEST(MapMatcherTest, OutsideTheMapTheDrIsKept) {
   EXPECT_LT(r.summary.mean_correction_m, 1.5);
 }
 
-// A DR that moves only at the truth's steps (as the navigator's does): each
-// step's point at the truth's position, the steps with east_m >= backward_from_e_m
-// classed backward (the class right for the displacement it carries, as
-// if the walker had walked that stretch backwards).
-NavResult StepwiseDr(const test::WalkTruth& truth, double backward_from_e_m) {
+// A DR that moves only at the truth's steps (as the navigator's does), each
+// step's point where the truth is; the steps where `nonforward(e, n)` holds
+// at the truth are classed backward, and with `reverse` their displacement
+// is turned around (the walker went forward, the DR took the steps as
+// backward: a wrong class), else kept (as a right class would).
+template <class Pred>
+NavResult StepwiseDr(const test::WalkTruth& truth, Pred nonforward, bool reverse) {
   NavResult r;
   r.summary.origin_lat_deg = 46.5191;
   r.summary.origin_lon_deg = 6.5668;
-  const auto point = [&](std::size_t i) {
-    TrajectoryPoint pt;
-    pt.t_s = truth.t_s[i];
-    pt.east_m = truth.east_m[i];
-    pt.north_m = truth.north_m[i];
-    pt.heading_rad = truth.heading_rad[i];
-    pt.sigma_east_m = pt.sigma_north_m = 0.5;
-    return pt;
-  };
-  r.points.push_back(point(0));
+  TrajectoryPoint first;
+  first.east_m = truth.east_m[0];
+  first.north_m = truth.north_m[0];
+  first.heading_rad = truth.heading_rad[0];
+  first.sigma_east_m = first.sigma_north_m = 0.5;
+  r.points.push_back(first);
+  std::size_t prev = 0;
   for (double ts : truth.step_t_s) {
     const std::size_t i = std::min(truth.t_s.size() - 1, static_cast<std::size_t>(std::lround(ts * 100.0)));
-    if (i <= 0 || truth.t_s[i] <= r.points.back().t_s) continue;
-    TrajectoryPoint pt = point(i);
+    if (i <= prev) continue;
+    const Eigen::Vector2d d(truth.east_m[i] - truth.east_m[prev], truth.north_m[i] - truth.north_m[prev]);
+    const bool nf = nonforward(truth.east_m[i], truth.north_m[i]);
+    TrajectoryPoint pt = r.points.back();
+    pt.t_s = truth.t_s[i];
+    pt.east_m += nf && reverse ? -d.x() : d.x();
+    pt.north_m += nf && reverse ? -d.y() : d.y();
+    pt.heading_rad = truth.heading_rad[i];
     pt.step = true;
     pt.step_length_m = 0.72;
-    if (pt.east_m >= backward_from_e_m) pt.direction = MotionDirection::kBackward;
+    pt.direction = nf ? MotionDirection::kBackward : MotionDirection::kForward;
     r.points.push_back(pt);
+    prev = i;
   }
   return r;
 }
 
+// Mean distance between two trajectories of the same epochs over the
+// epochs where `where(dr point)` holds.
+template <class Pred>
+double MeanGap(const std::vector<TrajectoryPoint>& a, const std::vector<TrajectoryPoint>& b, Pred where) {
+  double sum = 0.0;
+  int n = 0;
+  for (std::size_t k = 0; k < a.size() && k < b.size(); ++k) {
+    if (!where(b[k])) continue;
+    sum += std::hypot(a[k].east_m - b[k].east_m, a[k].north_m - b[k].north_m);
+    ++n;
+  }
+  return n > 0 ? sum / n : NAN;
+}
+
 TEST(MapMatcherTest, UntestedNonForwardStepsKeepTheDrsClass) {
   // The map covers the loop's west end only (east <= 10 m); the DR is the
-  // truth, and every step east of 30 m (the loop's north-going leg, 20 m
-  // from the map's edge: no update weighs the cloud there) is classed
-  // backward. Drawn there, the non-forward hypotheses (keep 0.8) would
-  // pull the cloud's mean inside the DR's steps with nothing to test them;
+  // truth, and every step east of 30 m (the east leg's last 6 m, the north
+  // leg at e = 36 and the west leg's first 6 m, 20 m and more beyond the
+  // map's edge: no update weighs the cloud there) is classed backward.
+  // Drawn there, the non-forward hypotheses (keep 0.8) would pull the
+  // cloud's mean inside the DR's steps with nothing to test them;
   // untested, every particle takes the DR's steps and the output stays on
   // the DR until the map is reached again.
   const World w = MakeWorld(false, 0.0, 0.0);
-  const NavResult dr = StepwiseDr(w.truth, 30.0);
+  const NavResult dr = StepwiseDr(w.truth, [](double e, double) { return e >= 30.0; }, false);
   int backward = 0;
   for (const TrajectoryPoint& p : dr.points) backward += p.direction == MotionDirection::kBackward;
-  ASSERT_GT(backward, 40);  // both laps' north legs (25 steps each)
+  ASSERT_GT(backward, 70);  // ~42 steps a lap
   const SiteMap map = MakeMap(false, 10.0);
-  // The off-map stretch: the truth 5 m or more east of the map's edge.
-  const auto off_map_error = [&](const MapMatchResult& r) {
-    double sum = 0.0;
-    int n = 0;
-    for (std::size_t k = 0; k < r.points.size(); ++k) {
-      if (dr.points[k].east_m < 15.0) continue;
-      sum += std::hypot(r.points[k].east_m - dr.points[k].east_m, r.points[k].north_m - dr.points[k].north_m);
-      ++n;
-    }
-    return n > 0 ? sum / n : NAN;
-  };
+  // The off-map stretch: 5 m or more east of the map's edge.
+  const auto off_map = [](const TrajectoryPoint& p) { return p.east_m >= 15.0; };
   const MapMatchResult now = MatchToMap(w.log, dr, map, NavOptions());
   MapMatcherOptions everywhere;
   everywhere.nonforward_max_unweighed_m = std::numeric_limits<double>::infinity();
   const MapMatchResult before = MatchToMap(w.log, dr, map, NavOptions(), everywhere);
   ASSERT_TRUE(now.summary.success);
   ASSERT_EQ(now.points.size(), dr.points.size());
-  const double e_now = off_map_error(now), e_before = off_map_error(before);
+  const double e_now = MeanGap(now.points, dr.points, off_map);
+  const double e_before = MeanGap(before.points, dr.points, off_map);
+  std::printf("off the map: %.2f m from the DR, %.2f m with the hypotheses everywhere\n", e_now, e_before);
   // The DR is the truth: the output off the map is the DR up to the
   // cloud's diffusion and what the map taught it before (0.46 m seen).
   EXPECT_LT(e_now, 0.6) << "hypotheses everywhere: " << e_before;
-  // Drawn everywhere, the backward legs' mean falls short of the DR's and
-  // stays behind until the map is reached again (1.30 m seen).
+  // Drawn everywhere, the backward stretches' mean falls short of the DR's
+  // and stays behind until the map is reached again (1.30 m seen).
   EXPECT_GT(e_before, 2.0 * e_now);
+}
+
+TEST(MapMatcherTest, OnTheMapAWrongStepClassIsUndone) {
+  // The other side of the rule above: on the map the hypotheses are drawn.
+  // The walker goes forward all the way; the DR takes 7 m of each lap's
+  // first leg (east 15-22 m, on the map) as backward steps: 14 m behind the
+  // walker after the first lap's, 28 m after the second's. The particles
+  // that turned those steps around follow the truth, and the map keeps
+  // them; drawn nowhere (0), the cloud follows the DR, cannot cross the
+  // 14 m, and the matcher falls back to the DR (19.2 m seen, 0.07 m drawn).
+  const World w = MakeWorld(false, 0.0, 0.0);
+  const NavResult dr = StepwiseDr(
+      w.truth, [](double e, double n) { return n < 1.0 && e >= 15.0 && e < 22.0; }, true);
+  const MapMatchResult drawn = MatchToMap(w.log, dr, MakeMap(false), NavOptions());
+  MapMatcherOptions o;
+  o.nonforward_max_unweighed_m = 0.0;
+  const MapMatchResult never = MatchToMap(w.log, dr, MakeMap(false), NavOptions(), o);
+  const Errors e_drawn = Evaluate(drawn.points, w.truth), e_never = Evaluate(never.points, w.truth);
+  const Errors e_dr = Evaluate(dr.points, w.truth);
+  EXPECT_GT(e_dr.mean_m, 8.0);
+  std::printf("wrong class on the map: DR %.2f m, drawn %.2f m, never drawn %.2f m\n", e_dr.mean_m, e_drawn.mean_m, e_never.mean_m);
+  EXPECT_LT(e_drawn.mean_m, 1.0) << "never drawn: " << e_never.mean_m;
+  EXPECT_GT(e_never.mean_m, 3.0 * e_drawn.mean_m);
 }
 
 TEST(MapMatcherTest, GnssAnchoredDrHoldsTheCloud) {
@@ -777,6 +815,32 @@ TEST(MapMatcherTest, BadInputsAreInputErrors) {
   o = MapMatcherOptions{};
   o.min_fix_sigma_m = 0.0;
   EXPECT_THROW(MatchToMap(w.log, w.dr, map, nav, o), InputError);
+  // Non-finite samples or epochs (a NaN time would stall the merge of the
+  // streams, a NaN value poison every window after it): named, not matched.
+  const auto refused = [&](const SensorLog& log, const NavResult& dr, const char* field) {
+    try {
+      MatchToMap(log, dr, map, nav);
+      ADD_FAILURE() << field << ": accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
+  };
+  SensorLog bad = w.log;
+  bad.acc_mps2[100].t_s = NAN;
+  refused(bad, w.dr, "acc");
+  bad = w.log;
+  bad.gyro_radps[70].v.z() = std::numeric_limits<double>::infinity();
+  refused(bad, w.dr, "gyro");
+  bad = w.log;
+  bad.mag_uT[50].t_s = NAN;
+  refused(bad, w.dr, "mag");
+  NavResult bad_dr = w.dr;
+  bad_dr.points[10].north_m = NAN;
+  refused(w.log, bad_dr, "trajectory");
+  bad_dr = w.dr;
+  bad_dr.points[10].gnss_mode = true;
+  bad_dr.points[10].sigma_east_m = NAN;
+  refused(w.log, bad_dr, "trajectory");
 }
 
 }  // namespace

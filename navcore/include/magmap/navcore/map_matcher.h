@@ -18,7 +18,9 @@
 // are the DR's weakest guess), where each particle carries a hypothesis
 // (a direction offset delta_i in {0, +-pi/2, pi}, a length factor lambda_i):
 //   p_i <- p_i + s_i lambda_i R(theta_i + delta_i) d_k,
-// a jump-Markov motion model: the map then tells the hypotheses apart. A
+// a jump-Markov motion model: the map then tells the hypotheses apart
+// (drawn only where the cloud is being weighed: see
+// nonforward_max_unweighed_m). A
 // stair step (the DR's height changes by `stairs_min_rise_m` or more over
 // the step) keeps its direction; its length is scaled by one log-normal
 // factor per flight and particle, and the map is not weighed on the flight
@@ -284,16 +286,19 @@ struct MapMatcherOptions {
   double nonforward_keep_probability = 0.8;
   double nonforward_switch_probability = 0.2;  // per step, within a stretch
   double nonforward_length_sigma = 0.2;
-  // The hypotheses are drawn only where a measurement can test them: within
-  // this much DR travel of the last update that weighed the cloud (a map
-  // update fused, or the DR's GNSS anchor). Farther (off the map, no GNSS),
-  // a new stretch of non-forward steps keeps the DR's class and length in
-  // every particle: an untested hypothesis only pulls the cloud's mean
-  // inside the DR's step (with keep 0.8 a backward step's mean is 0.73 of
-  // it). IPIN T3 Trial51, on its map for 3 % of the updates: 17.04 m with
-  // the hypotheses drawn everywhere, 16.28 m without the map. A stretch
-  // that began where the cloud was weighed keeps its draws. Infinity: the
-  // hypotheses everywhere (the earlier rule).
+  // The hypotheses are drawn only where a measurement can test them: at a
+  // non-forward step within this much DR travel of the last update that
+  // weighed the cloud (a map update fused, or the DR's GNSS anchor; the
+  // start counts as one, the cloud starting on the DR's start position).
+  // Farther (off the map, no GNSS), every particle takes the DR's class and
+  // length: an untested hypothesis only pulls the cloud's mean inside the
+  // DR's step (with keep 0.8 and length sigma 0.2 a backward step's mean is
+  // about 0.75 of it). Judged at every step: a stretch that walks off the
+  // weighed cloud stops drawing, one that reaches it draws afresh. "Map
+  // matching (real logs)" bench, IPIN T3 Trial51, on its map for 3 % of
+  // the updates: 17.04 m with the hypotheses drawn everywhere, 16.28 m, the
+  // score without the map, with this rule. 0: never drawn; infinity:
+  // everywhere (the earlier rule).
   double nonforward_max_unweighed_m = 5.0;
   // Stair steps: a step over which the DR's height changes by at least
   // stairs_min_rise_m keeps its direction, but each particle scales the
