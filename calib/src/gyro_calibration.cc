@@ -72,8 +72,16 @@ std::vector<StillInterval> DetectStillIntervals(const SensorLog& log,
     }
     open = false;
   };
-  for (double t = t_first; t + options.window_s <= t_last; t += options.window_s) {
+  for (double t = t_first, next = t; t + options.window_s <= t_last; t = next) {
     const double t1 = t + options.window_s;
+    // The next window; across a gap in the gyro's samples, the window that
+    // starts at the next sample (the empty windows between are not still
+    // either): one step per window with samples, not per window of a
+    // timestamp's jump (a typo of 1e9 s, a time of -1e300 had hung here).
+    next = t1;
+    const std::size_t g_next = LowerIndex(gyro, t1);
+    if (g_next < gyro.size() && gyro[g_next].t_s > t1 + options.window_s) next = gyro[g_next].t_s;
+    if (!(next > t)) break;  // no progress (|t| beyond the window's resolution)
     const std::size_t g0 = LowerIndex(gyro, t), g1 = LowerIndex(gyro, t1);
     const std::size_t a0 = LowerIndex(acc, t), a1 = LowerIndex(acc, t1);
     // Three samples per window at least, or the spread means nothing.

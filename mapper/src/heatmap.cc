@@ -339,8 +339,7 @@ void DrawRaster(Figure& fig, const FloorMap& floor, const MapLayer& layer,
   cv::resize(src, up, cv::Size(h.map_px.width, h.map_px.height), 0, 0,
              shrink ? cv::INTER_AREA : cv::INTER_LINEAR);
 
-  const float lo = static_cast<float>(h.lo);
-  const float scale = static_cast<float>(255.0 / (h.hi - h.lo));
+  const double lo = h.lo, scale = 255.0 / (h.hi - h.lo);
   const int hatch_period = std::max(6, Px(11 * fig.L.u));
   const int hatch_width = std::max(1, Px(1.5 * fig.L.u));
   for (int y = 0; y < h.map_px.height; ++y) {
@@ -352,8 +351,8 @@ void DrawRaster(Figure& fig, const FloorMap& floor, const MapLayer& layer,
       if (std::isnan(v[x])) {
         c = (diag0 + x) % hatch_period < hatch_width ? kNoDataHatchRgb : kNoDataRgb;
       } else {
-        const float t = (v[x] - lo) * scale + 0.5f;
-        const int k = t <= 0.0f ? 0 : (t >= 255.0f ? 255 : static_cast<int>(t));
+        const double t = (v[x] - lo) * scale + 0.5;
+        const int k = !(t > 0.0) ? 0 : (t >= 255.0 ? 255 : static_cast<int>(t));  // NaN: 0
         c = lut[k];
       }
       out[0] = c.r;
@@ -701,9 +700,14 @@ void HeatmapOptions::Validate() const {
                          ExactDouble(kMaxPixels / 1e6) + " megapixels");
   if (!(clip_percentile > 50.0 && clip_percentile <= 100.0))
     throw InputError("", 0, "clip_percentile", "the clip percentile must be in (50, 100]");
+  // Bounded: the layers' values (uT, deg, m) are far inside 1e9, and a
+  // range of 1e50 had overflowed the float colour index (a crash).
+  constexpr double kMaxRangeAbs = 1e9, kMinRangeWidth = 1e-6;
   if (range && !(std::isfinite(range->first) && std::isfinite(range->second) &&
-                 range->first < range->second))
-    throw InputError("", 0, "--range", "the colour range must be two finite numbers LO < HI");
+                 range->second - range->first >= kMinRangeWidth && std::fabs(range->first) <= kMaxRangeAbs &&
+                 std::fabs(range->second) <= kMaxRangeAbs))
+    throw InputError("", 0, "--range",
+                     "the colour range must be two numbers LO < HI within +-1e9, at least 1e-6 apart");
 }
 
 std::string WorldFile::Text() const {

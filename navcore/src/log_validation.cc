@@ -6,6 +6,8 @@
 //   - Samples with a NaN or infinite value or time are removed ("nan"). The
 //     readers already reject such lines with their line number; this catches
 //     logs built in memory (the simulator, tests).
+//   - Samples with a time beyond +-1e7 s of the start, or an IMU or
+//     magnetometer value no sensor gives, are removed ("range"; InRange).
 //   - Time order: a stream that is not sorted is stably sorted
 //     ("non_monotonic"); after sorting, a sample identical to its
 //     predecessor (same time, same values) is dropped ("duplicate"), one with
@@ -23,11 +25,12 @@
 //     9.81 m/s^2): the magnetometer in nT or gauss, the accelerometer in g,
 //     the gyroscope in deg/s, the barometer in Pa or kPa ("unit").
 // All of these are reported through the ProblemSink (so --strict stops at
-// the first); nothing here drops a sample that has a finite time and values
-// and differs from its neighbour.
+// the first); nothing else drops a sample that has a finite, in-range time
+// and values and differs from its neighbour.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -112,9 +115,24 @@ bool Finite(const ReferencePoint& s) {
 }
 bool Finite(const OrientationSample& s) { return std::isfinite(s.t_s) && s.q_wxyz.allFinite(); }
 
+// Beyond these a sample is no reading (a typo, a corrupted field): a time
+// 1e9 s on had hung the time-window loops downstream, a gyro of 1e308
+// rad/s had turned the trajectory into NaN. The value limits leave room
+// for every unit the `unit` check reports (nT, deg/s, mm/s^2 would be
+// 1e6-ish only for absurd readings).
+constexpr double kMaxAbsTime_s = 1e7;  // 116 days from the log's start
+template <typename Sample>
+bool InRange(const Sample& s, double) {
+  return std::fabs(s.t_s) <= kMaxAbsTime_s;
+}
+bool InRange(const Vec3Sample& s, double max_abs_value) {
+  return std::fabs(s.t_s) <= kMaxAbsTime_s && s.v.cwiseAbs().maxCoeff() <= max_abs_value;
+}
+
 // The order and duplicate checks of one stream (see the policy above).
 template <typename Sample>
-void CheckStream(std::vector<Sample>& v, const char* field, SensorLog& log, ProblemSink& sink) {
+void CheckStream(std::vector<Sample>& v, const char* field, SensorLog& log, ProblemSink& sink,
+                 double max_abs_value = std::numeric_limits<double>::infinity()) {
   // 1. Non-finite samples (the readers reject them, so usually none: look
   // before moving anything).
   const bool all_finite =
@@ -127,6 +145,17 @@ void CheckStream(std::vector<Sample>& v, const char* field, SensorLog& log, Prob
     sink.Report(0, field, "nan",
                 std::to_string(non_finite) + " samples with NaN or infinite values removed",
                 non_finite);
+  }
+  // 1b. Times or values no sensor gives (see InRange).
+  const auto in_range = [&](const Sample& x) { return InRange(x, max_abs_value); };
+  if (!std::all_of(v.begin(), v.end(), in_range)) {
+    const auto kept_end = std::stable_partition(v.begin(), v.end(), in_range);
+    const std::size_t bad = static_cast<std::size_t>(v.end() - kept_end);
+    v.erase(kept_end, v.end());
+    sink.Report(0, field, "range",
+                std::to_string(bad) + " samples with a time beyond +-1e7 s of the start or a value beyond " +
+                    Fmt("%g", max_abs_value) + " removed",
+                bad);
   }
   // 2. Order.
   std::size_t inversions = 0;
@@ -354,11 +383,12 @@ NormStats ComputeNormStats(const std::vector<Vec3Sample>& samples) {
 }
 
 void ValidateLog(SensorLog& log, ProblemSink& sink, const ReadOptions& options) {
-  CheckStream(log.acc_mps2, kAccField, log, sink);
-  CheckStream(log.gyro_radps, kGyroField, log, sink);
-  CheckStream(log.mag_uT, kMagField, log, sink);
-  CheckStream(log.mag_raw_uT, kMagRawField, log, sink);
-  CheckStream(log.mag_bias_uT, kMagBiasField, log, sink);
+  // Value limits: 1000 g, 1e4 rad/s, 1e7 uT (100 T).
+  CheckStream(log.acc_mps2, kAccField, log, sink, 1e4);
+  CheckStream(log.gyro_radps, kGyroField, log, sink, 1e4);
+  CheckStream(log.mag_uT, kMagField, log, sink, 1e7);
+  CheckStream(log.mag_raw_uT, kMagRawField, log, sink, 1e7);
+  CheckStream(log.mag_bias_uT, kMagBiasField, log, sink, 1e7);
   CheckStream(log.pressure, kPressureField, log, sink);
   CheckStream(log.gnss, kGnssField, log, sink);
   CheckStream(log.reference, kReferenceField, log, sink);

@@ -243,6 +243,8 @@ TEST_F(RenderCliTest, BadInputGivesOneLineAndNoPng) {
       {{"render", db_, "--layer", "deviation", "--size", "big", "--out", out}, 2, "WIDTHxHEIGHT"},
       {{"render", db_, "--layer", "deviation", "--size", "50x50", "--out", out}, 2, "image size"},
       {{"render", db_, "--layer", "deviation", "--range=3,1", "--out", out}, 2, "LO < HI"},
+      // A range past float's had overflowed the colour index: a crash.
+      {{"render", db_, "--layer", "deviation", "--range=-1e50,1e50", "--out", out}, 2, "within +-1e9"},
       {{"render", db_, "--layer", "deviation", "--out", dir_.File("bad.jpg")}, 2, "must end in .png"},
       {{"render", dir_.File("none.db"), "--layer", "deviation", "--out", out}, 2, "none.db"},
       {{"render", db_, "--layer", "deviation", "--tracks", dir_.File("none.csv"), "--out", out},

@@ -434,6 +434,10 @@ TEST(HeatmapTest, BadInputIsRefused) {
   HeatmapOptions o = Options(800, 600);
   o.range = std::pair{5.0, 5.0};
   EXPECT_THROW(RenderHeatmap(f, HeatmapLayer::kIntensity, o), InputError);
+  o.range = std::pair{-1e50, 1e50};  // past float: had crashed the colour index
+  EXPECT_THROW(RenderHeatmap(f, HeatmapLayer::kIntensity, o), InputError);
+  o.range = std::pair{-1e9, 1e9};  // the widest accepted renders
+  EXPECT_NO_THROW(RenderHeatmap(f, HeatmapLayer::kIntensity, o));
   o.range.reset();
   o.clip_percentile = 40.0;
   EXPECT_THROW(RenderHeatmap(f, HeatmapLayer::kIntensity, o), InputError);

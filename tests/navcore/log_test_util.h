@@ -103,7 +103,7 @@ inline SensorLog RandomLog(std::uint32_t seed, std::size_t n) {
       case 2:
         return 1.0 / 3.0;
       case 3:
-        return 1e300 * u(rng);
+        return 1e4 * u(rng);  // the validation keeps IMU values up to 1e4 (huge ones: east_m below)
       case 4:
         return 1e-300 * u(rng);
       default:
@@ -157,7 +157,7 @@ inline SensorLog RandomLog(std::uint32_t seed, std::size_t n) {
     }
     r.has_local = i % 3 != 0;
     if (r.has_local) {
-      r.east_m = 100.0 * u(rng);
+      r.east_m = i % 11 == 3 ? 1e300 * u(rng) : 100.0 * u(rng);  // huge magnitudes in text
       r.north_m = 100.0 * u(rng);
       if (i % 2 == 0) r.up_m = u(rng);
     }

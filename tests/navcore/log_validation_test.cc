@@ -101,6 +101,30 @@ TEST(LogValidationTest, InMemoryLogsAreCheckedToo) {
   EXPECT_TRUE(HasProblem(log, "duplicate", "mag"));
 }
 
+TEST(LogValidationTest, TimesAndValuesNoSensorGivesAreRemoved) {
+  // A time typed 1e9 (had hung the time-window loops downstream, the
+  // stream sorted it to its end), a time of -1e300, and a gyro of 1e308
+  // rad/s (had turned the trajectory into NaN): removed and reported; the
+  // edge cases at the limits are kept.
+  std::string text = CleanCsv(200);
+  text += "gyro,1e9,0.1,0.0,0.0\n";
+  text += "gyro,-1e300,0.1,0.0,0.0\n";
+  text += "gyro,2.005,1e308,0.0,0.0\n";
+  text += "acc,2.005,0.0,0.0,10000\n";   // 1000 g: kept
+  text += "mag,2.005,1e7,0.0,0.0\n";     // 100 T: kept
+  const SensorLog log = ReadCsvText("range.csv", text);
+  EXPECT_EQ(log.gyro_radps.size(), 200u);
+  EXPECT_EQ(log.acc_mps2.size(), 201u);
+  EXPECT_EQ(log.mag_uT.size(), 201u);
+  EXPECT_TRUE(HasProblem(log, "range", "gyro"));
+  EXPECT_FALSE(HasProblem(log, "range", "acc"));
+  EXPECT_FALSE(HasProblem(log, "range", "mag"));
+  EXPECT_LT(log.gyro_radps.back().t_s, 5.0);
+  EXPECT_GT(log.gyro_radps.front().t_s, -1.0);
+  // --strict stops at it.
+  EXPECT_THROW(ReadCsvText("range_strict.csv", text, true), InputError);
+}
+
 TEST(LogValidationTest, GapIsReported) {
   std::string text = CleanCsv(200);
   // 3 s without any sample (150 periods of 20 ms) after t = 3.98 s.
