@@ -15,7 +15,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <limits>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -910,9 +914,9 @@ std::vector<std::uint8_t> EncodePng(const Heatmap& heatmap, int png_level) {
 
 namespace {
 
-// Writes bytes to PATH.tmp and renames it to PATH; RuntimeError (the
-// temporary removed) on failure.
-void WriteFileAtomically(const std::string& path, const void* data, std::size_t size) {
+// Writes bytes to PATH.tmp; RuntimeError (the temporary removed) on
+// failure. The caller renames it (CommitFiles).
+std::string WriteTemporary(const std::string& path, const void* data, std::size_t size) {
   const std::string tmp = path + ".tmp";
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
   if (f == nullptr)
@@ -924,11 +928,33 @@ void WriteFileAtomically(const std::string& path, const void* data, std::size_t 
     std::remove(tmp.c_str());
     throw RuntimeError("cannot write '" + path + "': " + std::strerror(wrote ? errno : saved));
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const int err = errno;
-    std::remove(tmp.c_str());
-    throw RuntimeError("cannot write '" + path + "': " + std::strerror(err));
+  return tmp;
+}
+
+// The files of one picture (path, bytes), every one written to its
+// temporary before any is renamed: a failed write (a full disk) leaves the
+// earlier picture and its world files as they were, and no temporary.
+// The PNG goes last, so a PNG under its final name has its world files.
+void CommitFiles(const std::vector<std::pair<std::string, std::string>>& files) {
+  // A folder in a file's place would fail its rename after the others'.
+  for (const auto& f : files) {
+    std::error_code ec;
+    if (std::filesystem::is_directory(f.first, ec))
+      throw RuntimeError("cannot write '" + f.first + "': it is a folder");
   }
+  std::vector<std::string> tmps;
+  try {
+    for (const auto& [path, bytes] : files) tmps.push_back(WriteTemporary(path, bytes.data(), bytes.size()));
+  } catch (...) {
+    for (const std::string& t : tmps) std::remove(t.c_str());
+    throw;
+  }
+  for (std::size_t i = 0; i < files.size(); ++i)
+    if (std::rename(tmps[i].c_str(), files[i].first.c_str()) != 0) {
+      const int err = errno;
+      for (std::size_t j = i; j < tmps.size(); ++j) std::remove(tmps[j].c_str());
+      throw RuntimeError("cannot write '" + files[i].first + "': " + std::strerror(err));
+    }
 }
 
 }  // namespace
@@ -947,14 +973,13 @@ HeatmapFiles WriteHeatmap(const Heatmap& heatmap, const std::string& png_path,
   const std::vector<std::uint8_t> png = EncodePng(heatmap, options.png_level);
   files.encode_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   files.png_bytes = png.size();
-  const std::string world = heatmap.WorldFileEnu().Text();
-  WriteFileAtomically(files.world, world.data(), world.size());
+  std::vector<std::pair<std::string, std::string>> out = {{files.world, heatmap.WorldFileEnu().Text()}};
   if (options.enu != nullptr) {
     files.world_deg = stem + ".wgs84.pgw";
-    const std::string deg = heatmap.WorldFileDegrees(*options.enu, options.height_m).Text();
-    WriteFileAtomically(files.world_deg, deg.data(), deg.size());
+    out.emplace_back(files.world_deg, heatmap.WorldFileDegrees(*options.enu, options.height_m).Text());
   }
-  WriteFileAtomically(files.png, png.data(), png.size());
+  out.emplace_back(files.png, std::string(png.begin(), png.end()));
+  CommitFiles(out);
   return files;
 }
 

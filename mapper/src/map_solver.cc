@@ -1375,6 +1375,9 @@ MapSolverOptions::Problem MapSolverOptions::Validate() const {
                                                 {"num_threads", num_threads}};  // 0: one
   for (const auto& [name, v] : counts)
     if (v < 0) return {name, "must be >= 0"};
+  // The patch is inverted per node ((2r+1)^2 unknowns): 20 is already a
+  // 41 x 41 patch; 100000 had run for hours.
+  if (uncertainty.patch_radius > 20) return {"patch_radius", "must be within 0 .. 20 nodes"};
   // 0 switches the dropping off; below one loss scale it would drop good
   // windows (beyond one a window's neighbours already go with it).
   if (drop_outlier_scales > 0.0 && drop_outlier_scales < 1.0)

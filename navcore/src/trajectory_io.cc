@@ -1,6 +1,8 @@
 #include "magmap/navcore/trajectory_io.h"
 
 #include <cmath>
+#include <cstring>
+#include <cerrno>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -28,12 +30,22 @@ std::string IsoTime(double unix_s) {
   return buf;
 }
 
+// The temporary is removed on every failure: a failed write leaves
+// neither a half file under the final name nor PATH.tmp beside it.
 void Commit(const std::string& tmp, const std::string& path, std::ofstream& out) {
   out.flush();
-  if (!out) throw RuntimeError("cannot write '" + tmp + "' (disk full or no permission?)");
+  const bool ok = static_cast<bool>(out);
+  const int saved = errno;
   out.close();
-  if (std::rename(tmp.c_str(), path.c_str()) != 0)
-    throw RuntimeError("cannot rename '" + tmp + "' to '" + path + "'");
+  if (!ok) {
+    std::remove(tmp.c_str());
+    throw RuntimeError("cannot write '" + path + "': " + std::strerror(saved));
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    std::remove(tmp.c_str());
+    throw RuntimeError("cannot write '" + path + "': " + std::strerror(err));
+  }
 }
 
 }  // namespace
@@ -51,7 +63,7 @@ void WriteTrajectory(const std::vector<TrajectoryPoint>& points, TrajectoryForma
                      const std::string& path, double start_unix_s) {
   const std::string tmp = path + ".tmp";
   std::ofstream out(tmp);
-  if (!out) throw RuntimeError("cannot create '" + tmp + "'");
+  if (!out) throw RuntimeError("cannot write '" + path + "': " + std::strerror(errno));
   char buf[512];
   switch (format) {
     case TrajectoryFormat::kCsv:

@@ -4,6 +4,7 @@
 // and bad input gives exit code 2 with one clear line.
 #include <array>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -457,6 +458,10 @@ TEST_F(NavigateCliTest, BadInputGivesExitCode2AndOneLine) {
        jump_gate + ":2: field 'gnss.jump_chi2': must be greater than 0"},
       {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--start-lat", "46"},
        "--start-lon"},
+      // The output over an input (here the log, spelled another way): refused
+      // before anything is read or written.
+      {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/./walk.csv"}, "is also an input"},
+      {{"navigate", *dir_ + "/walk.csv", "--out", cfg, "--config", cfg}, "is also an input"},
       {{"evaluate", *dir_ + "/truth.csv", *dir_ + "/nothing.csv"}, "nothing.csv"},
       // A JSON file that is no device profile (the simulator's truth device
       // has a gyro model, but none of a profile's fields) and another format.
@@ -465,12 +470,21 @@ TEST_F(NavigateCliTest, BadInputGivesExitCode2AndOneLine) {
       {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--device", other_format},
        other_format + ": field 'format': not a device profile"},
   };
+  const auto size_of = [](const std::string& p) { return std::filesystem::file_size(p); };
+  const auto walk_bytes = size_of(*dir_ + "/walk.csv"), cfg_bytes = size_of(cfg);
   for (const auto& c : cases) {
     const RunResult r = RunMagmap(c.args);
     EXPECT_EQ(r.exit_code, 2) << c.expect << "\n" << r.err;
     EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
     EXPECT_EQ(CountLines(r.err.substr(r.err.find("magmap: error"))), 1) << r.err;
   }
+  EXPECT_EQ(size_of(*dir_ + "/walk.csv"), walk_bytes);
+  EXPECT_EQ(size_of(cfg), cfg_bytes);
+  // A failed write (the output path is a folder) leaves no temporary.
+  std::filesystem::create_directory(*dir_ + "/folder.csv");
+  const RunResult r = RunMagmap({"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/folder.csv"});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(*dir_ + "/folder.csv.tmp"));
 }
 
 TEST_F(NavigateCliTest, WithoutAStartPositionItSaysWhatToGive) {

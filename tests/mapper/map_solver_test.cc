@@ -878,6 +878,10 @@ TEST(MapSolverTest, OptionsThatCannotBeSolvedWithAreNamed) {
   EXPECT_EQ(bad([](MapSolverOptions& o) { o.tile_core_nodes = 4; }), "tile_core_nodes: must be >= 8");
   EXPECT_EQ(bad([](MapSolverOptions& o) { o.num_threads = -1; }), "num_threads: must be >= 0");
   EXPECT_EQ(bad([](MapSolverOptions& o) { o.max_iterations = -1; }), "max_iterations: must be >= 0");
+  // 100000 had run for hours in the patch inversions.
+  EXPECT_EQ(bad([](MapSolverOptions& o) { o.uncertainty.patch_radius = 21; }),
+            "patch_radius: must be within 0 .. 20 nodes");
+  EXPECT_EQ(bad([](MapSolverOptions& o) { o.uncertainty.patch_radius = 20; }), "");
   EXPECT_EQ(bad([](MapSolverOptions& o) { o.current_radius_m = 0.0; }),
             "current_radius_m: must be > 0");
   EXPECT_EQ(bad([](MapSolverOptions& o) { o.vertical_currents = {{0, 1.0, NAN}}; }),

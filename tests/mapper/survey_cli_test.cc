@@ -392,6 +392,12 @@ TEST_F(SurveyCliTest, ImportRefusesBadInputWithOneLine) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("east_m"), std::string::npos) << r.err;
   EXPECT_EQ(CountLines(r.err), 1) << r.err;
+  // A mounting offset that is no number had been stored as null, and every
+  // later solve of the site failed on it.
+  r = RunMagmap({"survey", "import", db, Survey("log.csv"), "--mounting-offset-deg", "nan"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--mounting-offset-deg"), std::string::npos) << r.err;
+  EXPECT_EQ(CountLines(r.err), 1) << r.err;
   // Nothing was stored by the refused imports.
   r = RunMagmap({"site", "show", db, "--json"});
   ASSERT_EQ(r.exit_code, 0);

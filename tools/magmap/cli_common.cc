@@ -1,6 +1,7 @@
 #include "cli_common.h"
 
 #include <cmath>
+#include <filesystem>
 #include <cstdio>
 #include <iostream>
 #include <optional>
@@ -8,6 +9,18 @@
 #include "magmap/navcore/errors.h"
 
 namespace magmap::cli {
+
+void RefuseOutputOverInput(const std::string& out_path, const std::vector<std::string>& inputs,
+                           const std::string& field) {
+  if (out_path.empty()) return;
+  for (const std::string& in : inputs) {
+    if (in.empty()) continue;
+    std::error_code ec;
+    if (std::filesystem::equivalent(out_path, in, ec) && !ec)
+      throw InputError("", 0, field, "'" + out_path + "' is also an input of this command ('" + in +
+                                         "'); writing it would destroy it: choose another path");
+  }
+}
 
 GeomagneticModel LoadModel(const std::string& model_path) {
   return model_path.empty() ? GeomagneticModel::LoadDefault()

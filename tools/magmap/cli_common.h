@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -20,6 +21,13 @@ namespace magmap::cli {
 // database file.
 std::int64_t ResolveMapVersion(const store::SiteDatabase& db, std::int64_t version,
                                const std::string& field);
+
+// Refuses an output path that names one of the command's inputs (the same
+// file, through any spelling or link): writing it would destroy the input.
+// InputError on `field` (default --out) naming both; empty paths and inputs
+// that do not exist are skipped.
+void RefuseOutputOverInput(const std::string& out_path, const std::vector<std::string>& inputs,
+                           const std::string& field = "--out");
 
 // Loads the COF file given with --model, or the shipped WMM2025 model.
 GeomagneticModel LoadModel(const std::string& model_path);

@@ -197,6 +197,7 @@ void WriteToSite(store::SiteDatabase& db, const DeviceProfile& p) {
 }
 
 void RunCalibrate(const CalibrateArgs& a) {
+  RefuseOutputOverInput(a.out, {a.log, a.site, a.columns, a.geomag_model});
   DeviceCalibrationOptions options;
   if (a.model == "auto") {
     options.mag.auto_model = true;

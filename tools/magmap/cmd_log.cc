@@ -206,6 +206,7 @@ void RunInfo(const LogArgs& a) {
 }
 
 void RunConvert(const LogArgs& a) {
+  RefuseOutputOverInput(a.output, {a.input, a.columns}, "OUT");
   const LogFormat to = ParseLogFormat(a.to, "--to");
   if (to != LogFormat::kMagmapCsv && to != LogFormat::kIpin)
     throw InputError("", 0, "--to", "can write csv or ipin, not '" + a.to + "'");

@@ -198,6 +198,7 @@ void AppendValue(std::string* line, double v) {
 }
 
 void RunExport(const ExportArgs& a) {
+  RefuseOutputOverInput(a.out, {a.db, a.model});
   const store::SiteDatabase db = store::SiteDatabase::Open(a.db);
   const std::int64_t version = ResolveMapVersion(db, a.version, "--version");
   store::MapLoadOptions opt;

@@ -110,6 +110,7 @@ nlohmann::json SummaryJson(const NavSummary& s, std::size_t points) {
 }
 
 void RunNavigate(const NavigateArgs& a) {
+  RefuseOutputOverInput(a.out_path, {a.log_path, a.site, a.device, a.config, a.model, a.columns});
   const TrajectoryFormat out_format = ParseTrajectoryFormat(a.format, "--format");
   NavigatorOptions o;
   if (!a.config.empty()) ApplyNavConfig(a.config, &o);

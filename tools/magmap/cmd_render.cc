@@ -162,6 +162,13 @@ std::string FormatLatLon(const GeodeticPoint& p) {
 }
 
 void RunRender(const RenderArgs& a) {
+  {
+    // The PNG and its world files beside it.
+    std::vector<std::string> inputs = a.tracks;
+    inputs.push_back(a.db);
+    const std::string stem = a.out.size() > 4 ? a.out.substr(0, a.out.size() - 4) : a.out;
+    for (const std::string& out : {a.out, stem + ".pgw", stem + ".wgs84.pgw"}) RefuseOutputOverInput(out, inputs);
+  }
   const HeatmapLayer which = ParseHeatmapLayer(a.layer, "--layer");
   const HeatmapLayerInfo& info = GetHeatmapLayerInfo(which);
   HeatmapOptions opt;

@@ -514,13 +514,20 @@ void RunImport(const ImportArgs& a) {
   TrackOptions topt;
   topt.frame = frame_opt;
   topt.reference = kind;
+  if (!(std::isfinite(a.mounting_offset_deg) && std::abs(a.mounting_offset_deg) <= 360.0))
+    throw InputError("", 0, "--mounting-offset-deg", "must be a number of degrees within +-360");
   topt.mounting_offset_rad = DegToRad(a.mounting_offset_deg);
   SetFloorHeights(floors, &topt);
   if (a.floor != std::numeric_limits<int>::min()) {
     topt.has_floor = true;
     topt.floor = a.floor;
   }
-  const SurveyTrack track = BuildSurveyTrack(log, topt, &enu);
+  // Only the site's floors: a survey whose reference names none of them
+  // (floor 999) is refused here (BuildSurveyTrack finds no sample), not
+  // stored to fail every later solve.
+  TrackOptions check = topt;
+  for (const store::FloorInfo& f : floors) check.floors.push_back(f.index);
+  const SurveyTrack track = BuildSurveyTrack(log, check, &enu);
 
   store::SurveyImportOptions io;
   io.name = a.name;
