@@ -120,6 +120,20 @@ TEST(ScenarioTest, ErrorsNameTheFileLineAndKey) {
       {"site:\n  origin: {lat_deg: 46.5, lon_deg: 6.5}\n  date: 2026-13-01\nroutes: []\n",
        "bad.yaml:3: field 'site.date'"},
       {std::string(kSite), "field 'routes': missing"},
+      // Bounds that keep a simulation finite (each had run for hours or out
+      // of memory): speed, the extent of positions, a route's duration, the
+      // truth rate; and an empty route name (it names the route's folder).
+      {std::string(kSite) + "routes:\n  - name: a\n    speed_mps: 1e-9\n    points: [[0, 0], [1, 0]]\n",
+       "bad.yaml:6: field 'routes[0].speed_mps': a walker goes at 0.1 to 3 m/s"},
+      {std::string(kSite) + "routes:\n  - name: a\n    points: [[0, 0], [1e7, 1e7]]\n",
+       "bad.yaml:6: field 'routes[0].points[1]': must be within +-100000"},
+      {std::string(kSite) + "routes:\n  - name: a\n    points:\n      - [0, 0]\n"
+                            "      - {p: [10, 0], pause_s: 1e12}\n",
+       "field 'routes[0]': takes 1000000000"},
+      {std::string(kSite) + "output: {truth_rate_hz: 1e7}\nroutes:\n  - points: [[0, 0], [1, 0]]\n",
+       "field 'output.truth_rate_hz': at most 1000 Hz"},
+      {std::string(kSite) + "routes:\n  - name: ''\n    points: [[0, 0], [1, 0]]\n",
+       "field 'routes[0].name': must not be empty"},
       {"site: [1, 2\n", "bad.yaml:"},
   };
   for (const Case& c : cases) {

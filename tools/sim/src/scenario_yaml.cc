@@ -117,8 +117,12 @@ class Ctx {
     for (int i = 0; i < size; ++i) v(i) = Scalar(n[i], path + "[" + std::to_string(i) + "]");
     return v;
   }
+  // Positions, spacings and counts: within 100 km of the origin (a route
+  // point 1e7 m away had run the simulator for hours).
   Eigen::Vector2d Vec2(const YAML::Node& n, const std::string& path) const {
-    return Vec(n, path, 2);
+    const Eigen::Vector2d v = Vec(n, path, 2);
+    if (v.cwiseAbs().maxCoeff() > 1e5) Fail(n, path, "must be within +-100000 (m)");
+    return v;
   }
   Eigen::Vector3d Vec3(const YAML::Node& n, const std::string& path) const {
     return Vec(n, path, 3);
@@ -560,6 +564,8 @@ RouteSpec ParseRoute(const Ctx& c, const YAML::Node& n, const std::string& p,
                 "initial_azimuth_deg", "gnss", "steps"});
   RouteSpec r;
   r.name = c.Str(n, "name", p, "route" + std::to_string(index));
+  // An empty name had written the route into the output folder itself.
+  if (r.name.empty()) c.Fail(n["name"], p + ".name", "must not be empty (it names a folder)");
   for (char ch : r.name)
     if (!(std::isalnum(static_cast<unsigned char>(ch)) || ch == '-' || ch == '_'))
       c.Fail(n["name"], p + ".name", "use letters, digits, '-' and '_' only (it names a folder)");
@@ -605,7 +611,8 @@ RouteSpec ParseRoute(const Ctx& c, const YAML::Node& n, const std::string& p,
   }
   if (type != "walk") c.Fail(n["type"], p + ".type", "expected walk or rotations, got '" + type + "'");
   double speed = c.Positive(n, "speed_mps", p, 1.3);
-  if (speed > 3.0) c.Fail(n["speed_mps"], p + ".speed_mps", "a walker goes at most 3 m/s");
+  if (speed > 3.0 || speed < 0.1)
+    c.Fail(n["speed_mps"], p + ".speed_mps", "a walker goes at 0.1 to 3 m/s");
   StepMode mode = n["mode"] ? ParseMode(c, n["mode"], p + ".mode") : StepMode::kForward;
   const std::string cps = c.Str(n, "checkpoints", p, "all");
   if (cps != "all" && cps != "listed" && cps != "none")
@@ -634,7 +641,8 @@ RouteSpec ParseRoute(const Ctx& c, const YAML::Node& n, const std::string& p,
         v.label = c.Str(e, "label", q, "");
         if (e["mode"]) mode = ParseMode(c, e["mode"], q + ".mode");
         speed = c.Positive(e, "speed_mps", q, speed);
-        if (speed > 3.0) c.Fail(e["speed_mps"], q + ".speed_mps", "a walker goes at most 3 m/s");
+        if (speed > 3.0 || speed < 0.1)
+          c.Fail(e["speed_mps"], q + ".speed_mps", "a walker goes at 0.1 to 3 m/s");
         gnss = c.Bool(e, "gnss", q, gnss);
         if (e["checkpoint"]) {
           v.checkpoint = cp_listed;
@@ -723,12 +731,25 @@ Scenario Parse(const YAML::Node& root, const std::string& file) {
   if (const YAML::Node o = root["output"]) {
     c.Keys(o, "output", {"truth_rate_hz"});
     sc.truth_rate_hz = c.Positive(o, "truth_rate_hz", "output", sc.truth_rate_hz);
+    if (sc.truth_rate_hz > 1000.0) c.Fail(o["truth_rate_hz"], "output.truth_rate_hz", "at most 1000 Hz");
   }
   const YAML::Node routes = root["routes"];
   if (!routes) c.Fail(root, "routes", "missing (a scenario needs at least one route)");
   if (!routes.IsSequence() || routes.size() == 0) c.Fail(routes, "routes", "expected a list");
   for (std::size_t i = 0; i < routes.size(); ++i) {
     RouteSpec r = ParseRoute(c, routes[i], Idx("routes", i), sc.site, i);
+    // A day at most (a pause of 1e12 s had run out of memory): the walk's
+    // length at its speeds, the pauses, the rotations and the still times.
+    double duration_s = r.start_offset_s + r.start_still_s + r.end_still_s;
+    for (std::size_t k = 0; k < r.vertices.size(); ++k) {
+      duration_s += r.vertices[k].pause_s;
+      if (k + 1 < r.vertices.size())
+        duration_s += (r.vertices[k + 1].p_m - r.vertices[k].p_m).norm() / r.vertices[k].speed_mps;
+    }
+    for (const RotationStep& st : r.rotations) duration_s += st.duration_s + st.pause_s;
+    if (!(duration_s <= 86400.0))
+      c.Fail(routes[i], Idx("routes", i),
+             "takes " + std::to_string(static_cast<long long>(duration_s)) + " s; a route takes at most a day");
     for (const RouteSpec& o : sc.routes)
       if (o.name == r.name) c.Fail(routes[i]["name"], Idx("routes", i) + ".name", "duplicate route name");
     sc.routes.push_back(std::move(r));
