@@ -178,9 +178,15 @@ DeviceProfile DeviceProfileFromJson(const std::string& text, const std::string& 
     const Eigen::Matrix3d& s = p.mag.soft_iron;
     if ((s - s.transpose()).norm() > 1e-9 * s.norm())
       rd.Fail("soft_iron", "must be symmetric (S of mag_raw = S mag_true + h)");
-    if (!(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(s).eigenvalues().minCoeff() > 0.0))
-      rd.Fail("soft_iron", "must be positive definite");
-    if (!p.mag.hard_iron_uT.allFinite()) rd.Fail("hard_iron_uT", "must be finite");
+    // Positive definite, and a gain no magnetometer has outside 1e-3..1e3
+    // (a diagonal of 1e-300 had passed here and ruined the surveys solved
+    // with it; navigate refused the same file as singular).
+    const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(s).eigenvalues();
+    if (!(ev.minCoeff() > 0.0)) rd.Fail("soft_iron", "must be positive definite");
+    if (!(ev.minCoeff() >= 1e-3 && ev.maxCoeff() <= 1e3))
+      rd.Fail("soft_iron", "its gains must lie within 1e-3 .. 1e3");
+    if (!(p.mag.hard_iron_uT.allFinite() && p.mag.hard_iron_uT.cwiseAbs().maxCoeff() <= 1e4))
+      rd.Fail("hard_iron_uT", "must be finite, within +-10000 uT");
     p.field_uT = rd.Number(j, "field_uT", "");
     p.field_from_wmm = rd.Text(j, "field_source") == "wmm";
     p.residual_rms_uT = rd.Number(j, "residual_rms_uT", "");

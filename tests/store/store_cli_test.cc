@@ -126,6 +126,14 @@ TEST(StoreCliTest, DevicesAddAndList) {
   r = RunMagmap({"device", "add", db, "--name", "phone B", "--profile", dir.File("bad.json")});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("bad.json"), std::string::npos) << r.err;
+  // A magmap profile is checked as survey import checks it: a soft iron no
+  // magnetometer has (a gain of 1e-300) had been stored.
+  WriteFileBytes(dir.File("tiny.json"),
+                 R"({"format": "magmap-device-profile", "version": 1, "mag_model": "full",
+                     "hard_iron_uT": [0, 0, 0], "soft_iron": [[1e-300, 0, 0], [0, 1, 0], [0, 0, 1]]})");
+  r = RunMagmap({"device", "add", db, "--name", "phone C", "--profile", dir.File("tiny.json")});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("soft_iron"), std::string::npos) << r.err;
 
   r = RunMagmap({"device", "list", db, "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;

@@ -12,6 +12,7 @@
 
 #include "cli_common.h"
 #include "commands.h"
+#include "magmap/calib/device_profile.h"
 #include "magmap/navcore/errors.h"
 #include "magmap/store/site_database.h"
 
@@ -224,6 +225,12 @@ void RunDeviceAdd(const DeviceAddArgs& a) {
     profile = ss.str();
     if (!nlohmann::json::accept(profile))
       throw InputError(a.profile, 0, "", "not valid JSON text");
+    // A magmap profile (its "format" key) is checked as `survey import
+    // --device FILE` checks it (a singular soft iron had been stored here);
+    // other JSON is kept as notes, and `survey import --device NAME`
+    // refuses a device whose profile it cannot use.
+    const nlohmann::json j = nlohmann::json::parse(profile);
+    if (j.is_object() && j.contains("format")) (void)DeviceProfileFromJson(profile, a.profile);
   }
   store::SiteDatabase db = store::SiteDatabase::Open(a.db);
   const std::int64_t id = db.AddDevice({a.name, a.model, profile});

@@ -553,7 +553,12 @@ void RunImport(const ImportArgs& a) {
       if (!io.device_id) io.device_id = db.AddDevice({name, "", text});
     } else {
       for (const store::DeviceRecord& d : db.ListDevices())
-        if (d.name == a.device) io.device_id = d.id;
+        if (d.name == a.device) {
+          // The solve reads it (LoadTrack): refuse a profile it cannot use
+          // now, not at every later solve.
+          (void)DeviceProfileFromJson(d.profile_json, "device '" + d.name + "'");
+          io.device_id = d.id;
+        }
       if (!io.device_id)
         throw InputError("", 0, "--device",
                          "'" + a.device + "' is neither a profile file nor a device of the site");
