@@ -147,7 +147,7 @@ DeviceProfile DeviceProfileFromJson(const std::string& text, const std::string& 
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number like 1e999
     rd.Fail("", std::string("not valid JSON: ") + e.what());
   }
   if (!j.is_object() || rd.Text(j, "format") != kFormat)

@@ -46,6 +46,7 @@ TEST(CliTest, BadUsageGivesExitCode2AndOneClearLine) {
       {{"declination", "--lat", "abc", "--lon", "6"}, "--lat"},
       {{"declination", "--lat", "95", "--lon", "6"}, "--lat"},
       {{"declination", "--lat", "46", "--lon", "6", "--date", "2026-02-30"}, "--date"},
+      {{"declination", "--lat", "46", "--lon", "6", "--height-m", "nan"}, "--height-m"},
       {{"declination", "--lat", "46", "--lon", "6", "--model", "/nonexistent.cof"},
        "/nonexistent.cof"},
   };

@@ -458,6 +458,10 @@ TEST_F(NavigateCliTest, BadInputGivesExitCode2AndOneLine) {
        jump_gate + ":2: field 'gnss.jump_chi2': must be greater than 0"},
       {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--start-lat", "46"},
        "--start-lon"},
+      {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--no-gnss-after", "-1"},
+       "--no-gnss-after"},
+      {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/x.csv", "--start-azimuth", "1e308"},
+       "--start-azimuth"},
       // The output over an input (here the log, spelled another way): refused
       // before anything is read or written.
       {{"navigate", *dir_ + "/walk.csv", "--out", *dir_ + "/./walk.csv"}, "is also an input"},

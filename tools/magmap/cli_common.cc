@@ -54,4 +54,9 @@ void CheckLatLon(double lat_deg, double lon_deg) {
     throw InputError("", 0, "--lon", "longitude must be within [-180, 360] degrees");
 }
 
+void CheckHeight(double height_m, const std::string& field) {
+  if (!(std::isfinite(height_m) && height_m >= -1000.0 && height_m <= 850000.0))
+    throw InputError("", 0, field, "a height from -1000 m to 850 km (the geomagnetic model's range)");
+}
+
 }  // namespace magmap::cli

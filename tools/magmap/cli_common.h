@@ -47,4 +47,8 @@ void PrintJson(const nlohmann::json& j);
 // Checks a latitude/longitude pair given on the command line.
 void CheckLatLon(double lat_deg, double lon_deg);
 
+// Checks a height above the ellipsoid given as `field` (finite, within the
+// geomagnetic model's -1 km .. 850 km).
+void CheckHeight(double height_m, const std::string& field);
+
 }  // namespace magmap::cli

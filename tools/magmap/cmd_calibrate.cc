@@ -252,6 +252,7 @@ void RunCalibrate(const CalibrateArgs& a) {
   double expected_field_uT = NAN, inclination_deg = NAN;
   if (std::isfinite(lat_deg)) {
     CheckLatLon(lat_deg, lon_deg);
+    CheckHeight(a.height_m, "--height-m");
     const GeomagneticModel model = LoadModel(a.geomag_model);
     const double year = DecimalYear(date);
     WarnIfOutsideValidity(model, year);

@@ -21,6 +21,7 @@ struct DeclinationArgs {
 
 void RunDeclination(const DeclinationArgs& a) {
   CheckLatLon(a.lat_deg, a.lon_deg);
+  CheckHeight(a.height_m, "--height-m");
   const CivilDate date = DateOrToday(a.date);
   const double year = DecimalYear(date);
   const GeomagneticModel model = LoadModel(a.model);

@@ -155,7 +155,12 @@ void RunNavigate(const NavigateArgs& a) {
   if (!a.date.empty()) o.decimal_year = DecimalYear(ParseIsoDate(a.date, "--date"));
   o.use_compass = !a.no_compass;
   o.use_gnss = !a.no_gnss;
+  // NaN: not given (the default); a time given must be one.
+  if (std::isinf(a.no_gnss_after_s) || a.no_gnss_after_s < 0.0)
+    throw InputError("", 0, "--no-gnss-after", "must be a number of seconds, not negative");
   if (std::isfinite(a.no_gnss_after_s)) o.no_gnss_after_s = a.no_gnss_after_s;
+  if (std::isinf(a.start_azimuth) || std::abs(a.start_azimuth) > 360.0)
+    throw InputError("", 0, "--start-azimuth", "must be an azimuth within +-360 degrees");
   o.use_reference_points = a.use_reference;
   o.smooth = a.smooth;
   if (std::isfinite(a.start_lat) != std::isfinite(a.start_lon))

@@ -49,7 +49,7 @@ std::string ResolveScenario(const std::string& name) {
 }
 
 void RunSimulate(const SimulateArgs& a) {
-  if (a.duration_s < 0.0) throw InputError("", 0, "--duration-s", "must not be negative");
+  if (!(a.duration_s >= 0.0)) throw InputError("", 0, "--duration-s", "must be a number of seconds, not negative");
   const std::string path = ResolveScenario(a.scenario);
   const sim::Scenario sc = sim::LoadScenario(path);
   std::vector<const sim::RouteSpec*> routes;

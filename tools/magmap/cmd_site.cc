@@ -74,6 +74,7 @@ struct CreateArgs {
 
 void RunCreate(const CreateArgs& a) {
   CheckLatLon(a.lat_deg, a.lon_deg);
+  CheckHeight(a.height_m, "--height-m");
   if (a.floors < 1 || a.floors > 1000)
     throw InputError("", 0, "--floors", "the number of floors must be within [1, 1000]");
   if (!std::isfinite(a.floor_height_m) || a.floor_height_m <= 0.0)
@@ -176,9 +177,14 @@ void RunCheck(const DbArgs& a) {
   if (!problems.empty()) {
     if (!a.json)
       for (const std::string& p : problems) fmt::print("{}\n", p);
+    // One line on stderr: SQLite's report of a page spans several.
+    std::string first = problems.front();
+    for (std::size_t i = first.find('\n'); i != std::string::npos; i = first.find('\n', i))
+      first.replace(i, 1, "; ");
+    if (first.size() > 240) first = first.substr(0, 240) + " ...";
     throw InputError(a.db, 0, "",
                      fmt::format("the database file is corrupt: {} problem(s), first: {}",
-                                 problems.size(), problems.front()));
+                                 problems.size(), first));
   }
 }
 

@@ -228,7 +228,7 @@ void ApplyDeviceProfile(const std::string& path, NavigatorOptions* o, bool use_g
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse_error, and out_of_range for a number like 1e999
     throw InputError(path, 0, "", std::string("not valid JSON: ") + e.what());
   }
   // Another JSON file given by mistake (the simulator's truth_device.json,
