@@ -80,7 +80,8 @@ std::vector<StillInterval> DetectStillIntervals(const SensorLog& log,
     // timestamp's jump (a typo of 1e9 s, a time of -1e300 had hung here).
     next = t1;
     const std::size_t g_next = LowerIndex(gyro, t1);
-    if (g_next < gyro.size() && gyro[g_next].t_s > t1 + options.window_s) next = gyro[g_next].t_s;
+    const bool gap = g_next < gyro.size() && gyro[g_next].t_s > t1 + options.window_s;
+    if (gap) next = gyro[g_next].t_s;
     if (!(next > t)) break;  // no progress (|t| beyond the window's resolution)
     const std::size_t g0 = LowerIndex(gyro, t), g1 = LowerIndex(gyro, t1);
     const std::size_t a0 = LowerIndex(acc, t), a1 = LowerIndex(acc, t1);
@@ -104,6 +105,7 @@ std::vector<StillInterval> DetectStillIntervals(const SensorLog& log,
     } else {
       close();
     }
+    if (gap) close();  // the empty windows skipped are not still
   }
   close();
   return out;

@@ -935,6 +935,8 @@ std::string WriteTemporary(const std::string& path, const void* data, std::size_
 // temporary before any is renamed: a failed write (a full disk) leaves the
 // earlier picture and its world files as they were, and no temporary.
 // The PNG goes last, so a PNG under its final name has its world files.
+// (A rename that fails after the world files' would still leave them new
+// beside the old PNG; the folder check below removes the likely cause.)
 void CommitFiles(const std::vector<std::pair<std::string, std::string>>& files) {
   // A folder in a file's place would fail its rename after the others'.
   for (const auto& f : files) {

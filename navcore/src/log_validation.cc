@@ -6,8 +6,9 @@
 //   - Samples with a NaN or infinite value or time are removed ("nan"). The
 //     readers already reject such lines with their line number; this catches
 //     logs built in memory (the simulator, tests).
-//   - Samples with a time beyond +-1e7 s of the start, or an IMU or
-//     magnetometer value no sensor gives, are removed ("range"; InRange).
+//   - Samples with a time more than 1e7 s from their stream's median, or
+//     an IMU or magnetometer value no sensor gives, are removed ("range";
+//     InRange).
 //   - Time order: a stream that is not sorted is stably sorted
 //     ("non_monotonic"); after sorting, a sample identical to its
 //     predecessor (same time, same values) is dropped ("duplicate"), one with
@@ -116,17 +117,20 @@ bool Finite(const ReferencePoint& s) {
 bool Finite(const OrientationSample& s) { return std::isfinite(s.t_s) && s.q_wxyz.allFinite(); }
 
 // Beyond these a sample is no reading (a typo, a corrupted field): a time
-// 1e9 s on had hung the time-window loops downstream, a gyro of 1e308
-// rad/s had turned the trajectory into NaN. The value limits leave room
-// for every unit the `unit` check reports (nT, deg/s, mm/s^2 would be
-// 1e6-ish only for absurd readings).
-constexpr double kMaxAbsTime_s = 1e7;  // 116 days from the log's start
+// 1e9 s away from the rest had hung the time-window loops downstream, a
+// gyro of 1e308 rad/s had turned the trajectory into NaN. The time is
+// judged against the stream's median time, so a stream stamped in absolute
+// seconds (a column map's `time_origin: zero`) keeps its samples. The value
+// limits leave room for every unit the `unit` check reports (nT, deg/s,
+// mm/s^2: 1 g is 9807 mm/s^2).
+constexpr double kMaxTimeFromMedian_s = 1e7;  // 116 days
 template <typename Sample>
-bool InRange(const Sample& s, double) {
-  return std::fabs(s.t_s) <= kMaxAbsTime_s;
+bool InRange(const Sample& s, double, double t_median_s) {
+  return std::fabs(s.t_s - t_median_s) <= kMaxTimeFromMedian_s;
 }
-bool InRange(const Vec3Sample& s, double max_abs_value) {
-  return std::fabs(s.t_s) <= kMaxAbsTime_s && s.v.cwiseAbs().maxCoeff() <= max_abs_value;
+bool InRange(const Vec3Sample& s, double max_abs_value, double t_median_s) {
+  return std::fabs(s.t_s - t_median_s) <= kMaxTimeFromMedian_s &&
+         s.v.cwiseAbs().maxCoeff() <= max_abs_value;
 }
 
 // The order and duplicate checks of one stream (see the policy above).
@@ -147,14 +151,25 @@ void CheckStream(std::vector<Sample>& v, const char* field, SensorLog& log, Prob
                 non_finite);
   }
   // 1b. Times or values no sensor gives (see InRange).
-  const auto in_range = [&](const Sample& x) { return InRange(x, max_abs_value); };
+  double t_median_s = 0.0;
+  if (!v.empty()) {
+    std::vector<double> t(v.size());
+    for (std::size_t i = 0; i < v.size(); ++i) t[i] = v[i].t_s;
+    const auto mid = t.begin() + static_cast<std::ptrdiff_t>(t.size() / 2);
+    std::nth_element(t.begin(), mid, t.end());
+    t_median_s = *mid;
+  }
+  const auto in_range = [&](const Sample& x) { return InRange(x, max_abs_value, t_median_s); };
   if (!std::all_of(v.begin(), v.end(), in_range)) {
     const auto kept_end = std::stable_partition(v.begin(), v.end(), in_range);
     const std::size_t bad = static_cast<std::size_t>(v.end() - kept_end);
     v.erase(kept_end, v.end());
+    const std::string what = std::isfinite(max_abs_value)
+                                 ? " or a value beyond " + Fmt("%g", max_abs_value)
+                                 : std::string();
     sink.Report(0, field, "range",
-                std::to_string(bad) + " samples with a time beyond +-1e7 s of the start or a value beyond " +
-                    Fmt("%g", max_abs_value) + " removed",
+                std::to_string(bad) + " samples with a time more than 1e7 s from the stream's median" +
+                    what + " removed",
                 bad);
   }
   // 2. Order.
@@ -383,8 +398,8 @@ NormStats ComputeNormStats(const std::vector<Vec3Sample>& samples) {
 }
 
 void ValidateLog(SensorLog& log, ProblemSink& sink, const ReadOptions& options) {
-  // Value limits: 1000 g, 1e4 rad/s, 1e7 uT (100 T).
-  CheckStream(log.acc_mps2, kAccField, log, sink, 1e4);
+  // Value limits: 1e6 m/s^2 (1e5 g), 1e4 rad/s, 1e7 uT (10 T).
+  CheckStream(log.acc_mps2, kAccField, log, sink, 1e6);
   CheckStream(log.gyro_radps, kGyroField, log, sink, 1e4);
   CheckStream(log.mag_uT, kMagField, log, sink, 1e7);
   CheckStream(log.mag_raw_uT, kMagRawField, log, sink, 1e7);

@@ -32,6 +32,31 @@ TEST(GyroCalibrationTest, BiasFromTheStillIntervalsOfADance) {
   EXPECT_GT(s.still_time_s, 4.0);
 }
 
+TEST(GyroCalibrationTest, AGapInTheGyroEndsAStillInterval) {
+  // 20 s at rest with the gyro silent from 8 to 12 s: two intervals, not
+  // one across the gap (the windows with no gyro sample are not still),
+  // and a gap of 1e9 s is stepped over, not walked window by window.
+  const test::SynthDevice dev;
+  const SensorLog rest =
+      test::SimulateLog({{20.0, Eigen::Vector3d::Zero()}}, Eigen::Matrix3d::Identity(), dev, 100.0, 4);
+  SensorLog gap = rest;
+  gap.gyro_radps.clear();
+  for (const Vec3Sample& g : rest.gyro_radps)
+    if (g.t_s < 8.0 || g.t_s > 12.0) gap.gyro_radps.push_back(g);
+  const std::vector<StillInterval> whole = DetectStillIntervals(rest);
+  ASSERT_EQ(whole.size(), 1u);
+  const std::vector<StillInterval> parts = DetectStillIntervals(gap);
+  ASSERT_EQ(parts.size(), 2u);
+  EXPECT_LE(parts[0].t_end_s, 8.5);
+  EXPECT_GE(parts[1].t_begin_s, 11.5);
+  SensorLog far = rest;
+  for (Vec3Sample& g : far.gyro_radps)
+    if (g.t_s > 12.0) g.t_s += 1e9;
+  for (Vec3Sample& a : far.acc_mps2)
+    if (a.t_s > 12.0) a.t_s += 1e9;
+  EXPECT_EQ(DetectStillIntervals(far).size(), 2u);
+}
+
 TEST(GyroCalibrationTest, ASteadyTurnIsNotMistakenForRest) {
   const test::SynthDevice dev;
   const std::vector<test::MotionSegment> motion = {{20.0, Eigen::Vector3d(0, 0, 0.5)}};

@@ -110,8 +110,8 @@ TEST(LogValidationTest, TimesAndValuesNoSensorGivesAreRemoved) {
   text += "gyro,1e9,0.1,0.0,0.0\n";
   text += "gyro,-1e300,0.1,0.0,0.0\n";
   text += "gyro,2.005,1e308,0.0,0.0\n";
-  text += "acc,2.005,0.0,0.0,10000\n";   // 1000 g: kept
-  text += "mag,2.005,1e7,0.0,0.0\n";     // 100 T: kept
+  text += "acc,2.005,0.0,0.0,9807\n";    // 1 g in mm/s^2 (the unit check's case): kept
+  text += "mag,2.005,1e7,0.0,0.0\n";     // 10 T: kept
   const SensorLog log = ReadCsvText("range.csv", text);
   EXPECT_EQ(log.gyro_radps.size(), 200u);
   EXPECT_EQ(log.acc_mps2.size(), 201u);
@@ -121,8 +121,19 @@ TEST(LogValidationTest, TimesAndValuesNoSensorGivesAreRemoved) {
   EXPECT_FALSE(HasProblem(log, "range", "mag"));
   EXPECT_LT(log.gyro_radps.back().t_s, 5.0);
   EXPECT_GT(log.gyro_radps.front().t_s, -1.0);
-  // --strict stops at it.
-  EXPECT_THROW(ReadCsvText("range_strict.csv", text, true), InputError);
+  // --strict stops at it (the bad value the only problem of this log).
+  try {
+    ReadCsvText("range_strict.csv", CleanCsv(200) + "gyro,4.0,1e308,0.0,0.0\n", true);
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("range"), std::string::npos) << e.what();
+  }
+  // Absolute times (a column map's time_origin: zero, here Unix seconds)
+  // are judged against the stream's median: kept.
+  std::string unix_text = "# magmap-log v1\n";
+  for (int i = 0; i < 50; ++i)
+    unix_text += "gyro," + std::to_string(1.7e9 + 0.02 * i) + ",0.1,0.0,0.0\n";
+  EXPECT_EQ(ReadCsvText("unix.csv", unix_text).gyro_radps.size(), 50u);
 }
 
 TEST(LogValidationTest, GapIsReported) {

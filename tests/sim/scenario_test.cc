@@ -129,7 +129,7 @@ TEST(ScenarioTest, ErrorsNameTheFileLineAndKey) {
        "bad.yaml:6: field 'routes[0].points[1]': must be within +-100000"},
       {std::string(kSite) + "routes:\n  - name: a\n    points:\n      - [0, 0]\n"
                             "      - {p: [10, 0], pause_s: 1e12}\n",
-       "field 'routes[0]': takes 1000000000"},
+       "field 'routes[0]': takes 1e+12 s; a route takes at most a day"},
       {std::string(kSite) + "output: {truth_rate_hz: 1e7}\nroutes:\n  - points: [[0, 0], [1, 0]]\n",
        "field 'output.truth_rate_hz': at most 1000 Hz"},
       {std::string(kSite) + "routes:\n  - name: ''\n    points: [[0, 0], [1, 0]]\n",

@@ -2,6 +2,7 @@
 #include "magmap/sim/scenario_yaml.h"
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <initializer_list>
 #include <set>
@@ -740,7 +741,7 @@ Scenario Parse(const YAML::Node& root, const std::string& file) {
     RouteSpec r = ParseRoute(c, routes[i], Idx("routes", i), sc.site, i);
     // A day at most (a pause of 1e12 s had run out of memory): the walk's
     // length at its speeds, the pauses, the rotations and the still times.
-    double duration_s = r.start_offset_s + r.start_still_s + r.end_still_s;
+    double duration_s = r.start_still_s + r.end_still_s;  // start_offset_s only shifts the clock
     for (std::size_t k = 0; k < r.vertices.size(); ++k) {
       duration_s += r.vertices[k].pause_s;
       if (k + 1 < r.vertices.size())
@@ -748,8 +749,11 @@ Scenario Parse(const YAML::Node& root, const std::string& file) {
     }
     for (const RotationStep& st : r.rotations) duration_s += st.duration_s + st.pause_s;
     if (!(duration_s <= 86400.0))
-      c.Fail(routes[i], Idx("routes", i),
-             "takes " + std::to_string(static_cast<long long>(duration_s)) + " s; a route takes at most a day");
+    {
+      char took[64];
+      std::snprintf(took, sizeof took, "takes %.4g s; a route takes at most a day (86400 s)", duration_s);
+      c.Fail(routes[i], Idx("routes", i), took);
+    }
     for (const RouteSpec& o : sc.routes)
       if (o.name == r.name) c.Fail(routes[i]["name"], Idx("routes", i) + ".name", "duplicate route name");
     sc.routes.push_back(std::move(r));

@@ -2,7 +2,8 @@
 // problem reporting every reader shares.
 //
 // Contract of every reader:
-//   - it never crashes on input and never drops a good sample;
+//   - it never crashes on input and never drops a good sample (a sample
+//     whose time or value no sensor gives is no good one: `range` below);
 //   - a bad line is skipped and recorded as a LogProblem (file, line, field,
 //     kind, count) in SensorLog::problems; with ReadOptions::strict the first
 //     problem throws InputError instead (exit code 2 at the command line);
@@ -10,7 +11,8 @@
 //     an earlier time is reported and the stream later sorted; an identical
 //     repeat is reported and dropped; the same time with other values kept);
 //   - after parsing, ValidateLog() checks the streams (time order,
-//     duplicates, gaps, NaN/Inf, saturation, units) and records what it finds;
+//     duplicates, gaps, NaN/Inf, times and values out of range, saturation,
+//     units) and records what it finds;
 //   - SensorLog::format is set to LogFormatName() of the reader's format;
 //   - the vectors are shrunk to fit (the memory budget of sensor_log.h).
 // The formats and the validation policy are documented in docs/formats.md.
