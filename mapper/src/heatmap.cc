@@ -937,25 +937,31 @@ std::string WriteTemporary(const std::string& path, const void* data, std::size_
 // The PNG goes last, so a PNG under its final name has its world files.
 // (A rename that fails after the world files' would still leave them new
 // beside the old PNG; the folder check below removes the likely cause.)
-void CommitFiles(const std::vector<std::pair<std::string, std::string>>& files) {
+struct FileBytes {
+  std::string path;
+  const void* data;  // not owned: the caller's text or PNG
+  std::size_t size;
+};
+
+void CommitFiles(const std::vector<FileBytes>& files) {
   // A folder in a file's place would fail its rename after the others'.
-  for (const auto& f : files) {
+  for (const FileBytes& f : files) {
     std::error_code ec;
-    if (std::filesystem::is_directory(f.first, ec))
-      throw RuntimeError("cannot write '" + f.first + "': it is a folder");
+    if (std::filesystem::is_directory(f.path, ec))
+      throw RuntimeError("cannot write '" + f.path + "': it is a folder");
   }
   std::vector<std::string> tmps;
   try {
-    for (const auto& [path, bytes] : files) tmps.push_back(WriteTemporary(path, bytes.data(), bytes.size()));
+    for (const FileBytes& f : files) tmps.push_back(WriteTemporary(f.path, f.data, f.size));
   } catch (...) {
     for (const std::string& t : tmps) std::remove(t.c_str());
     throw;
   }
   for (std::size_t i = 0; i < files.size(); ++i)
-    if (std::rename(tmps[i].c_str(), files[i].first.c_str()) != 0) {
+    if (std::rename(tmps[i].c_str(), files[i].path.c_str()) != 0) {
       const int err = errno;
       for (std::size_t j = i; j < tmps.size(); ++j) std::remove(tmps[j].c_str());
-      throw RuntimeError("cannot write '" + files[i].first + "': " + std::strerror(err));
+      throw RuntimeError("cannot write '" + files[i].path + "': " + std::strerror(err));
     }
 }
 
@@ -975,12 +981,16 @@ HeatmapFiles WriteHeatmap(const Heatmap& heatmap, const std::string& png_path,
   const std::vector<std::uint8_t> png = EncodePng(heatmap, options.png_level);
   files.encode_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   files.png_bytes = png.size();
-  std::vector<std::pair<std::string, std::string>> out = {{files.world, heatmap.WorldFileEnu().Text()}};
+  // The PNG is written from its own buffer (no copy of its megabytes).
+  const std::string world = heatmap.WorldFileEnu().Text();
+  std::vector<FileBytes> out = {{files.world, world.data(), world.size()}};
+  std::string deg;
   if (options.enu != nullptr) {
     files.world_deg = stem + ".wgs84.pgw";
-    out.emplace_back(files.world_deg, heatmap.WorldFileDegrees(*options.enu, options.height_m).Text());
+    deg = heatmap.WorldFileDegrees(*options.enu, options.height_m).Text();
+    out.push_back({files.world_deg, deg.data(), deg.size()});
   }
-  out.emplace_back(files.png, std::string(png.begin(), png.end()));
+  out.push_back({files.png, png.data(), png.size()});
   CommitFiles(out);
   return files;
 }

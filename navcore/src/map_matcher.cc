@@ -340,11 +340,14 @@ MapMatchResult MatchPass(const SensorLog& log, const NavResult& dr, const SiteMa
   // or poison the attitude and every window mean after them (a NaN acc or
   // gyro value; a non-finite magnetometer value is skipped); the readers
   // refuse them, a caller's own log is checked here.
-  for (const auto& [name, series] : {std::pair<const char*, const std::vector<Vec3Sample>*>{"acc", &log.acc_mps2},
-                                     {"gyro", &log.gyro_radps}, {"mag", &log.mag_uT}})
-    for (std::size_t i = 0; i < series->size(); ++i)
-      if (!std::isfinite((*series)[i].t_s) || (series != &log.mag_uT && !(*series)[i].v.allFinite()))
+  const auto check_finite = [&](const char* name, const std::vector<Vec3Sample>& series, bool values) {
+    for (std::size_t i = 0; i < series.size(); ++i)
+      if (!std::isfinite(series[i].t_s) || (values && !series[i].v.allFinite()))
         throw InputError(src, 0, name, "sample " + std::to_string(i) + " is not finite");
+  };
+  check_finite("acc", log.acc_mps2, true);
+  check_finite("gyro", log.gyro_radps, true);
+  check_finite("mag", log.mag_uT, false);
   for (std::size_t k = 0; k < dr.points.size(); ++k) {
     const TrajectoryPoint& p = dr.points[k];
     // A GNSS-anchored epoch weighs the cloud with its sigmas.
